@@ -1,0 +1,1 @@
+"""Command-line interface (``uavisac``). Each sub-module registers its commands on ``app``."""

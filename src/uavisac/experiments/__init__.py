@@ -1,0 +1,13 @@
+"""Experiments of paper Sec. IV: figures with their data (PNG, PDF, CSV).
+
+:data:`FIGURES` maps a figure name (as in ``uavisac figure NAME``) to ``module:function``;
+each function takes ``out_dir`` (a :class:`pathlib.Path`) and keyword options and returns the
+list of files written.
+"""
+
+FIGURES: dict[str, str] = {
+    "2a": "uavisac.experiments.fig2a:make_figure",
+    "2b": "uavisac.experiments.fig2b:make_figure",
+    "2c": "uavisac.experiments.fig2c:make_figure",
+    "mc": "uavisac.experiments.fig_mc:make_figure",
+}

@@ -1,0 +1,33 @@
+"""Downlink communication link (paper Sec. II-B-3 and constraint ``opt-cstrt-a``).
+
+SNR_C = P_A N_t G_c / σ_C²,  G_c = λ² / (16 π² d²),  R = log2(1 + SNR_C),
+and the QoS region R >= γ_C is |x| <= x_c with
+x_c = (P_A λ² N_t / (16 π² σ_C² (2^γ_C - 1)) - H²)^(1/2)   (below ``opt-obj-1k``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def snr(x, k):
+    """Receive SNR of the device (linear) at relative position x, m."""
+    h = k.altitude_m
+    return k.snr_const_m2 / (x * x + h * h)
+
+
+def rate_bps_hz(x, k):
+    """Achievable rate R = log2(1 + SNR_C), bps/Hz, at relative position x, m."""
+    return np.log2(1.0 + snr(x, k))
+
+
+def qos_radius(snr_const_m2: float, altitude_m: float, rate_threshold_bps_hz: float) -> float:
+    """QoS radius x_c: the largest |x| with R(x) >= γ_C, m (inf for γ_C = 0, nan if none)."""
+    g = 2.0**rate_threshold_bps_hz - 1.0
+    if g <= 0.0:
+        return np.inf
+    r2 = snr_const_m2 / g - altitude_m**2
+    if r2 < 0.0:
+        # Infeasible threshold; a relative excess below 1e-12 is rounding at x_c = 0.
+        return 0.0 if r2 > -1e-12 * altitude_m**2 else np.nan
+    return float(np.sqrt(r2))

@@ -1,0 +1,363 @@
+"""System parameters of the UAV-enabled ISAC tracking system (paper Sec. II and IV).
+
+One immutable, validated object, :class:`SystemParams`, holds every parameter under the name
+used everywhere in uavisac (API, CLI ``--param NAME=VALUE``, config files, outputs). Derived
+quantities (wavelength, :math:`\\beta_r`, the noise-variance scales of eq. ``measuresigma``, the
+communication SNR constant and the QoS radius :math:`x_c` of (P1.k a)) are computed from it on
+demand and never stored twice.
+
+Numerical kernels (the model, the filter, the design, the Monte Carlo engine) do not take the
+dataclass: they take :class:`ModelConstants`, a flat named tuple of floats produced by
+:meth:`SystemParams.constants`, which works unchanged in NumPy code and in numba-compiled code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+#: Speed of light used by the paper, m/s. The paper's altitude H~ = 40.25 m depends on it.
+SPEED_OF_LIGHT_MPS = 3e8
+
+
+class ParameterError(ValueError):
+    """A parameter has a value outside its allowed range, or a name that does not exist.
+
+    The message names the parameter, its value and what is allowed.
+    """
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamSpec:
+    """Documentation of one parameter: its paper symbol, unit and meaning."""
+
+    symbol: str
+    unit: str
+    meaning: str
+    kind: type = float
+
+
+#: Paper symbol, unit and meaning for every field of :class:`SystemParams`.
+PARAM_SPECS: dict[str, ParamSpec] = {
+    "tx_power_dbm": ParamSpec("P_A", "dBm", "UAV transmit power"),
+    "n_symbols": ParamSpec("N_sym", "1", "symbols received per time slot", int),
+    "slot_s": ParamSpec("ΔT", "s", "time-slot length"),
+    "carrier_hz": ParamSpec("f_c", "Hz", "carrier frequency (λ = c / f_c)"),
+    "radar_noise_dbm": ParamSpec("σ²", "dBm", "radar receiver noise power"),
+    "comm_noise_dbm": ParamSpec("σ_C²", "dBm", "communication receiver noise power"),
+    "rate_threshold_bps_hz": ParamSpec("γ_C", "bps/Hz", "communication QoS rate threshold"),
+    "process_noise": ParamSpec("q̃", "m²/s³", "process-noise intensity of the CV model"),
+    "rcs_m2": ParamSpec("ε", "m²", "radar cross section of the object"),
+    "n_tx": ParamSpec("N_t", "1", "number of transmit antennas (ULA)", int),
+    "n_rx": ParamSpec("N_r", "1", "number of receive antennas (ULA)", int),
+    "a1": ParamSpec("a_1", "rad", "elevation-measurement constant of eq. measuresigma"),
+    "a2": ParamSpec("a_2", "s", "delay-measurement constant of eq. measuresigma"),
+    "a3": ParamSpec("a_3", "Hz", "Doppler-measurement constant of eq. measuresigma"),
+    "altitude_m": ParamSpec("H", "m", "UAV flying altitude above the object's path"),
+    "alpha": ParamSpec("α", "1", "weight of the position bound (1 - α weighs velocity)"),
+    "max_speed_mps": ParamSpec(
+        "v_A,max", "m/s", "maximum UAV speed (not in the paper; 30 m/s chosen, see docs)"
+    ),
+}
+
+
+class ModelConstants(NamedTuple):
+    """Flat float constants used by the numerical kernels (NumPy and numba alike).
+
+    Attributes
+    ----------
+    altitude_m : float
+        UAV altitude H, m.
+    carrier_hz : float
+        Carrier frequency f_c, Hz.
+    c_mps : float
+        Speed of light c, m/s.
+    var_scale_1 : float
+        sigma_1^2 = var_scale_1 * d^6 / H^2, rad^2 m^-6 m^2 (eq. ``predMeaNoiVar``).
+    var_scale_2 : float
+        sigma_2^2 = var_scale_2 * d^4, s^2 m^-4.
+    var_scale_3 : float
+        sigma_3^2 = var_scale_3 * d^4, Hz^2 m^-4.
+    snr_const_m2 : float
+        Communication SNR = snr_const_m2 / d^2, m^2.
+    qos_radius_m : float
+        Largest |x| meeting the rate threshold, x_c of (P1.k a), m (inf when unconstrained).
+    slot_s : float
+        Slot length ΔT, s.
+    process_noise : float
+        Process-noise intensity q~.
+    max_speed_mps : float
+        Maximum UAV speed, m/s.
+    alpha : float
+        Weight of the position bound.
+    """
+
+    altitude_m: float
+    carrier_hz: float
+    c_mps: float
+    var_scale_1: float
+    var_scale_2: float
+    var_scale_3: float
+    snr_const_m2: float
+    qos_radius_m: float
+    slot_s: float
+    process_noise: float
+    max_speed_mps: float
+    alpha: float
+
+
+def dbm_to_w(p_dbm: float) -> float:
+    """Convert a power in dBm to watts."""
+    return 10.0 ** ((p_dbm - 30.0) / 10.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class SystemParams:
+    """Validated, immutable system parameters with the paper's defaults (Sec. IV).
+
+    Parameters
+    ----------
+    tx_power_dbm : float
+        Transmit power P_A, dBm (default 40).
+    n_symbols : int
+        Symbols per slot N_sym (default 10000).
+    slot_s : float
+        Slot length ΔT, s (default 0.2).
+    carrier_hz : float
+        Carrier frequency f_c, Hz (default 30e9, λ = 0.01 m).
+    radar_noise_dbm, comm_noise_dbm : float
+        Noise powers σ², σ_C², dBm (default -80 each).
+    rate_threshold_bps_hz : float
+        QoS threshold γ_C, bps/Hz (default 11). Must not exceed the rate right above the object.
+    process_noise : float
+        Process-noise intensity q~ (default 5).
+    rcs_m2 : float
+        Radar cross section ε, m² (default 100).
+    n_tx, n_rx : int
+        Antenna counts N_t, N_r (default 32 each).
+    a1, a2, a3 : float
+        Measurement constants of eq. ``measuresigma`` (defaults 1, 1.2e-7, 600).
+    altitude_m : float
+        Altitude H, m (default 50).
+    alpha : float
+        Weighting factor α in [0, 1] (default 0.5).
+    max_speed_mps : float
+        Maximum UAV speed v_A,max, m/s. Not given in the paper; the default 30 m/s is three
+        times the reference object speed of 10 m/s and reproduces the paper's
+        Tr(M_p) ≈ 1.014 at n = 40.
+
+    Raises
+    ------
+    ParameterError
+        If any value is outside its allowed range (the message names it).
+    """
+
+    tx_power_dbm: float = 40.0
+    n_symbols: int = 10000
+    slot_s: float = 0.2
+    carrier_hz: float = 30e9
+    radar_noise_dbm: float = -80.0
+    comm_noise_dbm: float = -80.0
+    rate_threshold_bps_hz: float = 11.0
+    process_noise: float = 5.0
+    rcs_m2: float = 100.0
+    n_tx: int = 32
+    n_rx: int = 32
+    a1: float = 1.0
+    a2: float = 1.2e-7
+    a3: float = 600.0
+    altitude_m: float = 50.0
+    alpha: float = 0.5
+    max_speed_mps: float = 30.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            kind = PARAM_SPECS[f.name].kind
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ParameterError(
+                    f"parameter {f.name}={value!r} is not a number; allowed: a finite "
+                    f"{'integer' if kind is int else 'real number'}"
+                )
+            if not math.isfinite(value):
+                raise ParameterError(f"parameter {f.name}={value!r} is not finite; allowed: finite")
+            if kind is int:
+                if float(value) != int(value):
+                    raise ParameterError(
+                        f"parameter {f.name}={value!r} is not an integer; allowed: integer >= 1"
+                    )
+                object.__setattr__(self, f.name, int(value))
+            else:
+                object.__setattr__(self, f.name, float(value))
+        for name in ("n_tx", "n_rx", "n_symbols"):
+            if getattr(self, name) < 1:
+                raise ParameterError(
+                    f"parameter {name}={getattr(self, name)!r} out of range; allowed: >= 1"
+                )
+        for name in ("altitude_m", "slot_s", "carrier_hz", "rcs_m2", "a1", "a2", "a3",
+                     "max_speed_mps"):
+            if getattr(self, name) <= 0:
+                raise ParameterError(
+                    f"parameter {name}={getattr(self, name)!r} out of range; allowed: > 0"
+                )
+        if not 0.0 <= self.alpha <= 1.0:
+            raise ParameterError(f"parameter alpha={self.alpha!r} out of range; allowed: [0, 1]")
+        if self.process_noise < 0:
+            raise ParameterError(
+                f"parameter process_noise={self.process_noise!r} out of range; allowed: >= 0"
+            )
+        if self.rate_threshold_bps_hz < 0:
+            raise ParameterError(
+                f"parameter rate_threshold_bps_hz={self.rate_threshold_bps_hz!r} out of range; "
+                "allowed: >= 0"
+            )
+        rmax = self.max_rate_bps_hz
+        if self.rate_threshold_bps_hz > rmax:
+            raise ParameterError(
+                f"parameter rate_threshold_bps_hz={self.rate_threshold_bps_hz!r} cannot be met "
+                f"anywhere (the rate right above the object is {rmax:.6g} bps/Hz at "
+                f"altitude_m={self.altitude_m:g}); allowed: [0, {rmax:.6g}]"
+            )
+
+    # ----------------------------------------------------------------- construction helpers
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """Names of all parameters, in the order of the paper's table."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def check_names(cls, names: Any) -> None:
+        """Raise :class:`ParameterError` for any unknown name, suggesting the closest."""
+        known = cls.names()
+        for name in names:
+            if name not in known:
+                close = difflib.get_close_matches(name, known, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                raise ParameterError(
+                    f"unknown parameter {name!r}{hint} (known: {', '.join(known)})"
+                )
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], base: SystemParams | None = None
+                     ) -> SystemParams:
+        """Build parameters from a name → value mapping on top of ``base`` (or the defaults).
+
+        Raises
+        ------
+        ParameterError
+            For unknown names (with the closest suggestion) or invalid values.
+        """
+        cls.check_names(values)
+        base = base if base is not None else cls()
+        return dataclasses.replace(base, **dict(values))
+
+    def replace(self, **changes: Any) -> SystemParams:
+        """Return a copy with some parameters changed (validated)."""
+        return self.from_mapping(changes, base=self)
+
+    def to_dict(self) -> dict[str, float | int]:
+        """All parameters as a plain dict (names of the core table)."""
+        return dataclasses.asdict(self)
+
+    # ----------------------------------------------------------------------- derived values
+    @property
+    def c_mps(self) -> float:
+        """Speed of light c, m/s (fixed at 3e8 as in the paper)."""
+        return SPEED_OF_LIGHT_MPS
+
+    @property
+    def wavelength_m(self) -> float:
+        """Carrier wavelength λ = c / f_c, m."""
+        return SPEED_OF_LIGHT_MPS / self.carrier_hz
+
+    @property
+    def tx_power_w(self) -> float:
+        """Transmit power P_A, W."""
+        return dbm_to_w(self.tx_power_dbm)
+
+    @property
+    def radar_noise_w(self) -> float:
+        """Radar noise power σ², W."""
+        return dbm_to_w(self.radar_noise_dbm)
+
+    @property
+    def comm_noise_w(self) -> float:
+        """Communication noise power σ_C², W."""
+        return dbm_to_w(self.comm_noise_dbm)
+
+    @property
+    def beta_r(self) -> float:
+        """Radar channel coefficient β_r = λ² ε / (64 π³), m⁴ (G_r = β_r / d⁴)."""
+        return self.wavelength_m**2 * self.rcs_m2 / (64.0 * math.pi**3)
+
+    @property
+    def radar_snr_const(self) -> float:
+        """P_A N_sym N_t N_r β_r / σ², m⁴: the common denominator of eq. ``measuresigma``."""
+        return (self.tx_power_w * self.n_symbols * self.n_tx * self.n_rx * self.beta_r
+                / self.radar_noise_w)
+
+    @property
+    def snr_const_m2(self) -> float:
+        """Communication SNR constant P_A N_t λ² / (16 π² σ_C²), m² (SNR = this / d²)."""
+        return (self.tx_power_w * self.n_tx * self.wavelength_m**2
+                / (16.0 * math.pi**2 * self.comm_noise_w))
+
+    @property
+    def max_rate_bps_hz(self) -> float:
+        """Rate right above the object (x = 0), the largest achievable, bps/Hz."""
+        return math.log2(1.0 + self.snr_const_m2 / self.altitude_m**2)
+
+    @property
+    def qos_radius_m(self) -> float:
+        """QoS radius x_c of (P1.k a): the largest |x| with rate >= γ_C, m (inf if γ_C = 0)."""
+        from uavisac.model.communication import qos_radius
+
+        return qos_radius(self.snr_const_m2, self.altitude_m, self.rate_threshold_bps_hz)
+
+    def constants(self) -> ModelConstants:
+        """The flat constants used by the numerical kernels."""
+        k = self.radar_snr_const
+        return ModelConstants(
+            altitude_m=self.altitude_m,
+            carrier_hz=self.carrier_hz,
+            c_mps=SPEED_OF_LIGHT_MPS,
+            var_scale_1=self.a1**2 / k,
+            var_scale_2=self.a2**2 / k,
+            var_scale_3=self.a3**2 / k,
+            snr_const_m2=self.snr_const_m2,
+            qos_radius_m=self.qos_radius_m,
+            slot_s=self.slot_s,
+            process_noise=self.process_noise,
+            max_speed_mps=self.max_speed_mps,
+            alpha=self.alpha,
+        )
+
+
+def parse_param_assignments(items: list[str] | tuple[str, ...]) -> dict[str, float]:
+    """Parse ``NAME=VALUE`` strings (CLI ``--param``) into a dict, checking the names.
+
+    Raises
+    ------
+    ParameterError
+        For a malformed item, an unknown name or a value that is not a number.
+    """
+    out: dict[str, float] = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"--param {item!r} is not of the form NAME=VALUE")
+        name, _, text = item.partition("=")
+        name = name.strip()
+        SystemParams.check_names([name])
+        try:
+            value = float(text)
+        except ValueError:
+            raise ParameterError(
+                f"parameter {name}={text!r} is not a number; allowed: a finite real number"
+            ) from None
+        if PARAM_SPECS[name].kind is int and value.is_integer():
+            value = int(value)
+        out[name] = value
+    return out
