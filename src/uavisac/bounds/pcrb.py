@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavisac.model.measurement import jacobian_terms, noise_variances
+from uavisac._jit import jitable
+from uavisac.model.radar import jacobian_terms, noise_variances
 
 
+@jitable
 def fisher_information(x, v, k):
     """Measurement Fisher information J = H_nᵀ Q_m⁻¹ H_n at the state (x, v).
 
@@ -47,6 +49,7 @@ def fisher_information(x, v, k):
     return j11, j12, j22
 
 
+@jitable
 def inverse_diag_2x2(a, b, d):
     """Diagonal of the inverse of the symmetric positive definite 2×2 [[a, b], [b, d]].
 
@@ -111,6 +114,7 @@ def sp1_objective(x, v, alpha, k):
     return np.where(np.asarray(alpha) == 1.0, cx, alpha * cx + (1.0 - alpha) * cv)
 
 
+@jitable
 def predicted_pcrb(x, v, r11, r12, r22, k):
     """Predicted PCRBs of position and velocity (eqs. ``formu::PCRB``, ``ABdef``, ``Ldef``).
 

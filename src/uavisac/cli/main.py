@@ -15,8 +15,10 @@ from typer import Abort, Exit
 try:  # typer >= 0.20 vendors click
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
 except ImportError:  # pragma: no cover - older typer on real click
-    from click.exceptions import ClickException
-    from click.exceptions import NoArgsIsHelpError  # type: ignore[no-redef]
+    from click.exceptions import (
+        ClickException,
+        NoArgsIsHelpError,  # type: ignore[no-redef]
+    )
 
 from uavisac.params import ParameterError
 

@@ -6,13 +6,13 @@ the subset of NumPy that numba compiles, so the Monte Carlo engine calls the ver
 """
 
 from uavisac.model.communication import qos_radius, rate_bps_hz, snr
-from uavisac.model.measurement import (
+from uavisac.model.motion import process_noise_cov, transition_matrix
+from uavisac.model.radar import (
     jacobian,
     jacobian_terms,
     measurement,
     noise_variances,
 )
-from uavisac.model.motion import process_noise_cov, transition_matrix
 
 __all__ = [
     "jacobian",

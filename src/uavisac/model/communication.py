@@ -9,13 +9,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavisac._jit import jitable
 
+
+@jitable
 def snr(x, k):
     """Receive SNR of the device (linear) at relative position x, m."""
     h = k.altitude_m
     return k.snr_const_m2 / (x * x + h * h)
 
 
+@jitable
 def rate_bps_hz(x, k):
     """Achievable rate R = log2(1 + SNR_C), bps/Hz, at relative position x, m."""
     return np.log2(1.0 + snr(x, k))

@@ -18,7 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavisac._jit import jitable
 
+
+@jitable
 def measurement(x, v, k):
     """Noise-free measurement h(x) of eq. ``MeasurementModel``.
 
@@ -44,6 +47,7 @@ def measurement(x, v, k):
     return elev, delay, doppler
 
 
+@jitable
 def jacobian_terms(x, v, k):
     """Entries of the measurement Jacobian H_n (eq. ``formu::Hne``, corrected sign of ι).
 
@@ -91,6 +95,7 @@ def jacobian(x, v, k) -> np.ndarray:
     )
 
 
+@jitable
 def noise_variances(x, k):
     """Measurement-noise variances σ_1², σ_2², σ_3² at relative position x.
 
