@@ -1,0 +1,178 @@
+"""Extended Kalman filter of the relative state (paper Sec. II-A).
+
+State x_n = [x_n, v_n] (relative position m, relative velocity m/s), control u_{A,n} (the
+UAV's own motion increment), measurements y_n = [φ, τ, μ] (eq. ``MeasurementModel``).
+
+Prediction (eq. ``SEmodel`` without noise)::
+
+    x̆_n  = G x̂_{n-1} − u_{A,n}
+    M_p,n = G M_{n-1} Gᵀ + Q_s
+
+Update, written in information form with whitened measurements::
+
+    Y   = M_p⁻¹ + Σ_i h_iᵀ h_i / σ̆_i²              (h_i: row i of H_n at x̆_n)
+    M_n = Y⁻¹
+    x̂_n = x̆_n + M_n Σ_i h_iᵀ (y_i − h_i(x̆_n)) / σ̆_i²
+
+which is algebraically the paper's K_n = M_p H_nᵀ (Q̆_m + H_n M_p H_nᵀ)⁻¹ update but never
+forms the 3 × 3 innovation covariance. In SI units that matrix has a condition number near
+1e24 (delays ~1e-7 s with σ ~ 1e-11 s beside Doppler ~1e3 Hz); in the information form every
+term is an O(1)-scaled whitened residual and the 2 × 2 information stays well conditioned.
+The determinant of Y is assembled from non-negative parts (det J is known in closed form),
+so M_n stays symmetric positive definite.
+
+The measurement covariance is the predicted one (eq. ``predMeaNoiVar``), evaluated at the
+predicted state: the filter never reads the truth. A NaN measurement component carries no
+information; a slot whose three components are all NaN is a prediction-only slot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavisac._jit import jitable
+from uavisac.model.radar import jacobian_terms, measurement, noise_variances
+
+
+@jitable
+def ekf_predict(x, v, m11, m12, m22, dpos_m, dvel_mps, k):
+    """EKF prediction step: x̆ = G x̂ − u_A, M_p = G M Gᵀ + Q_s (Sec. II-A).
+
+    Parameters
+    ----------
+    x, v : float
+        Posterior relative position (m) and velocity (m/s) of the previous slot.
+    m11, m12, m22 : float
+        Posterior MSE matrix M_{n-1} entries (m², m²/s, m²/s²).
+    dpos_m, dvel_mps : float
+        Control input u_{A,n} = ((v_{A,n} − v_{A,n−1}) ΔT, v_{A,n} − v_{A,n−1}).
+    k : ModelConstants
+        Uses slot_s and process_noise.
+
+    Returns
+    -------
+    xp, vp, p11, p12, p22 : float
+        Predicted state and state-prediction MSE matrix M_p.
+    """
+    dt = k.slot_s
+    q = k.process_noise
+    xp = x + dt * v - dpos_m
+    vp = v - dvel_mps
+    p11 = m11 + 2.0 * dt * m12 + dt * dt * m22 + q * dt * dt * dt / 3.0
+    p12 = m12 + dt * m22 + q * dt * dt / 2.0
+    p22 = m22 + q * dt
+    return xp, vp, p11, p12, p22
+
+
+@jitable
+def inverse_2x2(a, b, d):
+    """Inverse of the symmetric 2 × 2 matrix [[a, b], [b, d]] as (i11, i12, i22)."""
+    det = a * d - b * b
+    return d / det, -b / det, a / det
+
+
+@jitable
+def ekf_update(xp, vp, p11, p12, p22, y_elev, y_delay, y_doppler, k):
+    """EKF measurement update in information form with whitened residuals (Sec. II-A).
+
+    Parameters
+    ----------
+    xp, vp : float
+        Predicted relative position x̆ (m) and velocity v̆ (m/s).
+    p11, p12, p22 : float
+        State-prediction MSE matrix M_p.
+    y_elev, y_delay, y_doppler : float
+        Measured elevation (rad), round-trip delay (s), Doppler (Hz); NaN = missing.
+    k : ModelConstants
+
+    Returns
+    -------
+    x, v, m11, m12, m22 : float
+        Posterior state and MSE matrix M_n.
+    """
+    have1 = y_elev == y_elev
+    have2 = y_delay == y_delay
+    have3 = y_doppler == y_doppler
+    if not (have1 or have2 or have3):
+        return xp, vp, p11, p12, p22
+    iota, kappa, zeta, nu = jacobian_terms(xp, vp, k)
+    s1, s2, s3 = noise_variances(xp, k)
+    h1, h2, h3 = measurement(xp, vp, k)
+    # Whitened rows h_i / σ_i and residuals (y_i − h_i(x̆)) / σ_i.
+    w1 = 1.0 / np.sqrt(s1)
+    w2 = 1.0 / np.sqrt(s2)
+    w3 = 1.0 / np.sqrt(s3)
+    a1 = iota * w1 if have1 else 0.0
+    a2 = kappa * w2 if have2 else 0.0
+    b3 = zeta * w3 if have3 else 0.0
+    c3 = nu * w3 if have3 else 0.0
+    e1 = (y_elev - h1) * w1 if have1 else 0.0
+    e2 = (y_delay - h2) * w2 if have2 else 0.0
+    e3 = (y_doppler - h3) * w3 if have3 else 0.0
+    # Measurement information J and prior information R = M_p⁻¹.
+    ja = a1 * a1 + a2 * a2  # position information from elevation and delay
+    j11 = ja + b3 * b3
+    j12 = b3 * c3
+    j22 = c3 * c3
+    r11, r12, r22 = inverse_2x2(p11, p12, p22)
+    y11 = r11 + j11
+    y12 = r12 + j12
+    y22 = r22 + j22
+    # det(R + J) = det R + det J + (r11 j22 + r22 j11 − 2 r12 j12), det J = ja c3² exactly.
+    det = (r11 * r22 - r12 * r12) + ja * j22 + (r11 * j22 + r22 * j11 - 2.0 * r12 * j12)
+    m11 = y22 / det
+    m12 = -y12 / det
+    m22 = y11 / det
+    g1 = a1 * e1 + a2 * e2 + b3 * e3
+    g2 = c3 * e3
+    x = xp + m11 * g1 + m12 * g2
+    v = vp + m12 * g1 + m22 * g2
+    return x, v, m11, m12, m22
+
+
+class ExtendedKalmanFilter:
+    """A thin stateful EKF for one UAV (Sec. II-A); the equations live in the kernels.
+
+    Parameters
+    ----------
+    params : SystemParams
+        System parameters.
+    x0 : array_like, shape (2,)
+        Prior mean [relative position m, relative velocity m/s].
+    P0 : array_like, shape (2, 2)
+        Prior MSE matrix.
+
+    Attributes
+    ----------
+    x : ndarray, shape (2,)
+        Current estimate (posterior after :meth:`update`, prediction after :meth:`predict`).
+    P : ndarray, shape (2, 2)
+        Current MSE matrix.
+    """
+
+    def __init__(self, params, x0, P0):
+        self._k = params.constants()
+        self.x = np.asarray(x0, dtype=float).reshape(2).copy()
+        P0 = np.asarray(P0, dtype=float).reshape(2, 2)
+        if not np.allclose(P0, P0.T) or np.any(np.linalg.eigvalsh(P0) <= 0):
+            raise ValueError(f"P0={P0.tolist()!r} is not symmetric positive definite")
+        self.P = P0.copy()
+
+    def predict(self, dpos_m: float = 0.0, dvel_mps: float = 0.0) -> None:
+        """Predict with the UAV control input u_A = (dpos_m, dvel_mps)."""
+        xp, vp, p11, p12, p22 = ekf_predict(
+            self.x[0], self.x[1], self.P[0, 0], self.P[0, 1], self.P[1, 1], dpos_m, dvel_mps,
+            self._k,
+        )
+        self.x = np.array([xp, vp])
+        self.P = np.array([[p11, p12], [p12, p22]])
+
+    def update(self, y) -> None:
+        """Update with y = [elevation rad, delay s, Doppler Hz] (NaN entries: missing)."""
+        y = np.asarray(y, dtype=float).reshape(3)
+        x, v, m11, m12, m22 = ekf_update(
+            self.x[0], self.x[1], self.P[0, 0], self.P[0, 1], self.P[1, 1], y[0], y[1], y[2],
+            self._k,
+        )
+        self.x = np.array([x, v])
+        self.P = np.array([[m11, m12], [m12, m22]])
