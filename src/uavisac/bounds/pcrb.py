@@ -80,15 +80,32 @@ def measurement_mse(x, v, k):
     return m11, m12, m22
 
 
+@jitable
+def measurement_crb(x, v, k):
+    """Measurement CRBs without prior, the diagonal of M̆_m = J⁻¹ (Sec. III-B).
+
+    CRB_x = (ι²/σ_1² + κ²/σ_2²)⁻¹ and CRB_v = σ_3²/ν² + (ζ²/ν²) CRB_x = (σ_3² + ζ² CRB_x)/ν²,
+    evaluated at (x, v). Kernel: at x = 0 (ν = 0) CRB_v is a division by zero, +inf under
+    NumPy semantics; use :func:`crb_vel` from Python.
+
+    Returns
+    -------
+    crb_pos_m2, crb_vel_m2ps2 : float or ndarray
+    """
+    iota, kappa, zeta, nu = jacobian_terms(x, v, k)
+    s1, s2, s3 = noise_variances(x, k)
+    cx = 1.0 / (iota * iota / s1 + kappa * kappa / s2)
+    return cx, (s3 + zeta * zeta * cx) / (nu * nu)
+
+
 def crb_pos(x, k):
     """Measurement CRB of the relative position, CRB_x(x) = (ι²/σ_1² + κ²/σ_2²)⁻¹ (Sec. III-B).
 
-    Independent of the velocity. m².
+    Independent of the velocity; finite everywhere. m².
     """
     x = np.asarray(x, dtype=float)
-    iota, kappa, _, _ = jacobian_terms(x, 0.0 * x, k)
-    s1, s2, _ = noise_variances(x, k)
-    return 1.0 / (iota * iota / s1 + kappa * kappa / s2)
+    with np.errstate(divide="ignore"):
+        return measurement_crb(x, 0.0 * x, k)[0]
 
 
 def crb_vel(x, v, k):
@@ -96,14 +113,12 @@ def crb_vel(x, v, k):
 
     CRB_v(x, v) = σ_3²/ν² + (ζ²/ν²) CRB_x(x) = (σ_3² + ζ² CRB_x) / ν²,
 
-    +inf at x = 0 (ν = 0). m²/s².
+    +inf at x = 0 (ν = 0), never NaN. m²/s².
     """
     x = np.asarray(x, dtype=float)
     v = np.asarray(v, dtype=float)
-    _, _, zeta, nu = jacobian_terms(x, v, k)
-    _, _, s3 = noise_variances(x, k)
     with np.errstate(divide="ignore"):
-        return (s3 + zeta * zeta * crb_pos(x, k)) / (nu * nu)
+        return measurement_crb(x, v, k)[1]
 
 
 def sp1_objective(x, v, alpha, k):
