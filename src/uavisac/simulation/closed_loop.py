@@ -121,6 +121,48 @@ def init_trial(S, out, tkey, obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p
 
 
 @jitable
+def plan_slot(xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha, x_star, k):
+    """Steps 1-3 of a slot: prediction, design by the policy, fly (no truth, no measurement).
+
+    Shared by :func:`closed_loop_slot` and the real-time tracker (``engine.realtime``).
+
+    Parameters
+    ----------
+    xhat, vhat, m11, m12, m22 : float
+        Posterior estimate and MSE matrix of the previous slot.
+    uav_pos_old, uav_vel_old : float
+        UAV position and velocity of the previous slot.
+    policy : int
+    alpha, x_star : float
+    k : ModelConstants
+
+    Returns
+    -------
+    xd, iters, qos_ok : float, int, bool
+        Designed relative position x̆_n, design iterations, QoS feasibility.
+    uav_pos, uav_vel : float
+        The UAV's position and velocity at slot n (the waypoint).
+    xp, vp, p11, p12, p22 : float
+        Predicted state and M_p (with the control input of the designed motion).
+    r11, r12, r22 : float
+        Prior information M_p⁻¹.
+    """
+    dt = k.slot_s
+    # 1. prediction with the UAV keeping its velocity; M_p does not depend on the control.
+    x_keep, _, p11, p12, p22 = ekf_predict(xhat, vhat, m11, m12, m22, 0.0, 0.0, k)
+    r11, r12, r22 = inverse_2x2(p11, p12, p22)
+    eta = x_keep + uav_vel_old * dt
+    # 2. design
+    xd, iters, qos_ok = design_step(policy, eta, xhat, r11, r12, r22, alpha, x_star, x_keep, k)
+    # 3. fly
+    uav_vel = (eta - xd) / dt
+    uav_pos = uav_pos_old + uav_vel * dt
+    dvel = uav_vel - uav_vel_old
+    xp, vp, p11, p12, p22 = ekf_predict(xhat, vhat, m11, m12, m22, dvel * dt, dvel, k)
+    return xd, iters, qos_ok, uav_pos, uav_vel, xp, vp, p11, p12, p22, r11, r12, r22
+
+
+@jitable
 def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k,
                      traj_pos, traj_vel):
     """Advance one trial by slot ``n`` >= 1 (design, fly, truth, measure, EKF, bounds).
@@ -149,22 +191,10 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
         model with process noise.
     """
     dt = k.slot_s
-    xhat = S[S_XHAT]
-    vhat = S[S_VHAT]
-    # 1. prediction with the UAV keeping its velocity; M_p does not depend on the control.
-    x_keep, _, p11, p12, p22 = ekf_predict(xhat, vhat, S[S_M11], S[S_M12], S[S_M22],
-                                           0.0, 0.0, k)
-    r11, r12, r22 = inverse_2x2(p11, p12, p22)
-    uav_vel_old = S[S_UAV_VEL]
-    eta = x_keep + uav_vel_old * dt
-    # 2. design
-    xd, iters, qos_ok = design_step(policy, eta, xhat, r11, r12, r22, alpha, x_star, x_keep, k)
-    # 3. fly
-    uav_vel = (eta - xd) / dt
-    uav_pos = S[S_UAV_POS] + uav_vel * dt
-    dvel = uav_vel - uav_vel_old
-    xp, vp, p11, p12, p22 = ekf_predict(xhat, vhat, S[S_M11], S[S_M12], S[S_M22],
-                                        dvel * dt, dvel, k)
+    # 1.-3. prediction, design, fly
+    (xd, iters, qos_ok, uav_pos, uav_vel, xp, vp, p11, p12, p22, r11, r12, r22
+     ) = plan_slot(S[S_XHAT], S[S_VHAT], S[S_M11], S[S_M12], S[S_M22], S[S_UAV_POS],
+                   S[S_UAV_VEL], policy, alpha, x_star, k)
     # 4. truth
     if traj_pos == traj_pos:
         obj_pos = traj_pos
