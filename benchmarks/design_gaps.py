@@ -1,0 +1,157 @@
+"""Optimality gaps and cost of the (P1) solvers (paper Sec. III-A) on random prior states.
+
+For each case a random filter state is drawn: x̂_{n−1} ~ U(±60 m), v̂_{n−1} ~ U(±15 m/s),
+v_{A,n−1} ~ U(±v_max), M = R diag(λ1, λ2) Rᵀ with λ_i log-uniform in [1e-5, 1] and a random
+rotation, Mp = G M Gᵀ + Q_s, Mp⁻¹ = (r11, r12, r22), α ~ U[0, 1]. The reference optimum is a
+brute force: f on 20001 uniform points of the feasible interval, then a bounded scalar
+minimisation (scipy) in the cells around the 3 best grid points. For each solver the table
+gives the fraction of cases within 0.1 % / 1 % / 10 % of the optimum, the worst relative gap,
+the median iteration count and the time per call (numba loop over all cases, median of 7
+repeats).
+
+Usage: ``.venv/bin/python benchmarks/design_gaps.py [--cases 4000] [--seed 1]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from uavisac.design.p1 import (
+    DEFAULT_MAX_ITER,
+    DEFAULT_N_GRID,
+    DEFAULT_TOL_M,
+    feasible_interval,
+    p1_value,
+    solve_p1_global,
+    solve_p1_safeguarded,
+    solve_p1_sca,
+)
+from uavisac.model.motion import process_noise_cov, transition_matrix
+from uavisac.params import SystemParams
+
+
+def random_cases(n: int, seed: int, k) -> dict[str, np.ndarray]:
+    """Random prior states (see module docstring) for the constants ``k``."""
+    rng = np.random.default_rng(seed)
+    dt = k.slot_s
+    xhat = rng.uniform(-60.0, 60.0, n)
+    vhat = rng.uniform(-15.0, 15.0, n)
+    v_a = rng.uniform(-k.max_speed_mps, k.max_speed_mps, n)
+    lam = 10.0 ** rng.uniform(-5.0, 0.0, (n, 2))
+    th = rng.uniform(0.0, np.pi, n)
+    c, s = np.cos(th), np.sin(th)
+    rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    m = rot @ (lam[:, :, None] * np.swapaxes(rot, -1, -2))
+    g = transition_matrix(dt)
+    mp = g @ m @ g.T + process_noise_cov(dt, k.process_noise)
+    info = np.linalg.inv(mp)
+    return {
+        "xhat": xhat,
+        "eta": xhat + vhat * dt + v_a * dt,
+        "r11": info[:, 0, 0].copy(),
+        "r12": info[:, 0, 1].copy(),
+        "r22": info[:, 1, 1].copy(),
+        "alpha": rng.uniform(0.0, 1.0, n),
+    }
+
+
+def brute_force(cases: dict[str, np.ndarray], k, n_grid: int = 20001) -> np.ndarray:
+    """Reference optimum f* per case (dense grid + bounded refinement of the best cells)."""
+    n = cases["xhat"].size
+    out = np.empty(n)
+    for i in range(n):
+        lo, hi, _ = feasible_interval(cases["eta"][i], k)
+        args = (cases["xhat"][i], cases["r11"][i], cases["r12"][i], cases["r22"][i],
+                cases["alpha"][i], k)
+        if hi <= lo:
+            out[i] = p1_value(lo, *args)
+            continue
+        xs = np.linspace(lo, hi, n_grid)
+        fs = p1_value(xs, *args)
+        best = fs.min()
+        for j in np.argsort(fs)[:3]:
+            a, b = xs[max(j - 1, 0)], xs[min(j + 1, n_grid - 1)]
+            r = minimize_scalar(lambda x, args=args: p1_value(x, *args), bounds=(a, b),
+                                method="bounded", options={"xatol": 1e-10})
+            best = min(best, r.fun)
+        out[i] = best
+    return out
+
+
+@numba.njit(error_model="numpy")
+def _run(which, eta, xhat, r11, r12, r22, alpha, n_grid, tol, max_iter, k):
+    n = eta.size
+    xs = np.empty(n)
+    its = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if which == 0:
+            x, it, _ = solve_p1_sca(eta[i], xhat[i], r11[i], r12[i], r22[i], alpha[i],
+                                    np.nan, tol, max_iter, k)
+        elif which == 1:
+            x, it, _ = solve_p1_safeguarded(eta[i], xhat[i], r11[i], r12[i], r22[i],
+                                            alpha[i], np.nan, tol, max_iter, k)
+        else:
+            x, it, _ = solve_p1_global(eta[i], xhat[i], r11[i], r12[i], r22[i], alpha[i],
+                                       n_grid, tol, max_iter, k)
+        xs[i] = x
+        its[i] = it
+    return xs, its
+
+
+SOLVERS = (("paper-sca", 0, 0), ("safeguarded", 1, 0), ("global (grid 8)", 2, 8),
+           ("global (grid 16)", 2, 16), ("global (grid 24)", 2, 24),
+           ("global (grid 32)", 2, 32))
+
+
+def evaluate(cases, fstar, k, repeats: int = 7):
+    """Rows (name, within 0.1 %, 1 %, 10 %, worst gap, median iterations, ns per call)."""
+    c = cases
+    rows = []
+    for name, which, n_grid in SOLVERS:
+        ng = n_grid if n_grid else DEFAULT_N_GRID
+        run = (which, c["eta"], c["xhat"], c["r11"], c["r12"], c["r22"], c["alpha"], ng,
+               DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
+        xs, its = _run(*run)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            _run(*run)
+            times.append(time.perf_counter() - t0)
+        f = np.array([p1_value(x, c["xhat"][i], c["r11"][i], c["r12"][i], c["r22"][i],
+                               c["alpha"][i], k) for i, x in enumerate(xs)])
+        gap = f / fstar - 1.0
+        rows.append((name, np.mean(gap <= 1e-3), np.mean(gap <= 1e-2), np.mean(gap <= 1e-1),
+                     gap.max(), float(np.median(its)), np.median(times) / xs.size * 1e9))
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=4000)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+    settings = (("default (H=50 m)", SystemParams()),
+                ("H=30 m", SystemParams(altitude_m=30.0)),
+                ("H=80 m", SystemParams(altitude_m=80.0)),
+                ("H=50 m, γ_C=12 bps/Hz", SystemParams(rate_threshold_bps_hz=12.0)))
+    for title, params in settings:
+        k = params.constants()
+        cases = random_cases(args.cases, args.seed, k)
+        t0 = time.perf_counter()
+        fstar = brute_force(cases, k)
+        tb = time.perf_counter() - t0
+        print(f"\n{title}: {args.cases} cases, x_c = {k.qos_radius_m:.2f} m, "
+              f"brute force {tb:.1f} s")
+        print(f"{'solver':<18} {'≤0.1%':>7} {'≤1%':>7} {'≤10%':>7} {'worst gap':>10} "
+              f"{'med it':>7} {'ns/call':>8}")
+        for name, a, b, cc, worst, it, ns in evaluate(cases, fstar, k):
+            print(f"{name:<18} {a:7.2%} {b:7.2%} {cc:7.2%} {worst:10.3g} {it:7.1f} {ns:8.0f}")
+
+
+if __name__ == "__main__":
+    main()
