@@ -145,8 +145,12 @@ def main() -> None:
         t0 = time.perf_counter()
         fstar = brute_force(cases, k)
         tb = time.perf_counter() - t0
-        print(f"\n{title}: {args.cases} cases, x_c = {k.qos_radius_m:.2f} m, "
-              f"brute force {tb:.1f} s")
+        ivals = np.array([feasible_interval(e, k) for e in cases["eta"]])
+        out = np.mean(ivals[:, 2] == 0)
+        binding = np.mean((ivals[:, 2] == 1) & ((ivals[:, 0] == -k.qos_radius_m)
+                                                 | (ivals[:, 1] == k.qos_radius_m)))
+        print(f"\n{title}: {args.cases} cases, x_c = {k.qos_radius_m:.2f} m "
+              f"(QoS binding {binding:.1%}, out of reach {out:.1%}), brute force {tb:.1f} s")
         print(f"{'solver':<18} {'≤0.1%':>7} {'≤1%':>7} {'≤10%':>7} {'worst gap':>10} "
               f"{'med it':>7} {'ns/call':>8}")
         for name, a, b, cc, worst, it, ns in evaluate(cases, fstar, k):
