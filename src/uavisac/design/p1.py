@@ -398,10 +398,9 @@ def solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, n_grid, tol, max_iter,
     f is evaluated on ``n_grid`` uniform points of [lo, hi] (end points included) merged
     with two special points where f has its narrow structure: x̆ = x̂_{n−1} (v̆ = 0, where
     the ζ² information term vanishes; width ~ΔT·3 m/s at the default a_1, a_3, f_c) and
-    x̆ = 0 (ν = 0, the
-    velocity-information hole), each if feasible. The two best discrete local minima are
-    refined by safeguarded Newton (:func:`_newton_bracket`) within their neighbouring
-    points; the best point found is returned.
+    x̆ = 0 (ν = 0, the velocity-information hole), each if feasible. The two best discrete
+    local minima are refined by safeguarded Newton (:func:`_newton_bracket`) within their
+    neighbouring points; the best point found is returned.
 
     Parameters
     ----------
