@@ -154,9 +154,11 @@ class ExtendedKalmanFilter:
         self._k = params.constants()
         self.x = np.asarray(x0, dtype=float).reshape(2).copy()
         P0 = np.asarray(P0, dtype=float).reshape(2, 2)
-        if not np.allclose(P0, P0.T) or np.any(np.linalg.eigvalsh(P0) <= 0):
+        # The kernels read the upper triangle (P[0, 1]): check and keep exactly that matrix.
+        if (not np.all(np.isfinite(P0)) or not np.allclose(P0, P0.T)
+                or np.any(np.linalg.eigvalsh(P0, UPLO="U") <= 0)):
             raise ValueError(f"P0={P0.tolist()!r} is not symmetric positive definite")
-        self.P = P0.copy()
+        self.P = np.triu(P0) + np.triu(P0, 1).T
 
     def predict(self, dpos_m: float = 0.0, dvel_mps: float = 0.0) -> None:
         """Predict with the UAV control input u_A = (dpos_m, dvel_mps)."""
