@@ -72,5 +72,7 @@ def main(argv: list[str] | None = None) -> None:
         fail(str(exc).replace("\n", " "))
 
 
-if __name__ == "__main__":  # pragma: no cover
-    main()
+if __name__ == "__main__":  # pragma: no cover - use `python -m uavisac`
+    from uavisac.cli.main import main as _main
+
+    _main()

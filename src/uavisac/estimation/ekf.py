@@ -75,6 +75,9 @@ def inverse_2x2(a, b, d):
 def ekf_update(xp, vp, p11, p12, p22, y_elev, y_delay, y_doppler, k):
     """EKF measurement update in information form with whitened residuals (Sec. II-A).
 
+    The paper's EKF: one linearisation at the predicted state. Same as
+    :func:`iekf_update` with one iteration.
+
     Parameters
     ----------
     xp, vp : float
@@ -90,44 +93,82 @@ def ekf_update(xp, vp, p11, p12, p22, y_elev, y_delay, y_doppler, k):
     x, v, m11, m12, m22 : float
         Posterior state and MSE matrix M_n.
     """
+    return iekf_update(xp, vp, p11, p12, p22, y_elev, y_delay, y_doppler, 1, k)
+
+
+@jitable
+def iekf_update(xp, vp, p11, p12, p22, y_elev, y_delay, y_doppler, iterations, k):
+    """Iterated EKF update (Gauss-Newton on the MAP cost), information form, whitened.
+
+    Iteration i linearises h at the current iterate x_i (x_0 = x̆) and sets
+
+        x_{i+1} = x̆ + M_i H_iᵀ Q̆_m⁻¹ (y − h(x_i) − H_i (x̆ − x_i)),
+        M_i = (M_p⁻¹ + H_iᵀ Q̆_m⁻¹ H_i)⁻¹.
+
+    One iteration is the paper's EKF. The noise covariance stays the predicted one,
+    evaluated at x̆ (eq. ``predMeaNoiVar``). More iterations remove the linearisation error
+    of the Doppler, which is bilinear in (x, v): under the paper's process noise (q~ = 5) the
+    velocity prediction error (~1 m/s) times the position error makes the one-step EKF
+    overconfident (see ``docs/errata.md``, E20).
+
+    Parameters
+    ----------
+    xp, vp, p11, p12, p22, y_elev, y_delay, y_doppler, k
+        As in :func:`ekf_update`.
+    iterations : int
+        Number of linearisations (>= 1).
+
+    Returns
+    -------
+    x, v, m11, m12, m22 : float
+    """
     have1 = y_elev == y_elev
     have2 = y_delay == y_delay
     have3 = y_doppler == y_doppler
     if not (have1 or have2 or have3):
         return xp, vp, p11, p12, p22
-    iota, kappa, zeta, nu = jacobian_terms(xp, vp, k)
     s1, s2, s3 = noise_variances(xp, k)
-    h1, h2, h3 = measurement(xp, vp, k)
-    # Whitened rows h_i / σ_i and residuals (y_i − h_i(x̆)) / σ_i.
     w1 = 1.0 / np.sqrt(s1)
     w2 = 1.0 / np.sqrt(s2)
     w3 = 1.0 / np.sqrt(s3)
-    a1 = iota * w1 if have1 else 0.0
-    a2 = kappa * w2 if have2 else 0.0
-    b3 = zeta * w3 if have3 else 0.0
-    c3 = nu * w3 if have3 else 0.0
-    e1 = (y_elev - h1) * w1 if have1 else 0.0
-    e2 = (y_delay - h2) * w2 if have2 else 0.0
-    e3 = (y_doppler - h3) * w3 if have3 else 0.0
-    # Measurement information J and prior information R = M_p⁻¹.
-    ja = a1 * a1 + a2 * a2  # position information from elevation and delay
-    j11 = ja + b3 * b3
-    j12 = b3 * c3
-    j22 = c3 * c3
     r11, r12, r22 = inverse_2x2(p11, p12, p22)
-    y11 = r11 + j11
-    y12 = r12 + j12
-    y22 = r22 + j22
-    # det(R + J) = det R + det J + (r11 j22 + r22 j11 − 2 r12 j12), det J = ja c3² exactly.
-    det = (r11 * r22 - r12 * r12) + ja * j22 + (r11 * j22 + r22 * j11 - 2.0 * r12 * j12)
-    m11 = y22 / det
-    m12 = -y12 / det
-    m22 = y11 / det
-    g1 = a1 * e1 + a2 * e2 + b3 * e3
-    g2 = c3 * e3
-    x = xp + m11 * g1 + m12 * g2
-    v = vp + m12 * g1 + m22 * g2
-    return x, v, m11, m12, m22
+    det_r = r11 * r22 - r12 * r12
+    xi = xp
+    vi = vp
+    m11 = p11
+    m12 = p12
+    m22 = p22
+    for _ in range(max(iterations, 1)):
+        iota, kappa, zeta, nu = jacobian_terms(xi, vi, k)
+        h1, h2, h3 = measurement(xi, vi, k)
+        # Whitened rows h_i / σ_i and residuals (y − h(x_i) − H_i (x̆ − x_i)) / σ_i.
+        dx = xp - xi
+        dv = vp - vi
+        a1 = iota * w1 if have1 else 0.0
+        a2 = kappa * w2 if have2 else 0.0
+        b3 = zeta * w3 if have3 else 0.0
+        c3 = nu * w3 if have3 else 0.0
+        e1 = (y_elev - h1) * w1 - a1 * dx if have1 else 0.0
+        e2 = (y_delay - h2) * w2 - a2 * dx if have2 else 0.0
+        e3 = (y_doppler - h3) * w3 - b3 * dx - c3 * dv if have3 else 0.0
+        # Measurement information J and the posterior information R + J.
+        ja = a1 * a1 + a2 * a2  # position information from elevation and delay
+        j11 = ja + b3 * b3
+        j12 = b3 * c3
+        j22 = c3 * c3
+        y11 = r11 + j11
+        y12 = r12 + j12
+        y22 = r22 + j22
+        # det(R + J) = det R + det J + (r11 j22 + r22 j11 − 2 r12 j12), det J = ja c3² exactly.
+        det = det_r + ja * j22 + (r11 * j22 + r22 * j11 - 2.0 * r12 * j12)
+        m11 = y22 / det
+        m12 = -y12 / det
+        m22 = y11 / det
+        g1 = a1 * e1 + a2 * e2 + b3 * e3
+        g2 = c3 * e3
+        xi = xp + m11 * g1 + m12 * g2
+        vi = vp + m12 * g1 + m22 * g2
+    return xi, vi, m11, m12, m22
 
 
 class ExtendedKalmanFilter:

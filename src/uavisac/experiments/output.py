@@ -28,6 +28,22 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
+def atomic_write_netcdf(ds, path: Path) -> Path:
+    """Write an xarray Dataset as netCDF-4 through a temporary file and an atomic rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
 def write_csv(path: Path, columns: Mapping[str, Sequence | np.ndarray]) -> Path:
     """Write equal-length columns as CSV (header = column names), atomically."""
     names = list(columns)

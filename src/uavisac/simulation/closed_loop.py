@@ -12,7 +12,8 @@ Slot n (see ``docs/architecture.md``):
 3. fly: v_{A,n} = (η − x̆_n)/ΔT, x_{A,n} = x_{A,n−1} + v_{A,n}ΔT;
 4. truth: the object moves by the CV model with process noise (or along a given trajectory);
 5. measure at the true relative state with the true noise variances (eq. ``measuresigma``);
-6. EKF update at the predicted state (eq. ``predMeaNoiVar``);
+6. EKF update at the predicted state (eq. ``predMeaNoiVar``), iterated once more
+   (``UPDATE_ITERATIONS``);
 7. bounds: predicted PCRBs at (x̆, v̆) and actual PCRBs at the true state, same M_p⁻¹.
 """
 
@@ -23,10 +24,15 @@ import numpy as np
 from uavisac._jit import jitable
 from uavisac.bounds.pcrb import measurement_crb, predicted_pcrb
 from uavisac.design.policies import design_step
-from uavisac.estimation.ekf import ekf_predict, ekf_update, inverse_2x2
+from uavisac.estimation.ekf import ekf_predict, iekf_update, inverse_2x2
 from uavisac.model.communication import rate_bps_hz
 from uavisac.model.radar import measurement, noise_variances
 from uavisac.simulation.random import standard_normal
+
+#: Linearisations of the EKF update per slot. 1 is the paper's EKF; under the paper's
+#: process noise its Doppler linearisation error makes it overconfident (NEES ≈ 5 instead
+#: of 2, docs/errata.md E20); a second Gauss-Newton iteration restores consistency.
+UPDATE_ITERATIONS = 2
 
 # ----------------------------------------------------------------------------- carried state
 S_OBJ_POS, S_OBJ_VEL, S_UAV_POS, S_UAV_VEL, S_XHAT, S_VHAT, S_M11, S_M12, S_M22 = range(9)
@@ -213,7 +219,8 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
     y2 = h2 + np.sqrt(s2) * standard_normal(tkey, n, 3)
     y3 = h3 + np.sqrt(s3) * standard_normal(tkey, n, 4)
     # 6. EKF update at the predicted state
-    xe, ve, m11, m12, m22 = ekf_update(xp, vp, p11, p12, p22, y1, y2, y3, k)
+    xe, ve, m11, m12, m22 = iekf_update(xp, vp, p11, p12, p22, y1, y2, y3,
+                                        UPDATE_ITERATIONS, k)
     # 7. bounds
     pp, pv = predicted_pcrb(xp, vp, r11, r12, r22, k)
     ap, av = predicted_pcrb(x, v, r11, r12, r22, k)

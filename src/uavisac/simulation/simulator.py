@@ -230,9 +230,7 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
 
 def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
     """Write ``trace.csv``, ``trace.nc`` and ``summary.json`` atomically into ``out_dir``."""
-    import io
-
-    from uavisac.experiments.output import atomic_write_bytes, write_csv
+    from uavisac.experiments.output import atomic_write_bytes, atomic_write_netcdf, write_csv
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -241,11 +239,7 @@ def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
     cols["qos_ok"] = np.where(np.isnan(cols["qos_ok"]), 1, cols["qos_ok"]).astype(bool)
     cols["design_iters"] = np.nan_to_num(cols["design_iters"]).astype(np.int64)
     paths = [write_csv(out_dir / "trace.csv", cols)]
-    ds = result.to_dataset()
-    buf = io.BytesIO()
-    ds.to_netcdf(buf, engine="h5netcdf")
-    atomic_write_bytes(out_dir / "trace.nc", buf.getvalue())
-    paths.append(out_dir / "trace.nc")
+    paths.append(atomic_write_netcdf(result.to_dataset(), out_dir / "trace.nc"))
     summary = json.dumps(result.summary(), indent=2, allow_nan=True)
     atomic_write_bytes(out_dir / "summary.json", summary.encode())
     paths.append(out_dir / "summary.json")

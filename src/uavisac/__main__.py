@@ -1,0 +1,5 @@
+"""``python -m uavisac`` runs the command-line interface."""
+
+from uavisac.cli.main import main
+
+main()
