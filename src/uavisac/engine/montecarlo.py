@@ -1,0 +1,525 @@
+"""Monte Carlo engine: the closed loop over many trials at once, with streamed statistics.
+
+Every trial runs exactly the slot kernels of :mod:`uavisac.simulation.closed_loop`
+(:func:`init_trial`, :func:`closed_loop_slot`) with its own counter-based random stream
+(``trial_key(run_key(seed), trial)``), so trial ``i`` of a run reproduces
+``simulate(params, scenario, policy, alpha, seed=seed, trial=i)``.
+
+Parallel loop and deterministic reduction
+-----------------------------------------
+Trials are grouped in fixed blocks of :data:`BLOCK` consecutive trial indices. A numba
+``prange`` loop runs the blocks of a chunk in parallel; inside a block the trials are run
+in index order and their per-slot quantities are added to the block's partial sums
+(shape (slots + 1, N_ACC)). After a chunk the block sums are added to the run totals in
+block order. Chunks start at multiples of BLOCK, so the totals — and every statistic — are
+bit-identical whatever the number of threads or the chunk size.
+
+Memory is O(chunk × slots) for the block sums, O(slots) for the totals and
+O(traced trials × slots) for full traces: no array grows with trials × slots.
+
+Statistics per slot n over the T trials (``MonteCarloResult.stats``): RMSEs of the
+relative position and velocity estimates, mean errors, mean |x_n| and elevation, mean
+predicted and actual PCRBs, mean filter MSEs, mean NEES with its two-sided 95 % band
+(T·mean ~ χ²(2T) for a consistent 2-dof filter: band = χ²_{2T}.ppf([0.025, 0.975]) / T),
+the QoS-violation rate (rate_bps_hz < γ_C) and the QoS-infeasible rate (qos_ok = 0), the
+mean rate and the mean design iterations. Slot 0 holds the prior (no design: its predicted
+PCRBs are NaN).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numba
+import numpy as np
+
+from uavisac.engine import _cache
+from uavisac.params import ParameterError, SystemParams
+from uavisac.simulation.closed_loop import (
+    F_COV11,
+    F_COV22,
+    F_ELEV,
+    F_EST_POS,
+    F_EST_VEL,
+    F_ITERS,
+    F_NEES,
+    F_PCRB_POS_ACT,
+    F_PCRB_POS_PRED,
+    F_PCRB_VEL_ACT,
+    F_PCRB_VEL_PRED,
+    F_PCRB_W_ACT,
+    F_PCRB_W_PRED,
+    F_QOS_OK,
+    F_RATE,
+    F_REL_POS,
+    F_REL_VEL,
+    F_TR_MP,
+    N_FIELDS,
+    N_STATE,
+    TRACE_FIELDS,
+    closed_loop_slot,
+    init_trial,
+)
+from uavisac.simulation.random import run_key, trial_key
+from uavisac.simulation.scenario import Scenario
+
+_cache.install()
+
+#: Trials per reduction block (the unit of the deterministic reduction).
+BLOCK = 64
+#: Target trial-steps per chunk (progress granularity, ~0.1–1 s).
+CHUNK_STEPS = 2_000_000
+#: Upper bound on the bytes of the per-chunk block sums.
+CHUNK_BYTES = 32 * 2**20
+
+#: Per-slot sums accumulated over trials (columns of the partial sums).
+ACC_FIELDS = (
+    "se_pos", "se_vel", "err_pos", "err_vel", "abs_rel_pos", "elev",
+    "pcrb_pos_pred", "pcrb_vel_pred", "pcrb_w_pred",
+    "pcrb_pos_act", "pcrb_vel_act", "pcrb_w_act",
+    "nees", "rate", "qos_violation", "qos_infeasible", "iters",
+    "cov_pos", "cov_vel", "tr_mp",
+)
+(A_SE_POS, A_SE_VEL, A_ERR_POS, A_ERR_VEL, A_ABS_REL_POS, A_ELEV,
+ A_PCRB_POS_PRED, A_PCRB_VEL_PRED, A_PCRB_W_PRED,
+ A_PCRB_POS_ACT, A_PCRB_VEL_ACT, A_PCRB_W_ACT,
+ A_NEES, A_RATE, A_QOS_VIOL, A_QOS_INF, A_ITERS,
+ A_COV_POS, A_COV_VEL, A_TR_MP) = range(20)
+N_ACC = 20
+assert len(ACC_FIELDS) == N_ACC
+
+#: Columns of ``stats.csv`` / variables of ``stats.nc`` (besides the ``slot`` coordinate).
+STATS_UNITS = {
+    "time_s": "s",
+    "rmse_pos_m": "m",
+    "rmse_vel_mps": "m/s",
+    "mean_err_pos_m": "m",
+    "mean_err_vel_mps": "m/s",
+    "mean_abs_rel_pos_m": "m",
+    "mean_elev_rad": "rad",
+    "mean_pcrb_pos_pred": "m2",
+    "mean_pcrb_vel_pred": "m2/s2",
+    "mean_pcrb_weighted_pred": "mixed",
+    "mean_pcrb_pos_actual": "m2",
+    "mean_pcrb_vel_actual": "m2/s2",
+    "mean_pcrb_weighted_actual": "mixed",
+    "mean_cov_pos_pos": "m2",
+    "mean_cov_vel_vel": "m2/s2",
+    "mean_trace_Mp": "mixed (m2 + m2/s2)",
+    "nees_mean": "1",
+    "nees_lo95": "1",
+    "nees_hi95": "1",
+    "mean_rate_bps_hz": "bps/Hz",
+    "qos_violation_rate": "1",
+    "qos_infeasible_rate": "1",
+    "mean_design_iters": "1",
+}
+
+
+# ------------------------------------------------------------------------------ kernels
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _accumulate(acc, out, gamma):
+    ep = out[F_EST_POS] - out[F_REL_POS]
+    ev = out[F_EST_VEL] - out[F_REL_VEL]
+    acc[A_SE_POS] += ep * ep
+    acc[A_SE_VEL] += ev * ev
+    acc[A_ERR_POS] += ep
+    acc[A_ERR_VEL] += ev
+    acc[A_ABS_REL_POS] += abs(out[F_REL_POS])
+    acc[A_ELEV] += out[F_ELEV]
+    acc[A_PCRB_POS_PRED] += out[F_PCRB_POS_PRED]
+    acc[A_PCRB_VEL_PRED] += out[F_PCRB_VEL_PRED]
+    acc[A_PCRB_W_PRED] += out[F_PCRB_W_PRED]
+    acc[A_PCRB_POS_ACT] += out[F_PCRB_POS_ACT]
+    acc[A_PCRB_VEL_ACT] += out[F_PCRB_VEL_ACT]
+    acc[A_PCRB_W_ACT] += out[F_PCRB_W_ACT]
+    acc[A_NEES] += out[F_NEES]
+    acc[A_RATE] += out[F_RATE]
+    if out[F_RATE] < gamma:
+        acc[A_QOS_VIOL] += 1.0
+    if out[F_QOS_OK] == 0.0:
+        acc[A_QOS_INF] += 1.0
+    acc[A_ITERS] += out[F_ITERS]
+    acc[A_COV_POS] += out[F_COV11]
+    acc[A_COV_VEL] += out[F_COV22]
+    acc[A_TR_MP] += out[F_TR_MP]
+
+
+@numba.njit(parallel=True, cache=True, error_model="numpy")
+def _run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11, lq21, lq22,
+               k, init, gamma, block_sums, trace_ids, traces):
+    """Trials first_trial .. first_trial + n_trials − 1 (first_trial a multiple of BLOCK).
+
+    ``block_sums[b]`` receives the per-slot sums of block b of the chunk (trial order);
+    ``traces[j]`` the full trace of trial ``trace_ids[j]`` if it is in the chunk.
+    ``init`` = (obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p0_22).
+    """
+    n_blocks = (n_trials + BLOCK - 1) // BLOCK
+    nan = np.nan
+    for b in numba.prange(n_blocks):
+        S = np.empty(N_STATE)
+        out = np.empty(N_FIELDS)
+        acc = block_sums[b]
+        acc[:, :] = 0.0
+        lo = b * BLOCK
+        hi = min(lo + BLOCK, n_trials)
+        for i in range(lo, hi):
+            trial = first_trial + i
+            tkey = trial_key(key, np.uint64(trial))
+            tr = -1
+            for j in range(trace_ids.size):
+                if trace_ids[j] == trial:
+                    tr = j
+            init_trial(S, out, tkey, init[0], init[1], init[2], init[3], init[4], init[5],
+                       init[6], k)
+            _accumulate(acc[0], out, gamma)
+            if tr >= 0:
+                traces[tr, 0, :] = out
+            for n in range(1, n_slots + 1):
+                closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k,
+                                 nan, nan)
+                _accumulate(acc[n], out, gamma)
+                if tr >= 0:
+                    traces[tr, n, :] = out
+
+
+# ------------------------------------------------------------------------------- result
+def nees_band(trials: int, level: float = 0.95, dof: int = 2) -> tuple[float, float]:
+    """Two-sided ``level`` band of the mean NEES of ``trials`` trials of a consistent filter.
+
+    T · mean NEES ~ χ²(dof · T), so the band is χ²_{dof·T}.ppf([(1−level)/2, (1+level)/2]) / T.
+    """
+    from scipy.stats import chi2
+
+    q = (1.0 - level) / 2.0
+    lo, hi = chi2.ppf([q, 1.0 - q], dof * trials) / trials
+    return float(lo), float(hi)
+
+
+@dataclasses.dataclass(frozen=True)
+class MonteCarloResult:
+    """Outcome of a Monte Carlo run (scipy-style result object).
+
+    Attributes
+    ----------
+    stats : xarray.Dataset
+        Per-slot statistics over trials, dimension ``slot`` (0..slots); variables
+        :data:`STATS_UNITS`.
+    sums : ndarray, shape (slots + 1, N_ACC)
+        The raw per-slot sums over trials (columns :data:`ACC_FIELDS`).
+    traces : ndarray, shape (len(trace_trials), slots + 1, len(TRACE_FIELDS))
+        Full traces of the chosen trials (the rows :func:`simulate` would give).
+    trace_trials : tuple of int
+    params : SystemParams
+    scenario : Scenario
+    policy : str
+    alpha : float
+    seed : int
+    trials, slots : int
+    threads : int
+        numba threads used.
+    trial_steps_per_s : float
+        trials × slots / time of the compiled loops (excludes compilation or cache loading).
+    compile_s : float
+        Time to compile or load the compiled engine from the cache.
+    wall_s : float
+        Wall time of :func:`run_montecarlo` (validation, compilation, loops, statistics).
+    """
+
+    stats: Any
+    sums: np.ndarray
+    traces: np.ndarray
+    trace_trials: tuple[int, ...]
+    params: SystemParams
+    scenario: Scenario
+    policy: str
+    alpha: float
+    seed: int
+    trials: int
+    slots: int
+    threads: int
+    trial_steps_per_s: float
+    compile_s: float
+    wall_s: float
+
+    def trace(self, trial: int) -> np.ndarray:
+        """Full trace (slots + 1, len(TRACE_FIELDS)) of a traced trial."""
+        if trial not in self.trace_trials:
+            raise KeyError(f"trial {trial} was not traced (traced: {list(self.trace_trials)})")
+        return self.traces[self.trace_trials.index(trial)]
+
+    def traces_dataset(self):
+        """The traces as an :class:`xarray.Dataset` with dimensions (trial, slot)."""
+        import xarray as xr
+
+        from uavisac.simulation.simulator import TRACE_UNITS
+
+        data = {
+            name: (("trial", "slot"), self.traces[:, :, i], {"units": TRACE_UNITS.get(name, "")})
+            for i, name in enumerate(TRACE_FIELDS) if name != "slot"
+        }
+        return xr.Dataset(data, coords={"trial": list(self.trace_trials),
+                                        "slot": np.arange(self.slots + 1)})
+
+    def summary(self) -> dict[str, Any]:
+        """Parameters, run settings, timing and slot-averaged metrics (slots 1..N)."""
+        st = self.stats.isel(slot=slice(1, None))
+
+        def mean(name):
+            return float(st[name].mean())
+
+        lo, hi = nees_band(self.trials * self.slots)
+        metrics = {
+            "rmse_pos_m": float(np.sqrt(np.mean(st["rmse_pos_m"].values ** 2))),
+            "rmse_vel_mps": float(np.sqrt(np.mean(st["rmse_vel_mps"].values ** 2))),
+            "final_rmse_pos_m": float(st["rmse_pos_m"].values[-1]),
+            "final_rmse_vel_mps": float(st["rmse_vel_mps"].values[-1]),
+            **{name: mean(name) for name in (
+                "mean_pcrb_pos_pred", "mean_pcrb_vel_pred", "mean_pcrb_weighted_pred",
+                "mean_pcrb_pos_actual", "mean_pcrb_vel_actual", "mean_pcrb_weighted_actual",
+                "mean_abs_rel_pos_m", "mean_rate_bps_hz", "qos_violation_rate",
+                "qos_infeasible_rate", "mean_design_iters")},
+            "nees_mean": mean("nees_mean"),
+            "nees_band95_all_slots": [lo, hi],
+            "nees_band95_per_slot": [float(self.stats["nees_lo95"].values[0]),
+                                     float(self.stats["nees_hi95"].values[0])],
+            "final_elev_deg": float(np.degrees(st["mean_elev_rad"].values[-1])),
+        }
+        return {
+            "params": self.params.to_dict(),
+            "scenario": dataclasses.asdict(self.scenario),
+            "policy": self.policy,
+            "alpha": self.alpha,
+            "seed": self.seed,
+            "trials": self.trials,
+            "slots": self.slots,
+            "threads": self.threads,
+            "trace_trials": list(self.trace_trials),
+            "trial_steps_per_s": self.trial_steps_per_s,
+            "compile_s": self.compile_s,
+            "wall_s": self.wall_s,
+            "metrics": metrics,
+        }
+
+
+# ---------------------------------------------------------------------------------- run
+def chunk_trials(trials: int, slots: int, threads: int) -> int:
+    """Trials per chunk: a multiple of BLOCK and of the thread count (in blocks)."""
+    per_block_bytes = (slots + 1) * N_ACC * 8
+    blocks = max(1, math.ceil(CHUNK_STEPS / (BLOCK * slots)))
+    blocks = min(blocks, max(1, CHUNK_BYTES // per_block_bytes))
+    blocks = max(threads, threads * math.ceil(blocks / threads))
+    if blocks * per_block_bytes > CHUNK_BYTES:
+        blocks = max(1, CHUNK_BYTES // per_block_bytes)
+    return min(blocks * BLOCK, BLOCK * math.ceil(trials / BLOCK))
+
+
+def _check_int(name: str, value, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < lo:
+        raise ParameterError(f"{name}={value!r} is not allowed; allowed: an integer >= {lo}")
+    return int(value)
+
+
+def stats_from_sums(sums: np.ndarray, trials: int, slot_s: float):
+    """Per-slot statistics (xarray Dataset) from the per-slot sums over ``trials`` trials."""
+    import xarray as xr
+
+    t = float(trials)
+    m = sums / t
+    lo, hi = nees_band(trials)
+    n = sums.shape[0]
+    cols = {
+        "time_s": np.arange(n) * slot_s,
+        "rmse_pos_m": np.sqrt(m[:, A_SE_POS]),
+        "rmse_vel_mps": np.sqrt(m[:, A_SE_VEL]),
+        "mean_err_pos_m": m[:, A_ERR_POS],
+        "mean_err_vel_mps": m[:, A_ERR_VEL],
+        "mean_abs_rel_pos_m": m[:, A_ABS_REL_POS],
+        "mean_elev_rad": m[:, A_ELEV],
+        "mean_pcrb_pos_pred": m[:, A_PCRB_POS_PRED],
+        "mean_pcrb_vel_pred": m[:, A_PCRB_VEL_PRED],
+        "mean_pcrb_weighted_pred": m[:, A_PCRB_W_PRED],
+        "mean_pcrb_pos_actual": m[:, A_PCRB_POS_ACT],
+        "mean_pcrb_vel_actual": m[:, A_PCRB_VEL_ACT],
+        "mean_pcrb_weighted_actual": m[:, A_PCRB_W_ACT],
+        "mean_cov_pos_pos": m[:, A_COV_POS],
+        "mean_cov_vel_vel": m[:, A_COV_VEL],
+        "mean_trace_Mp": m[:, A_TR_MP],
+        "nees_mean": m[:, A_NEES],
+        "nees_lo95": np.full(n, lo),
+        "nees_hi95": np.full(n, hi),
+        "mean_rate_bps_hz": m[:, A_RATE],
+        "qos_violation_rate": m[:, A_QOS_VIOL],
+        "qos_infeasible_rate": m[:, A_QOS_INF],
+        "mean_design_iters": m[:, A_ITERS],
+    }
+    data = {name: ("slot", v, {"units": STATS_UNITS[name]}) for name, v in cols.items()}
+    return xr.Dataset(data, coords={"slot": np.arange(n)})
+
+
+def run_montecarlo(
+    params: SystemParams | None = None,
+    scenario: Scenario | None = None,
+    policy: str = "proposed",
+    alpha: float | None = None,
+    trials: int = 1000,
+    slots: int | None = None,
+    seed: int = 0,
+    trace_trials: Sequence[int] = (),
+    progress: Callable[[int, int], None] | None = None,
+    threads: int | None = None,
+    chunk: int | None = None,
+) -> MonteCarloResult:
+    """Run ``trials`` closed-loop trials in parallel and return per-slot statistics.
+
+    Parameters
+    ----------
+    params : SystemParams, optional
+        System parameters (paper defaults).
+    scenario : Scenario, optional
+        Initial truth, prior and horizon (CV truth only: ``trajectory_csv`` is refused).
+    policy : str
+        One of ``design.policies.POLICIES``.
+    alpha : float, optional
+        Weight α in [0, 1] (default ``params.alpha``).
+    trials : int
+        Number of trials T >= 1 (trial indices 0..T−1).
+    slots : int, optional
+        Horizon N (default ``scenario.slots``).
+    seed : int
+        Run seed; trial i uses the stream ``trial_key(run_key(seed), i)``.
+    trace_trials : sequence of int
+        Trials whose full traces are kept.
+    progress : callable(done_trial_steps, total_trial_steps), optional
+        Called after each chunk.
+    threads : int, optional
+        numba threads (default: numba's current setting); restored afterwards.
+    chunk : int, optional
+        Trials per chunk (rounded up to a multiple of :data:`BLOCK`); statistics do not
+        depend on it.
+
+    Returns
+    -------
+    MonteCarloResult
+
+    Raises
+    ------
+    ParameterError
+        For invalid values or a scenario with a trajectory file.
+    """
+    from uavisac.design.policies import policy_code
+    from uavisac.simulation.simulator import (
+        fixed_angle_target,
+        process_noise_chol,
+        resolve_alpha,
+    )
+
+    t_start = time.perf_counter()
+    params = params if params is not None else SystemParams()
+    scenario = scenario if scenario is not None else Scenario()
+    if scenario.trajectory_csv is not None:
+        raise ParameterError(
+            "the Monte Carlo engine simulates the CV truth model only; scenario "
+            f"trajectory_csv={scenario.trajectory_csv!r} is not supported (use `uavisac "
+            "simulate` for a given trajectory)")
+    if slots is not None:
+        scenario = scenario.replace(slots=slots)
+    n_slots = scenario.slots
+    alpha = resolve_alpha(params, alpha)
+    code = policy_code(policy)
+    trials = _check_int("trials", trials, 1)
+    try:
+        key = run_key(seed)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    ids = sorted({_check_int("trace trial", t, 0) for t in trace_trials})
+    if ids and ids[-1] >= trials:
+        raise ParameterError(f"trace trial {ids[-1]} out of range; allowed: 0..{trials - 1}")
+    n_threads = numba.get_num_threads()
+    if threads is not None:
+        threads = _check_int("threads", threads, 1)
+        if threads > numba.config.NUMBA_NUM_THREADS:
+            raise ParameterError(f"threads={threads} out of range; allowed: 1.."
+                                 f"{numba.config.NUMBA_NUM_THREADS}")
+    use_threads = threads if threads is not None else n_threads
+    if chunk is None:
+        chunk_n = chunk_trials(trials, n_slots, use_threads)
+    else:
+        chunk_n = BLOCK * math.ceil(_check_int("chunk", chunk, 1) / BLOCK)
+
+    k = params.constants()
+    x_star = fixed_angle_target(params, alpha) if policy == "fixed-angle" else 0.0
+    lq11, lq21, lq22 = process_noise_chol(params)
+    p0 = scenario.prior_cov
+    init = np.array([scenario.object_pos_m, scenario.object_vel_mps, scenario.uav_pos_m,
+                     scenario.uav_vel_mps, p0[0, 0], p0[0, 1], p0[1, 1]])
+    gamma = params.rate_threshold_bps_hz
+    trace_ids = np.array(ids, dtype=np.int64)
+    traces = np.full((len(ids), n_slots + 1, N_FIELDS), np.nan)
+    n_chunk_blocks = chunk_n // BLOCK
+    block_sums = np.zeros((n_chunk_blocks, n_slots + 1, N_ACC))
+    totals = np.zeros((n_slots + 1, N_ACC))
+    args = (code, float(alpha), float(x_star), lq11, lq21, lq22, k, init, float(gamma))
+
+    if threads is not None:
+        numba.set_num_threads(threads)
+    try:
+        t0 = time.perf_counter()
+        _run_chunk(0, 0, n_slots, key, *args, block_sums, trace_ids, traces)  # compile/load
+        compile_s = time.perf_counter() - t0
+        total_steps = trials * n_slots
+        t0 = time.perf_counter()
+        for first in range(0, trials, chunk_n):
+            n = min(chunk_n, trials - first)
+            _run_chunk(first, n, n_slots, key, *args, block_sums, trace_ids, traces)
+            for b in range((n + BLOCK - 1) // BLOCK):
+                totals += block_sums[b]
+            if progress is not None:
+                progress((first + n) * n_slots, total_steps)
+        loop_s = time.perf_counter() - t0
+    finally:
+        if threads is not None:
+            numba.set_num_threads(n_threads)
+
+    stats = stats_from_sums(totals, trials, params.slot_s)
+    stats.attrs.update(policy=policy, alpha=alpha, seed=int(seed), trials=trials,
+                       params=json.dumps(params.to_dict()),
+                       scenario=json.dumps(dataclasses.asdict(scenario)))
+    return MonteCarloResult(
+        stats=stats, sums=totals, traces=traces, trace_trials=tuple(ids), params=params,
+        scenario=scenario, policy=policy, alpha=float(alpha), seed=int(seed), trials=trials,
+        slots=n_slots, threads=use_threads,
+        trial_steps_per_s=total_steps / loop_s if loop_s > 0 else math.inf,
+        compile_s=compile_s, wall_s=time.perf_counter() - t_start,
+    )
+
+
+def write_outputs(result: MonteCarloResult, out_dir) -> list:
+    """Write ``stats.csv``, ``stats.nc``, ``summary.json`` (and ``traces.nc``) atomically."""
+    from pathlib import Path
+
+    from uavisac.experiments.output import atomic_write_bytes, atomic_write_netcdf, write_csv
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    cols = {"slot": result.stats["slot"].values.astype(np.int64)}
+    cols.update({name: result.stats[name].values for name in STATS_UNITS})
+    paths = [write_csv(out_dir / "stats.csv", cols)]
+    for name, ds in (("stats.nc", result.stats),
+                     ("traces.nc", result.traces_dataset() if result.trace_trials else None)):
+        if ds is None:
+            continue
+        paths.append(atomic_write_netcdf(ds, out_dir / name))
+    summary = json.dumps(result.summary(), indent=2, allow_nan=True)
+    atomic_write_bytes(out_dir / "summary.json", summary.encode())
+    paths.append(out_dir / "summary.json")
+    return paths
+
+
+__all__ = ["ACC_FIELDS", "BLOCK", "MonteCarloResult", "STATS_UNITS", "nees_band",
+           "run_montecarlo", "stats_from_sums", "write_outputs"]

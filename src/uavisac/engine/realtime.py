@@ -1,0 +1,269 @@
+"""Real-time tracking: one UAV, one compiled call per slot (design + EKF update).
+
+For users who drive a real or simulated UAV slot by slot. The tracker holds the EKF
+posterior (x̂, v̂, M) of the relative state and the UAV's position and velocity; per slot
+
+1. :meth:`RealTimeTracker.plan` runs steps 1–3 of the closed loop
+   (:func:`uavisac.simulation.closed_loop.plan_slot`: prediction, design by the policy,
+   fly) and returns the waypoint (the UAV position and velocity for the slot);
+2. the UAV flies there and measures y = (elevation rad, delay s, Doppler Hz);
+3. :meth:`RealTimeTracker.update` runs the EKF update of the closed loop
+   (:func:`uavisac.estimation.ekf.iekf_update` with ``closed_loop.UPDATE_ITERATIONS``)
+   at the prediction of step 1.
+
+:meth:`RealTimeTracker.step` does 3 of the current slot and 1 of the next in one compiled
+call (the hot path). The equations are those of the closed loop: driven with the
+measurements of a ``simulate`` trace, the tracker reproduces that trace's waypoints and
+estimates.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numba
+import numpy as np
+
+from uavisac.bounds.pcrb import predicted_pcrb
+from uavisac.engine import _cache
+from uavisac.estimation.ekf import iekf_update
+from uavisac.params import ModelConstants, ParameterError, SystemParams
+from uavisac.simulation.closed_loop import UPDATE_ITERATIONS, plan_slot
+
+_cache.install()
+
+# state vector of the tracker
+(R_XHAT, R_VHAT, R_M11, R_M12, R_M22, R_UAV_POS, R_UAV_VEL,
+ R_XP, R_VP, R_P11, R_P12, R_P22, R_PLANNED, R_SLOT) = range(14)
+N_RSTATE = 14
+# waypoint output
+(W_UAV_POS, W_UAV_VEL, W_DESIGN, W_ITERS, W_QOS_OK, W_PCRB_POS, W_PCRB_VEL) = range(7)
+N_WAYPOINT = 7
+N_CONST = len(ModelConstants._fields)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _constants(c):
+    return ModelConstants(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
+                          c[11])
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _plan(st, wp, policy, alpha, x_star, k):
+    (xd, iters, qos_ok, uav_pos, uav_vel, xp, vp, p11, p12, p22, r11, r12, r22
+     ) = plan_slot(st[R_XHAT], st[R_VHAT], st[R_M11], st[R_M12], st[R_M22], st[R_UAV_POS],
+                   st[R_UAV_VEL], policy, alpha, x_star, k)
+    st[R_UAV_POS] = uav_pos
+    st[R_UAV_VEL] = uav_vel
+    st[R_XP] = xp
+    st[R_VP] = vp
+    st[R_P11] = p11
+    st[R_P12] = p12
+    st[R_P22] = p22
+    st[R_PLANNED] = 1.0
+    st[R_SLOT] += 1.0
+    pp, pv = predicted_pcrb(xp, vp, r11, r12, r22, k)
+    wp[W_UAV_POS] = uav_pos
+    wp[W_UAV_VEL] = uav_vel
+    wp[W_DESIGN] = xd
+    wp[W_ITERS] = iters
+    wp[W_QOS_OK] = 1.0 if qos_ok else 0.0
+    wp[W_PCRB_POS] = pp
+    wp[W_PCRB_VEL] = pv
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _update(st, y1, y2, y3, k):
+    x, v, m11, m12, m22 = iekf_update(st[R_XP], st[R_VP], st[R_P11], st[R_P12], st[R_P22],
+                                      y1, y2, y3, UPDATE_ITERATIONS, k)
+    st[R_XHAT] = x
+    st[R_VHAT] = v
+    st[R_M11] = m11
+    st[R_M12] = m12
+    st[R_M22] = m22
+    st[R_PLANNED] = 0.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rt_plan(st, wp, policy, alpha, x_star, c):
+    """Compiled: plan the next slot (state ``st``, waypoint into ``wp``, constants ``c``)."""
+    _plan(st, wp, policy, alpha, x_star, _constants(c))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rt_update(st, y1, y2, y3, c):
+    """Compiled: EKF update of the planned slot with the measurement (y1, y2, y3)."""
+    _update(st, y1, y2, y3, _constants(c))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rt_step(st, wp, y1, y2, y3, policy, alpha, x_star, c):
+    """Compiled hot path: update with this slot's measurement, then plan the next slot."""
+    k = _constants(c)
+    _update(st, y1, y2, y3, k)
+    _plan(st, wp, policy, alpha, x_star, k)
+
+
+@dataclasses.dataclass(frozen=True)
+class Waypoint:
+    """The UAV motion planned for a slot.
+
+    Attributes
+    ----------
+    slot : int
+    uav_pos_m, uav_vel_mps : float
+        Where the UAV must be at the end of the slot and its velocity during it.
+    design_pos_m : float
+        Designed relative position x̆_n.
+    design_iters : int
+    qos_ok : bool
+        False when the QoS region was out of reach.
+    pcrb_pos_pred, pcrb_vel_pred : float
+        Predicted PCRBs at the design.
+    """
+
+    slot: int
+    uav_pos_m: float
+    uav_vel_mps: float
+    design_pos_m: float
+    design_iters: int
+    qos_ok: bool
+    pcrb_pos_pred: float
+    pcrb_vel_pred: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Estimate:
+    """EKF posterior of the relative state after a slot's update."""
+
+    slot: int
+    rel_pos_m: float
+    rel_vel_mps: float
+    cov: np.ndarray
+
+
+class RealTimeTracker:
+    """Slot-by-slot design and tracking for one UAV (one compiled call per slot).
+
+    Parameters
+    ----------
+    params : SystemParams
+    policy : str
+        One of ``design.policies.POLICIES``.
+    alpha : float or None
+        Weight α (default ``params.alpha``).
+    x0 : array_like, shape (2,)
+        Prior mean of the relative state [position m, velocity m/s] (object − UAV).
+    P0 : array_like, shape (2, 2)
+        Prior MSE matrix (symmetric positive definite).
+    uav_pos, uav_vel : float
+        The UAV's current position (m) and velocity (m/s).
+
+    Examples
+    --------
+    >>> trk = RealTimeTracker(SystemParams(), "proposed", 0.5, [20.0, 0.0], np.eye(2), -20.0, 10.0)
+    >>> wp = trk.plan()                      # fly to wp.uav_pos_m, then measure y
+    >>> est = trk.update(y)                  # doctest: +SKIP
+    >>> est, wp = trk.step(y)                # update + plan of the next slot, one call
+    """
+
+    def __init__(self, params: SystemParams, policy: str, alpha: float | None, x0, P0,
+                 uav_pos: float, uav_vel: float):
+        from uavisac.design.policies import policy_code
+        from uavisac.simulation.simulator import fixed_angle_target, resolve_alpha
+
+        self.params = params
+        self.policy = policy
+        self._code = policy_code(policy)
+        self.alpha = resolve_alpha(params, alpha)
+        self._x_star = fixed_angle_target(params, self.alpha) if policy == "fixed-angle" else 0.0
+        x0 = np.asarray(x0, dtype=float).reshape(-1)
+        P0 = np.asarray(P0, dtype=float)
+        if x0.shape != (2,) or not np.all(np.isfinite(x0)):
+            raise ParameterError(f"x0={x0.tolist()!r} must be 2 finite numbers")
+        if (P0.shape != (2, 2) or not np.all(np.isfinite(P0)) or not np.allclose(P0, P0.T)
+                or np.any(np.linalg.eigvalsh(P0) <= 0)):
+            raise ParameterError(f"P0={P0.tolist()!r} is not symmetric positive definite")
+        for name, v in (("uav_pos", uav_pos), ("uav_vel", uav_vel)):
+            if not math.isfinite(v):
+                raise ParameterError(f"{name}={v!r} is not finite")
+        self._c = np.array(params.constants(), dtype=float)
+        self._st = np.zeros(N_RSTATE)
+        self._st[[R_XHAT, R_VHAT]] = x0
+        self._st[[R_M11, R_M12, R_M22]] = P0[0, 0], P0[0, 1], P0[1, 1]
+        self._st[R_UAV_POS] = uav_pos
+        self._st[R_UAV_VEL] = uav_vel
+        self._wp = np.full(N_WAYPOINT, np.nan)
+
+    # ------------------------------------------------------------------------- state
+    @property
+    def slot(self) -> int:
+        """Index of the last planned slot (0 before the first plan)."""
+        return int(self._st[R_SLOT])
+
+    @property
+    def estimate(self) -> Estimate:
+        """The current posterior (after the last update; the prior before the first)."""
+        s = self._st
+        cov = np.array([[s[R_M11], s[R_M12]], [s[R_M12], s[R_M22]]])
+        return Estimate(self.slot - int(s[R_PLANNED]), float(s[R_XHAT]), float(s[R_VHAT]), cov)
+
+    @property
+    def uav(self) -> tuple[float, float]:
+        """The UAV's (position m, velocity m/s) as last planned."""
+        return float(self._st[R_UAV_POS]), float(self._st[R_UAV_VEL])
+
+    def _waypoint(self) -> Waypoint:
+        w = self._wp
+        return Waypoint(self.slot, float(w[W_UAV_POS]), float(w[W_UAV_VEL]),
+                        float(w[W_DESIGN]), int(w[W_ITERS]), bool(w[W_QOS_OK]),
+                        float(w[W_PCRB_POS]), float(w[W_PCRB_VEL]))
+
+    @staticmethod
+    def _measurement(y) -> tuple[float, float, float]:
+        y1, y2, y3 = (float(v) for v in y)
+        return y1, y2, y3
+
+    # ------------------------------------------------------------------------- slots
+    def plan(self) -> Waypoint:
+        """Plan the next slot: design and the UAV's waypoint (closed-loop steps 1–3)."""
+        if self._st[R_PLANNED]:
+            raise RuntimeError("slot already planned: call update() with its measurement")
+        rt_plan(self._st, self._wp, self._code, self.alpha, self._x_star, self._c)
+        return self._waypoint()
+
+    def update(self, measurement) -> Estimate:
+        """EKF update of the planned slot with y = (elevation rad, delay s, Doppler Hz).
+
+        NaN components are missing measurements (all NaN: prediction only).
+        """
+        if not self._st[R_PLANNED]:
+            raise RuntimeError("no slot planned: call plan() first")
+        y1, y2, y3 = self._measurement(measurement)
+        rt_update(self._st, y1, y2, y3, self._c)
+        return self.estimate
+
+    def step(self, measurement) -> tuple[Estimate, Waypoint]:
+        """Update the planned slot with its measurement and plan the next (one compiled call).
+
+        Returns the new estimate and the next waypoint.
+        """
+        if not self._st[R_PLANNED]:
+            raise RuntimeError("no slot planned: call plan() first")
+        y1, y2, y3 = self._measurement(measurement)
+        s = self._st
+        rt_step(s, self._wp, y1, y2, y3, self._code, self.alpha, self._x_star, self._c)
+        return self.estimate, self._waypoint()
+
+    def step_raw(self, y1: float, y2: float, y3: float) -> np.ndarray:
+        """:meth:`step` without result objects: returns the waypoint array (a view).
+
+        ``[uav_pos, uav_vel, design, iters, qos_ok, pcrb_pos_pred, pcrb_vel_pred]``; the
+        estimate is in :attr:`estimate`. For the tightest loops.
+        """
+        rt_step(self._st, self._wp, y1, y2, y3, self._code, self.alpha, self._x_star, self._c)
+        return self._wp
+
+
+__all__ = ["Estimate", "RealTimeTracker", "Waypoint"]
