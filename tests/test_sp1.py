@@ -277,6 +277,25 @@ def test_lemma1_x_convexity_polynomial(sym):
                 assert len(pos) == 1 and pos[0] > 2 * chib
 
 
+def test_lemma1_chi_polynomial_positive_at_chi_bar(sym):
+    """The paper's proof step: (corrected) Σ ρ_j χ^j has exactly one positive root (Descartes)
+    and it lies beyond χ̄, i.e. CRB^(2)_x(χ̄) > 0 (d²/dχ²)."""
+    sp = sym["sp"]
+    coeffs = sp.lambdify((sym["h"], sym["a1"], sym["a2"], sym["c"]),
+                         _paper_rho(sym, corrected=True)[::-1])
+    for a1 in (0.15, 1.0):
+        for hh in np.geomspace(1, 500, 400):
+            chib = sp1.chi_bar(_params(hh, a1))
+            co = np.array(coeffs(hh, a1, A2, C), float)
+            roots = np.roots(co)
+            pos = [r.real for r in roots if abs(r.imag) <= 1e-9 * abs(r) and r.real > 0]
+            if math.isfinite(chib):
+                assert len(pos) == 1 and pos[0] > chib, (a1, hh, pos, chib)
+                assert np.polyval(co, chib) > 0
+            else:
+                assert pos == []
+
+
 def test_lemma1_x_lower_is_conservative_and_crb_x_not_convex_near_zero():
     """For ξ > 0 CRB_x is concave near x = 0 (so some x_l > 0 is needed), convex from x_l on."""
     h, a1 = 50.0, 1.0
