@@ -159,8 +159,6 @@ def test_singular_geometry_x0_gives_inf_never_nan():
     assert g_half == math.inf and g_one == pytest.approx(cx)
 
 
-@pytest.mark.xfail(strict=True, reason="sp1_objective evaluates 0 * inf before np.where "
-                   "selects CRB_x, so a RuntimeWarning leaks at x = 0, alpha = 1")
 def test_sp1_objective_alpha1_at_x0_without_warning():
     with np.errstate(all="raise"):
         sp1_objective(0.0, 0.0, 1.0, _k())

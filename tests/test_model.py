@@ -155,8 +155,6 @@ def test_jacobian_broadcast_shape():
     assert jacobian(x, np.ones(5), _k()).shape == (5, 3, 2)
 
 
-@pytest.mark.xfail(strict=True, reason="radar.jacobian broadcasts ι, κ to x's shape only "
-                   "(np.broadcast_to(nu, iota.shape) fails when v adds dimensions)")
 def test_jacobian_broadcasts_x_against_v():
     x = np.linspace(-50, 50, 5)
     assert jacobian(x[:, None], np.ones((1, 4)), _k()).shape == (5, 4, 3, 2)

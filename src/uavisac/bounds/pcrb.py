@@ -125,8 +125,9 @@ def sp1_objective(x, v, alpha, k):
     """Objective of (SP1) (eq. ``opt-sp``): g(x, v) = α CRB_x(x) + (1 - α) CRB_v(x, v)."""
     cx = crb_pos(x, k)
     cv = crb_vel(x, v, k)
-    # α = 1 ignores the velocity bound entirely (avoids 0 · inf at x = 0).
-    return np.where(np.asarray(alpha) == 1.0, cx, alpha * cx + (1.0 - alpha) * cv)
+    # α = 1 ignores the velocity bound entirely (0 · inf at x = 0 is not NaN but 0).
+    with np.errstate(invalid="ignore"):
+        return np.where(np.asarray(alpha) == 1.0, cx, alpha * cx + (1.0 - alpha) * cv)
 
 
 @jitable

@@ -50,7 +50,8 @@ def write_csv(path: Path, columns: Mapping[str, Sequence | np.ndarray]) -> Path:
     arrays = [np.asarray(columns[n]) for n in names]
     n = {len(a) for a in arrays}
     if len(n) != 1:
-        raise ValueError(f"columns have different lengths: {dict(zip(names, map(len, arrays), strict=True))}")
+        lengths = dict(zip(names, map(len, arrays), strict=True))
+        raise ValueError(f"columns have different lengths: {lengths}")
     import io
 
     buf = io.StringIO()

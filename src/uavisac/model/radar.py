@@ -85,10 +85,9 @@ def jacobian(x, v, k) -> np.ndarray:
 
     Rows: elevation (rad), delay (s), Doppler (Hz); columns: position (m), velocity (m/s).
     """
-    iota, kappa, zeta, nu = jacobian_terms(np.asarray(x, float), np.asarray(v, float), k)
+    x, v = np.broadcast_arrays(np.asarray(x, float), np.asarray(v, float))
+    iota, kappa, zeta, nu = jacobian_terms(x, v, k)
     zero = np.zeros_like(iota)
-    nu = np.broadcast_to(nu, iota.shape)
-    zeta = np.broadcast_to(zeta, iota.shape)
     return np.stack(
         [np.stack([iota, zero], -1), np.stack([kappa, zero], -1), np.stack([zeta, nu], -1)],
         -2,

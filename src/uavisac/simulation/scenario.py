@@ -73,7 +73,9 @@ class Scenario:
             ):
                 raise ParameterError(f"scenario {f.name}={value!r} is not a finite number")
         if int(self.slots) != self.slots or self.slots < 1:
-            raise ParameterError(f"scenario slots={self.slots!r} out of range; allowed: integer >= 1")
+            raise ParameterError(
+                f"scenario slots={self.slots!r} out of range; allowed: integer >= 1"
+            )
         object.__setattr__(self, "slots", int(self.slots))
         for name in ("prior_std_pos_m", "prior_std_vel_mps"):
             if getattr(self, name) <= 0:
