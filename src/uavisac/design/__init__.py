@@ -1,1 +1,6 @@
-"""design."""
+"""Trajectory design (paper Sec. III): (P1) solvers, the (SP1) optimum and the policies."""
+
+from uavisac.design.policies import POLICIES, design_step, policy_code
+from uavisac.design.sp1 import OptimalState, optimal_state
+
+__all__ = ["POLICIES", "OptimalState", "design_step", "optimal_state", "policy_code"]
