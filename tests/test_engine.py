@@ -107,7 +107,7 @@ def test_stats_match_numpy_from_traces():
 def test_nees_band_formula(trials):
     lo, hi = nees_band(trials)
     ref = chi2.ppf([0.025, 0.975], 2 * trials) / trials
-    np.testing.assert_allclose([lo, hi], ref, rtol=1e-14)
+    np.testing.assert_allclose([lo, hi], ref, rtol=1e-12)
     # the mean of T independent chi2(2) NEES values falls in the band with probability 95 %
     rng = np.random.default_rng(trials)
     means = rng.chisquare(2, size=(4000, trials)).mean(axis=1)

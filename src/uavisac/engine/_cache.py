@@ -5,8 +5,9 @@ The engine's loops inline kernels from many modules (model, bounds, filter, desi
 closed loop); after an edit of, say, ``design/policies.py`` numba would silently load the
 stale machine code. :func:`install` registers a cache locator, used for functions defined in
 ``uavisac.engine``, whose source stamp is the hash of the function's file *and* of every
-``.py`` file of the ``uavisac`` package (hashes are memoised per file mtime and size, so the
-stamp costs a few ``os.stat`` calls). Any edit of the package recompiles the engine once;
+kernel source of the ``uavisac`` package (:data:`KERNEL_PARTS`; hashes are memoised per
+file mtime and size, so the stamp costs a few ``os.stat`` calls). Any edit of a kernel
+recompiles the engine once;
 a second run with unchanged sources loads the cache without compiling.
 """
 
@@ -26,9 +27,21 @@ _PACKAGE_DIR = Path(__file__).resolve().parent.parent  # .../uavisac
 _ENGINE_DIR = Path(__file__).resolve().parent
 
 
+#: Parts of the package that hold kernels (what compiled engine code can inline).
+KERNEL_PARTS = ("_jit.py", "params.py", "model", "bounds", "estimation", "design",
+                "simulation", "engine")
+
+
 def package_sources() -> list[str]:
-    """The package's ``.py`` files, sorted (the dependencies of the engine kernels)."""
-    return sorted(str(p) for p in _PACKAGE_DIR.rglob("*.py") if "__pycache__" not in p.parts)
+    """The kernel sources of the package, sorted (the dependencies of the engine kernels).
+
+    The CLI, experiments and sweep packages are left out: compiled code never inlines them.
+    """
+    out = []
+    for part in KERNEL_PARTS:
+        p = _PACKAGE_DIR / part
+        out += [p] if p.is_file() else [q for q in p.rglob("*.py") if "__pycache__" not in q.parts]
+    return sorted(str(p) for p in out)
 
 
 @functools.cache
@@ -48,7 +61,7 @@ def package_stamp() -> bytes:
 
 
 class PackageCacheLocator(_InTreeLocator):
-    """In-tree (or ``NUMBA_CACHE_DIR``) cache, stamped with the whole package's sources."""
+    """In-tree (or ``NUMBA_CACHE_DIR``) cache, stamped with the package's kernel sources."""
 
     def __init__(self, py_func, py_file):
         super().__init__(py_func, py_file)

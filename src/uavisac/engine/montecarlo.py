@@ -194,10 +194,11 @@ def nees_band(trials: int, level: float = 0.95, dof: int = 2) -> tuple[float, fl
 
     T · mean NEES ~ χ²(dof · T), so the band is χ²_{dof·T}.ppf([(1−level)/2, (1+level)/2]) / T.
     """
-    from scipy.stats import chi2
+    from scipy.special import gammaincinv  # chi2.ppf(p, k) = 2 P⁻¹(k/2, p); lighter import
 
     q = (1.0 - level) / 2.0
-    lo, hi = chi2.ppf([q, 1.0 - q], dof * trials) / trials
+    lo = 2.0 * gammaincinv(dof * trials / 2.0, q) / trials
+    hi = 2.0 * gammaincinv(dof * trials / 2.0, 1.0 - q) / trials
     return float(lo), float(hi)
 
 
