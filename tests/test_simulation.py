@@ -101,7 +101,8 @@ def test_measurements_are_h_plus_true_noise():
     den = p.tx_power_w * p.n_symbols * p.n_tx * p.n_rx * (beta / d**4) / p.radar_noise_w
     sin_phi = H / d
     sig = np.sqrt([p.a1**2 / (den * sin_phi**2), p.a2**2 / den, p.a3**2 / den])
-    h = np.array([np.arctan(H / x), 2 * d / C, -2 * p.carrier_hz * v * x / (C * d)])
+    # atan2: the continuous elevation for x < 0 (x > 0: arctan(H/x) of the paper)
+    h = np.array([np.arctan2(H, x), 2 * d / C, -2 * p.carrier_hz * v * x / (C * d)])
     y = np.array([col(res, "meas_elev_rad")[1:], col(res, "meas_delay_s")[1:],
                   col(res, "meas_doppler_hz")[1:]])
     z = (y - h) / sig
@@ -262,3 +263,23 @@ def test_cli_simulate(tmp_path):
     assert cp.returncode == 2
     assert len(cp.stderr.strip().splitlines()) == 1 and "altitude_m" in cp.stderr
     assert "Traceback" not in cp.stderr
+
+
+def test_ndtri_matches_scipy_and_normals_are_normal():
+    """AS241 inverse CDF against scipy; the counter-based normals pass a KS test."""
+    from scipy import special
+
+    from uavisac.simulation.random import ndtri, run_key, standard_normal, trial_key
+
+    p = np.concatenate([np.logspace(-300, -1, 2000), np.linspace(0.01, 0.99, 20001),
+                        1 - np.logspace(-16, -1, 2000)])
+    z = np.array([ndtri(x) for x in p])
+    ref = special.ndtri(p)
+    assert np.max(np.abs(z - ref) / np.maximum(np.abs(ref), 1e-300)) < 1e-14
+    with np.errstate(over="ignore"):
+        tk = trial_key(run_key(5), np.uint64(2))
+        draws = np.array([standard_normal(tk, n, d) for n in range(4000) for d in range(5)])
+    assert stats.kstest(draws, "norm").pvalue > 1e-3
+    # Different draws of one slot are uncorrelated.
+    d = draws.reshape(4000, 5)
+    assert np.max(np.abs(np.corrcoef(d.T) - np.eye(5))) < 4 / math.sqrt(4000)
