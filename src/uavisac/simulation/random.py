@@ -4,10 +4,10 @@ Every random number of a run is a pure function of (run seed, trial index, slot,
 
     u = splitmix64(trial_key(seed, trial) + counter(slot, draw)),
 
-turned into standard normals by the inverse normal CDF (Wichura's AS241). Nothing depends on the order in
-which trials are run, on the batch size, the number of threads or of worker processes, so
-the single-trial simulator, the Monte Carlo engine and a distributed sweep draw exactly the
-same numbers for the same trial. The run seed is first spread by NumPy's
+turned into standard normals by the inverse normal CDF (Wichura's AS241). Nothing depends
+on the order in which trials are run, on the batch size, the number of threads or of worker
+processes, so the single-trial simulator, the Monte Carlo engine and a distributed sweep draw
+exactly the same numbers for the same trial. The run seed is first spread by NumPy's
 :class:`~numpy.random.SeedSequence` so that nearby seeds give unrelated keys.
 
 SplitMix64 (Steele, Lea, Flood 2014) is a bijective 64-bit mixer with full avalanche; used on
