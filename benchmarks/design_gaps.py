@@ -6,8 +6,13 @@ rotation, Mp = G M Gᵀ + Q_s, Mp⁻¹ = (r11, r12, r22), α ~ U[0, 1]. The refe
 brute force: f on 20001 uniform points of the feasible interval, then a bounded scalar
 minimisation (scipy) in the cells around the 3 best grid points. For each solver the table
 gives the fraction of cases within 0.1 % / 1 % / 10 % of the optimum, the worst relative gap,
-the median iteration count and the time per call (numba loop over all cases, median of 7
-repeats).
+the median iteration count (for the global solver: f, f', f'' evaluations of the Newton
+refinement) and the time per call (numba loop over all cases, median of 7 repeats).
+
+Last, the time per call of the ``proposed`` design (``design_step``, grid
+``DEFAULT_N_GRID``) and of the global solver at other grid sizes on realistic states: those
+of closed-loop ``simulate`` runs (the trace's estimate, MSE matrix and UAV velocity give
+η, x̂, Mp⁻¹ of every slot).
 
 Usage: ``.venv/bin/python benchmarks/design_gaps.py [--cases 4000] [--seed 1]``.
 """
@@ -31,8 +36,12 @@ from uavisac.design.p1 import (
     solve_p1_safeguarded,
     solve_p1_sca,
 )
+from uavisac.design.policies import design_step
+from uavisac.estimation.ekf import ekf_predict, inverse_2x2
 from uavisac.model.motion import process_noise_cov, transition_matrix
 from uavisac.params import SystemParams
+from uavisac.simulation.scenario import Scenario
+from uavisac.simulation.simulator import simulate
 
 
 def random_cases(n: int, seed: int, k) -> dict[str, np.ndarray]:
@@ -103,6 +112,63 @@ def _run(which, eta, xhat, r11, r12, r22, alpha, n_grid, tol, max_iter, k):
     return xs, its
 
 
+def closed_loop_cases(params, trials: int = 10, slots: int = 200,
+                      alphas=(None, 0.2, 0.8)) -> dict[str, np.ndarray]:
+    """Design inputs of every slot of ``proposed`` closed-loop runs (seed 3, trials 0..)."""
+    k = params.constants()
+    rows = []
+    for alpha in alphas:
+        for trial in range(trials):
+            res = simulate(params, Scenario(slots=slots), policy="proposed", alpha=alpha,
+                           seed=3, trial=trial)
+            col = res.column
+            xh, vh, uv = col("est_pos_m"), col("est_vel_mps"), col("uav_vel_mps")
+            m11, m12, m22 = col("cov_pos_pos"), col("cov_pos_vel"), col("cov_vel_vel")
+            for n in range(xh.size - 1):
+                xk, _, p11, p12, p22 = ekf_predict(xh[n], vh[n], m11[n], m12[n], m22[n],
+                                                   0.0, 0.0, k)
+                r11, r12, r22 = inverse_2x2(p11, p12, p22)
+                rows.append((xk + uv[n] * k.slot_s, xh[n], r11, r12, r22, res.alpha))
+    a = np.array(rows)
+    return {name: a[:, i].copy()
+            for i, name in enumerate(("eta", "xhat", "r11", "r12", "r22", "alpha"))}
+
+
+@numba.njit(error_model="numpy")
+def _run_policy(eta, xhat, r11, r12, r22, alpha, k):
+    s = 0.0
+    for i in range(eta.size):
+        x, _, _ = design_step(0, eta[i], xhat[i], r11[i], r12[i], r22[i], alpha[i], 0.0,
+                              0.0, k)
+        s += x
+    return s
+
+
+def _median_ns(fn, args, n, repeats):
+    fn(*args)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn(*args)
+        times.append(time.perf_counter() - t0)
+    return np.median(times) / n * 1e9
+
+
+def closed_loop_timing(params, repeats: int = 15):
+    """Rows (name, ns per call) on :func:`closed_loop_cases` states."""
+    k = params.constants()
+    c = closed_loop_cases(params)
+    base = (c["eta"], c["xhat"], c["r11"], c["r12"], c["r22"], c["alpha"])
+    n = c["eta"].size
+    rows = [(f"proposed (grid {DEFAULT_N_GRID})",
+             _median_ns(_run_policy, (*base, k), n, repeats))]
+    for ng in (8, 16, 32):
+        args = (2, c["eta"], c["xhat"], c["r11"], c["r12"], c["r22"], c["alpha"], ng,
+                DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
+        rows.append((f"global (grid {ng})", _median_ns(_run, args, n, repeats)))
+    return n, rows
+
+
 SOLVERS = (("paper-sca", 0, 0), ("safeguarded", 1, 0), ("global (grid 8)", 2, 8),
            ("global (grid 16)", 2, 16), ("global (grid 24)", 2, 24),
            ("global (grid 32)", 2, 32))
@@ -155,6 +221,10 @@ def main() -> None:
               f"{'med it':>7} {'ns/call':>8}")
         for name, a, b, cc, worst, it, ns in evaluate(cases, fstar, k):
             print(f"{name:<18} {a:7.2%} {b:7.2%} {cc:7.2%} {worst:10.3g} {it:7.1f} {ns:8.0f}")
+    n, rows = closed_loop_timing(SystemParams())
+    print(f"\nclosed-loop states (default parameters, {n} slots): ns per call")
+    for name, ns in rows:
+        print(f"{name:<22} {ns:8.0f}")
 
 
 if __name__ == "__main__":

@@ -16,6 +16,9 @@ from uavisac.design.p1 import (
     DEFAULT_MAX_ITER,
     DEFAULT_N_GRID,
     DEFAULT_TOL_M,
+    _fast_objective,
+    _fast_value,
+    _value_consts,
     feasible_interval,
     p1_objective,
     p1_value,
@@ -122,6 +125,23 @@ def test_derivatives_finite_differences_negative_and_small_x():
             d1m = p1_objective(x - e, xhat, r11, r12, r22, a, K)[1]
             assert f1 == pytest.approx((fp - fm) / (2 * e), rel=1e-4, abs=1e-8 * f)
             assert f2 == pytest.approx((d1p - d1m) / (2 * e), rel=1e-4, abs=1e-7 * f)
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=positions, xhat=st.one_of(st.floats(-60.0, 60.0), st.floats(-1e-2, 1e-2)),
+       alpha=st.floats(0.0, 1.0), seed=st.integers(0, 2**32 - 1),
+       altitude=st.sampled_from([30.0, 50.0, 80.0]))
+def test_global_solver_kernels_match_objective(x, xhat, alpha, seed, altitude):
+    """The factored kernels of solve_p1_global agree with p1_value / p1_objective."""
+    k = SystemParams(altitude_m=altitude).constants()
+    r11, r12, r22 = random_prior(np.random.default_rng(seed))
+    f, f1, f2 = p1_objective(x, xhat, r11, r12, r22, alpha, k)
+    c = _value_consts(xhat, r11, r12, r22, alpha, k)
+    g, g1, g2 = _fast_objective(x, c)
+    assert _fast_value(x, c) == pytest.approx(f, rel=1e-13)
+    assert g == pytest.approx(f, rel=1e-13)
+    assert g1 == pytest.approx(f1, rel=1e-9, abs=1e-11 * abs(f))
+    assert g2 == pytest.approx(f2, rel=1e-8, abs=1e-10 * abs(f))
 
 
 def test_objective_broadcasts_over_arrays():

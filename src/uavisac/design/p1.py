@@ -27,10 +27,19 @@ interval [max(−x_c, η − v_max ΔT), min(x_c, η + v_max ΔT)]. Three solver
   (erratum E10).
 - :func:`solve_p1_safeguarded`: the same surrogate step with backtracking (halving) until f
   decreases: monotone descent to a stationary (KKT) point.
-- :func:`solve_p1_global`: a cheap global search (a fixed grid plus the special points
-  x̆ = x̂_{n−1} (v̆ = 0) and x̆ = 0 (ν = 0), then safeguarded Newton on the two best
-  discrete local minima). This is the default of the ``proposed`` policy; see
-  ``benchmarks/design_gaps.py`` for the measured optimality gaps and timings.
+- :func:`solve_p1_global`: a cheap global search (a fixed grid of
+  :data:`DEFAULT_N_GRID` = 8 points plus the special points x̆ = x̂_{n−1} (v̆ = 0) and
+  x̆ = 0 (ν = 0), then safeguarded Newton from the parabola vertex of the best discrete
+  local minimum, and of the second best if it is within :data:`SECOND_MARGIN`). This is
+  the default of the ``proposed`` policy; see ``benchmarks/design_gaps.py`` for the
+  measured optimality gaps and timings (100 % of its random cases within 0.1 % of the
+  brute-force optimum, worst gap ~1e-12; ~0.14 µs per call on closed-loop states, about
+  half of the former 16-point grid with two Newton polishes, in the same run).
+
+The global solver's inner evaluations (:func:`_fast_value`, :func:`_fast_parts`) use the
+same algebra as :func:`p1_value` / :func:`p1_objective` with the common factor s⁻³
+pulled out and the slot constants hoisted (:func:`_value_consts`); they agree with them
+to rounding (``tests/test_p1.py``).
 
 All functions are kernels (``uavisac._jit.jitable``): floats in, tuples out, compiled into
 numba code (``error_model="numpy"``) unchanged.
@@ -46,8 +55,10 @@ from uavisac._jit import jitable
 DEFAULT_TOL_M = 1e-6
 #: Default iteration limit of the iterative solvers.
 DEFAULT_MAX_ITER = 50
-#: Default number of uniform grid points of :func:`solve_p1_global`.
-DEFAULT_N_GRID = 16
+#: Default number of uniform grid points of :func:`solve_p1_global` (with the two special
+#: points, 8 is within 0.1 % of the optimum in 100 % of the cases of
+#: ``benchmarks/design_gaps.py``; 5 and 6 measured the same, with more Newton iterations).
+DEFAULT_N_GRID = 8
 
 
 # ------------------------------------------------------------------------------ objective
@@ -342,20 +353,194 @@ def solve_p1_safeguarded(eta, xhat_prev, r11, r12, r22, alpha, x0, tol, max_iter
 
 
 @jitable
-def _newton_bracket(a, b, c, fc, xhat_prev, r11, r12, r22, alpha, tol, max_iter, k):
-    """Refine a discrete local minimum c (f(c) = fc <= f(a), f(b)) inside [a, b].
+def _value_consts(xhat_prev, r11, r12, r22, alpha, k):
+    """Slot constants of :func:`_fast_value` and :func:`_fast_parts` (hoisted out of the
+    grid loop and the Newton iteration)."""
+    h2 = k.altitude_m * k.altitude_m
+    cc = k.c_mps * k.c_mps
+    idt = 1.0 / k.slot_s
+    k1 = h2 * h2 / k.var_scale_1
+    k2 = 4.0 / (cc * k.var_scale_2)
+    k3 = 4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3)
+    beta = 1.0 - alpha
+    k4 = k3 * h2 * h2 * idt * idt
+    return (xhat_prev, h2, k1, k2, k3, k4, r11 * r22 - r12 * r12, r11 * k3 + r22 * k2,
+            2.0 * r12 * k3 * h2 * idt, r22, alpha * r22 + beta * r11, alpha * k3 + beta * k2,
+            beta)
 
-    Monotone safeguarded Newton: the trial point is the Newton step x − f'/f'' when f'' > 0
-    and it stays inside the bracket, else the midpoint of the side where f descends
-    ([a, x] if f' > 0, [x, b] if f' < 0). A trial is accepted only if f decreases; a rejected
-    trial becomes the new bracket end (it has f >= f(x), so a local minimum stays
-    enclosed). Stops at f' = 0, at a bracket end with f' pointing outwards (a constrained
-    minimum), or when the step or the bracket is below ``tol``. Returns (x, f(x), iterations).
+
+@jitable
+def _fast_value(x, c):
+    """f(x̆) of (P1) with the constants ``c`` of :func:`_value_consts`: the algebra of
+    :func:`p1_value` with the common factor s⁻³ pulled out and the constants combined (the
+    same value to rounding).
+
+    With p = 1/s, w = x̆ − x̂_{n−1} (= v̆ ΔT), A = p² (K1 + k4 w²), u = K1 p² + K2 x̆² and
+    k4 = K3 H⁴/ΔT²: s³ Jx = u, s³ J11 = A + K2 x̆², s³ J22 = K3 x̆², s³ J12 = K3 H² w x̆ p/ΔT,
+    so that f = N/D with
+
+        N = c0 + p³ (b1 x̆² + β A),
+        D = det(Mp⁻¹) + p³ (a1 x̆² + r22 A − a2 w x̆ p + K3 p³ x̆² u),
+
+    c0 = α r22 + β r11, a1 = r11 K3 + r22 K2, a2 = 2 r12 K3 H²/ΔT, b1 = α K3 + β K2
+    (β = 1 − α).
+    """
+    (xh, h2, k1, k2, k3, k4, det0, a1, a2, r22, c0, b1, beta) = c
+    q = x * x
+    p = 1.0 / (q + h2)
+    p2 = p * p
+    p3 = p2 * p
+    w = x - xh
+    a = p2 * (k1 + k4 * w * w)
+    u = k1 * p2 + k2 * q
+    det = det0 + p3 * (a1 * q + r22 * a - a2 * (w * x * p) + p3 * (k3 * q) * u)
+    return (c0 + p3 * (b1 * q + beta * a)) / det
+
+
+@jitable
+def _fast_parts(x, c):
+    """N, N', N'', D, D', D'' of f = N/D (:func:`_fast_value`) by the product rule."""
+    (xh, h2, k1, k2, k3, k4, det0, a1, a2, r22, c0, b1, beta) = c
+    q = x * x
+    x2 = 2.0 * x
+    p = 1.0 / (q + h2)
+    p2 = p * p
+    pd = -x2 * p2
+    pdd = p2 * (8.0 * q * p - 2.0)
+    # P2 = p², P3 = p³
+    q2d = 2.0 * p * pd
+    q2dd = 2.0 * (pd * pd + p * pdd)
+    p3 = p2 * p
+    p3d = 3.0 * p2 * pd
+    p3dd = 6.0 * p * pd * pd + 3.0 * p2 * pdd
+    # A = P2 V, V = k1 + k4 w²
+    w = x - xh
+    vv = k1 + k4 * w * w
+    vd = 2.0 * k4 * w
+    vdd = 2.0 * k4
+    a = p2 * vv
+    ad = q2d * vv + p2 * vd
+    add = q2dd * vv + 2.0 * q2d * vd + p2 * vdd
+    # u = k1 P2 + k2 q
+    u = k1 * p2 + k2 * q
+    ud = k1 * q2d + k2 * x2
+    udd = k1 * q2dd + 2.0 * k2
+    # B = m p, m = w x
+    m = w * x
+    md = w + x
+    bb = m * p
+    bd = md * p + m * pd
+    bdd = 2.0 * p + 2.0 * md * pd + m * pdd
+    # R = P3 q u
+    g = q * u
+    gd = x2 * u + q * ud
+    gdd = 2.0 * u + 2.0 * x2 * ud + q * udd
+    r = p3 * g
+    rd = p3d * g + p3 * gd
+    rdd = p3dd * g + 2.0 * p3d * gd + p3 * gdd
+    # D = det0 + P3 S, S = a1 q + r22 A − a2 B + k3 R
+    sv = a1 * q + r22 * a - a2 * bb + k3 * r
+    sd = a1 * x2 + r22 * ad - a2 * bd + k3 * rd
+    sdd = 2.0 * a1 + r22 * add - a2 * bdd + k3 * rdd
+    det = det0 + p3 * sv
+    detd = p3d * sv + p3 * sd
+    detdd = p3dd * sv + 2.0 * p3d * sd + p3 * sdd
+    # N = c0 + P3 M, M = b1 q + β A
+    mm = b1 * q + beta * a
+    mmd = b1 * x2 + beta * ad
+    mmdd = 2.0 * b1 + beta * add
+    num = c0 + p3 * mm
+    numd = p3d * mm + p3 * mmd
+    numdd = p3dd * mm + 2.0 * p3d * mmd + p3 * mmdd
+    return num, numd, numdd, det, detd, detdd
+
+
+@jitable
+def _fast_objective(x, c):
+    """f, f', f'' of (P1) from :func:`_fast_parts` (the values of :func:`p1_objective` to
+    rounding)."""
+    num, numd, numdd, det, detd, detdd = _fast_parts(x, c)
+    r = 1.0 / det
+    f = num * r
+    f1 = (numd - f * detd) * r
+    f2 = (numdd - 2.0 * f1 * detd - f * detdd) * r
+    return f, f1, f2
+
+
+@jitable
+def _newton_terms(x, c):
+    """(f, A, B) at x with A = f' D² and B = f'' D³ (D > 0: the signs of f', f''), so
+    that the Newton step is −A D / B without the division by D on its critical path."""
+    num, numd, numdd, det, detd, detdd = _fast_parts(x, c)
+    a = numd * det - num * detd
+    b = (numdd * det - num * detdd) * det - 2.0 * detd * a
+    return num / det, a, b, det
+
+
+#: :func:`solve_p1_global` refines the second best discrete local minimum only if its grid
+#: value is below (1 + SECOND_MARGIN) times the refined best (measured on
+#: ``benchmarks/design_gaps.py``, grid 8: margins 0 and 0.01 miss a few cases by 1-11 %,
+#: 0.2 misses none; 0.5 costs ~0.02 extra evaluations per call).
+SECOND_MARGIN = 0.5
+
+
+#: Newton in :func:`_newton_bracket` stops (taking the step unevaluated) once the step
+#: predicts a decrease f'²/(2 f'') below this fraction of f: in the quadratic regime the
+#: step leaves a gap of order (that fraction)², at worst (no quadratic regime) about this
+#: fraction. Measured worst gaps (``benchmarks/design_gaps.py``): 1e-6 → 1e-10,
+#: 1e-7 → 3e-12, 1e-8 → 2e-14.
+NEWTON_REL_DECREASE = 1e-7
+
+
+@jitable
+def _newton_bracket(a, b, c, fc, fa, fb, cst, tol, max_iter):
+    """Refine a discrete local minimum c (f(c) = fc <= f(a) = fa, f(b) = fb) inside [a, b].
+
+    Start: the vertex of the parabola through (a, fa), (c, fc), (b, fb) when c is interior
+    (a < c < b), else c. Monotone safeguarded Newton: the trial point is the Newton step
+    x − f'/f'' when f'' > 0 and it stays inside the bracket, else the midpoint of the side
+    where f descends ([a, x] if f' > 0, [x, b] if f' < 0). A trial is accepted only if f
+    decreases; a rejected trial becomes the new bracket end (it has f >= f(x), so a local
+    minimum stays enclosed). A Newton step that is below ``tol`` or predicts a decrease
+    f'²/(2 f'') <= :data:`NEWTON_REL_DECREASE` · f is taken without a further evaluation
+    and ends the search. Also stops at f' = 0, at a bracket end with f' pointing outwards (a
+    constrained minimum) or when the bracket is below ``tol``. Returns (x, f(x),
+    iterations); iterations counts the f, f', f'' evaluations.
     """
     x = c
     f = fc
-    _, d1, d2 = p1_objective(x, xhat_prev, r11, r12, r22, alpha, k)
-    it = 0
+    it = 1
+    if a < c and c < b:
+        # parabola through the three points: its vertex lies in (a, b)
+        da = c - a
+        db = c - b
+        ga = (fc - fb) * da
+        gb = (fc - fa) * db
+        den = ga - gb
+        y = c
+        if den != 0.0:
+            y = c - 0.5 * (da * ga - db * gb) / den
+        if y > a and y < b and y != c:
+            fy, d1, d2, dd = _newton_terms(y, cst)
+            if fy < f:
+                if y < c:
+                    b = c
+                else:
+                    a = c
+                x = y
+                f = fy
+            else:
+                if y < c:
+                    a = y
+                else:
+                    b = y
+                it += 1
+                _, d1, d2, dd = _newton_terms(x, cst)
+        else:
+            _, d1, d2, dd = _newton_terms(x, cst)
+    else:
+        _, d1, d2, dd = _newton_terms(x, cst)
+    # d1, d2: f' and f'' times positive factors (D², D³); dd = D
     while it < max_iter:
         if d1 > 0.0:
             if not x > a:
@@ -368,13 +553,17 @@ def _newton_bracket(a, b, c, fc, xhat_prev, r11, r12, r22, alpha, tol, max_iter,
         else:
             break
         if d2 > 0.0:
-            yn = x - d1 / d2
+            yn = x - d1 * dd / d2
             if yn > a and yn < b:
+                # predicted decrease f'²/(2 f'') = d1²/(2 d2 D) <= rel · f = rel · N/D
+                if abs(yn - x) <= tol or d1 * d1 <= 2.0 * NEWTON_REL_DECREASE * f * dd * d2:
+                    x = yn
+                    break
                 y = yn
         if abs(y - x) <= tol or b - a <= tol:
             break
         it += 1
-        fy, e1, e2 = p1_objective(y, xhat_prev, r11, r12, r22, alpha, k)
+        fy, e1, e2, ed = _newton_terms(y, cst)
         if fy < f:
             if y < x:
                 b = x
@@ -384,6 +573,7 @@ def _newton_bracket(a, b, c, fc, xhat_prev, r11, r12, r22, alpha, tol, max_iter,
             f = fy
             d1 = e1
             d2 = e2
+            dd = ed
         elif y < x:
             a = y
         else:
@@ -398,9 +588,10 @@ def solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, n_grid, tol, max_iter,
     f is evaluated on ``n_grid`` uniform points of [lo, hi] (end points included) merged
     with two special points where f has its narrow structure: x̆ = x̂_{n−1} (v̆ = 0, where
     the ζ² information term vanishes; width ~ΔT·3 m/s at the default a_1, a_3, f_c) and
-    x̆ = 0 (ν = 0, the velocity-information hole), each if feasible. The two best discrete
-    local minima are refined by safeguarded Newton (:func:`_newton_bracket`) within their
-    neighbouring points; the best point found is returned.
+    x̆ = 0 (ν = 0, the velocity-information hole), each if feasible. The best discrete local
+    minimum is refined by safeguarded Newton (:func:`_newton_bracket`) within its
+    neighbouring points, the second best too if its value is within :data:`SECOND_MARGIN`
+    of the refined best; the best point found is returned.
 
     Parameters
     ----------
@@ -411,14 +602,14 @@ def solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, n_grid, tol, max_iter,
     tol : float
         Newton step tolerance, m.
     max_iter : int
-        Newton iteration limit per refined bracket.
+        Limit of f, f', f'' evaluations per refined bracket.
 
     Returns
     -------
     x : float
         Best point found, m (the nearest reachable point if the interval is empty).
     iterations : int
-        Total Newton iterations.
+        Total f, f', f'' evaluations of the refinement.
     converged : bool
         Always True (the grid search always returns its best point).
     """
@@ -430,6 +621,7 @@ def solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, n_grid, tol, max_iter,
         n = 3
     h = (hi - lo) / (n - 1)
     inf = np.inf
+    cst = _value_consts(xhat_prev, r11, r12, r22, alpha, k)
     # special points (sorted), +inf when absent
     s1 = inf
     s2 = inf
@@ -441,77 +633,64 @@ def solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, n_grid, tol, max_iter,
             s1 = 0.0
         else:
             s2 = 0.0
-    # sliding window over the merged sorted points
-    xm = 0.0
-    fm = 0.0
-    x0 = 0.0
-    f0 = 0.0
-    cnt = 0
-    # best two discrete local minima: (x, f, left, right)
+    # sliding window (xm, x0, xp) over the merged sorted points; x0 = lo first
+    xm = lo
+    fm = inf
+    x0 = lo
+    f0 = _fast_value(lo, cst)
+    # best two discrete local minima: (x, f, left, f(left), right, f(right))
     b1x = lo
     b1f = inf
     b1l = lo
+    b1lf = inf
     b1r = lo
+    b1rf = inf
     b2x = lo
     b2f = inf
     b2l = lo
+    b2lf = inf
     b2r = lo
-    i = 0
-    total = n + 2
-    while total > 0:
-        total -= 1
-        g = lo + i * h if i < n - 1 else hi
-        if i < n and g <= s1:
+    b2rf = inf
+    i = 1
+    while True:
+        if i < n:
+            g = lo + i * h if i < n - 1 else hi
+        else:
+            g = inf
+        if g <= s1:
+            if g == inf:
+                break
             xp = g
             i += 1
             if g == s1:
                 s1 = s2
                 s2 = inf
-        elif s1 < inf:
+        else:
             xp = s1
             s1 = s2
             s2 = inf
-        else:
-            break
-        fp = p1_value(xp, xhat_prev, r11, r12, r22, alpha, k)
-        if cnt == 0:
-            # left end point: local minimum if f(lo) <= f(next); decided at the next point
-            x0 = xp
-            f0 = fp
-            cnt = 1
-            continue
-        if cnt == 1:
-            if f0 <= fp:
-                cand_x, cand_f, cand_l, cand_r = x0, f0, x0, xp
-                if cand_f < b1f:
-                    b2x, b2f, b2l, b2r = b1x, b1f, b1l, b1r
-                    b1x, b1f, b1l, b1r = cand_x, cand_f, cand_l, cand_r
-                elif cand_f < b2f:
-                    b2x, b2f, b2l, b2r = cand_x, cand_f, cand_l, cand_r
-        elif f0 <= fm and f0 <= fp:
+        fp = _fast_value(xp, cst)
+        if f0 <= fm and f0 <= fp:
             if f0 < b1f:
-                b2x, b2f, b2l, b2r = b1x, b1f, b1l, b1r
-                b1x, b1f, b1l, b1r = x0, f0, xm, xp
+                b2x, b2f, b2l, b2lf, b2r, b2rf = b1x, b1f, b1l, b1lf, b1r, b1rf
+                b1x, b1f, b1l, b1lf, b1r, b1rf = x0, f0, xm, fm, xp, fp
             elif f0 < b2f:
-                b2x, b2f, b2l, b2r = x0, f0, xm, xp
+                b2x, b2f, b2l, b2lf, b2r, b2rf = x0, f0, xm, fm, xp, fp
         xm = x0
         fm = f0
         x0 = xp
         f0 = fp
-        cnt += 1
     # right end point
     if f0 < fm:
         if f0 < b1f:
-            b2x, b2f, b2l, b2r = b1x, b1f, b1l, b1r
-            b1x, b1f, b1l, b1r = x0, f0, xm, x0
+            b2x, b2f, b2l, b2lf, b2r, b2rf = b1x, b1f, b1l, b1lf, b1r, b1rf
+            b1x, b1f, b1l, b1lf, b1r, b1rf = x0, f0, xm, fm, x0, f0
         elif f0 < b2f:
-            b2x, b2f, b2l, b2r = x0, f0, xm, x0
-    xa, fa, ita = _newton_bracket(b1l, b1r, b1x, b1f, xhat_prev, r11, r12, r22, alpha,
-                                  tol, max_iter, k)
+            b2x, b2f, b2l, b2lf, b2r, b2rf = x0, f0, xm, fm, x0, f0
+    xa, fa, ita = _newton_bracket(b1l, b1r, b1x, b1f, b1lf, b1rf, cst, tol, max_iter)
     itb = 0
-    if b2f < inf:
-        xb, fb, itb = _newton_bracket(b2l, b2r, b2x, b2f, xhat_prev, r11, r12, r22, alpha,
-                                      tol, max_iter, k)
+    if b2f < fa * (1.0 + SECOND_MARGIN):
+        xb, fb, itb = _newton_bracket(b2l, b2r, b2x, b2f, b2lf, b2rf, cst, tol, max_iter)
         if fb < fa:
             xa = xb
     return xa, ita + itb, True

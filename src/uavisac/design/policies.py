@@ -9,9 +9,10 @@ the UAV then flies v_{A,n} = (η_{n−1} − x̆_n)/ΔT.
 name           code  design
 =============  ====  ========================================================================
 proposed       0     (P1) solved globally: :func:`uavisac.design.p1.solve_p1_global` (grid of
-                     :data:`~uavisac.design.p1.DEFAULT_N_GRID` points + special points +
+                     :data:`~uavisac.design.p1.DEFAULT_N_GRID` = 8 points + special points +
                      safeguarded Newton; within 0.1 % of the optimum in 100 % of the cases
-                     of ``benchmarks/design_gaps.py``, ~0.3 µs per call)
+                     of ``benchmarks/design_gaps.py``, ~0.14 µs per call on closed-loop
+                     states, about half the former 16-point design)
 paper-sca      1     the paper's SCA (P1.k) from ``x_init``: :func:`~uavisac.design.p1.solve_p1_sca`
 fixed-angle    2     nearest feasible point to ±x* of Prop. 1 (SP1), on the object's side
                      sign(η) (0 → +)
@@ -98,7 +99,8 @@ def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k)
         x̆_n, m. NaN for an unknown policy code (kernels do not raise; :func:`policy_code`
         validates names).
     iterations : int
-        Solver iterations (0 for the closed-form policies and for an empty interval).
+        Solver iterations (0 for the closed-form policies and for an empty interval;
+        ``proposed``: f, f', f'' evaluations of the Newton refinement).
     qos_ok : bool
         False when the QoS region is out of reach (x_design is then the reachable point
         nearest to it).
