@@ -1,0 +1,244 @@
+"""Running a sweep on Dask: local worker processes by default, or an existing scheduler.
+
+:func:`run_sweep` opens (creates, resumes or replaces) the store, submits one task per grid
+point that is not done yet, and writes each result as it arrives (the client is the only
+writer; see :mod:`uavisac.sweep.store`). The stored data do not depend on the number of
+workers, on the order in which points finish or on interruptions: every point is an
+independent, deterministic Monte Carlo run (the engine is bit-identical whatever its
+threads and chunks).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import time
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+
+from uavisac.params import ParameterError
+from uavisac.sweep.spec import SweepSpec
+from uavisac.sweep.store import open_writer
+
+#: Seconds to wait for a first worker on an external scheduler.
+WAIT_FOR_WORKERS_S = 60.0
+
+
+class SweepRunError(RuntimeError):
+    """A grid point failed on a worker, or the cluster could not be used."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepReport:
+    """What a run of :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    store : Path
+    total : int
+        Grid points of the spec.
+    already_done : int
+        Points found complete in the store at the start (resumed).
+    computed : int
+        Points computed and written by this run.
+    trial_steps : int
+        Trial-steps computed by this run.
+    wall_s : float
+        Wall time of the run (cluster start included).
+    compute_s : float
+        Time from the first submission to the last write (cluster start excluded).
+    workers : int
+        Workers of the cluster (0 if nothing had to be computed).
+    """
+
+    store: Path
+    total: int
+    already_done: int
+    computed: int
+    trial_steps: int
+    wall_s: float
+    compute_s: float
+    workers: int
+
+
+#: progress(points_done, points_total, trial_steps_done_this_run, seconds_since_start)
+ProgressFn = Callable[[int, int, int, float], None]
+
+
+def default_workers() -> int:
+    """Local workers by default: the cores available to this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def local_cluster(workers: int):
+    """A LocalCluster of ``workers`` processes with one thread each.
+
+    Each task runs numba on one thread (``run_montecarlo(threads=1)``), so N workers use N
+    cores. (Setting ``NUMBA_NUM_THREADS`` through the nanny's ``env`` is not used: it is
+    applied after the worker process has imported numba, and numba then refuses to compile
+    — "Cannot set NUMBA_NUM_THREADS to a different value once the threads have been
+    launched".)
+    """
+    import logging
+
+    import dask
+    from distributed import LocalCluster
+
+    # The scheduler lives in this (the client's) process, which shares the cores with the
+    # workers: no work stealing (tasks are queued on the scheduler and handed to idle
+    # one-thread workers anyway) and a slower system monitor halve its idle CPU use.
+    # No dashboard; the scheduler's HTTP endpoints on a free local port (not 8787).
+    with dask.config.set({"distributed.scheduler.work-stealing": False,
+                          "distributed.admin.system-monitor.interval": "2s"}):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", dashboard_address=None,
+                            scheduler_kwargs={"dashboard": False,
+                                              "dashboard_address": "127.0.0.1:0"},
+                            silence_logs=logging.ERROR)
+
+
+@contextlib.contextmanager
+def _quiet_distributed():
+    """Keep distributed's INFO/WARNING logs (cluster start and close) off the terminal."""
+    import logging
+
+    logger = logging.getLogger("distributed")
+    old = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(old)
+
+
+def _payload(spec: SweepSpec, index: int) -> dict:
+    p = spec.point(index)
+    return {"index": index, "params": p.params.to_dict(),
+            "scenario": dataclasses.asdict(spec.scenario), "policy": p.policy,
+            "alpha": p.alpha, "trials": spec.trials, "seed": spec.seed}
+
+
+def run_sweep(spec: SweepSpec, store: Path, *, workers: int | None = None,
+              scheduler: str | None = None, overwrite: bool = False,
+              progress: ProgressFn | None = None, client=None) -> SweepReport:
+    """Compute every grid point of ``spec`` that ``store`` lacks and write it there.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The validated sweep (:func:`uavisac.sweep.load_spec`).
+    store : Path
+        Zarr directory: created if absent, resumed if made with the same spec, refused if
+        made with another (unless ``overwrite``).
+    workers : int, optional
+        Local worker processes (default: the number of cores). Not with ``scheduler``.
+    scheduler : str, optional
+        Address of an existing Dask distributed scheduler (``tcp://host:port``).
+    overwrite : bool
+        Replace an existing store (also one made with another spec).
+    progress : callable, optional
+        ``progress(done, total, trial_steps, seconds)`` after each written point (and once
+        at the start).
+    client : distributed.Client, optional
+        Use this client (and its cluster) instead of ``workers`` / ``scheduler``; it is
+        left open.
+
+    Raises
+    ------
+    ParameterError
+        For an invalid ``workers``.
+    SweepStoreError
+        For a store that cannot be used (see :func:`uavisac.sweep.store.open_writer`).
+    SweepRunError
+        If a point fails or the scheduler cannot be reached.
+    """
+    t_start = time.perf_counter()
+    if client is not None and (workers is not None or scheduler is not None):
+        raise ParameterError("give a client, or workers / scheduler, not both")
+    if workers is not None:
+        if scheduler is not None:
+            raise ParameterError("--workers sets the size of the local cluster; with "
+                                 "--scheduler the existing cluster's workers are used")
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ParameterError(f"workers={workers!r} is not allowed; allowed: an integer >= 1")
+    import numpy as np
+
+    with open_writer(store, spec, overwrite=overwrite) as writer:
+        done = writer.done_mask().reshape(-1)
+        already = int(done.sum())
+        pending = [int(i) for i in np.flatnonzero(~done)]
+        total = spec.n_points
+        if progress is not None:
+            progress(already, total, 0, 0.0)
+        if not pending:
+            return SweepReport(Path(store), total, already, 0, 0,
+                               time.perf_counter() - t_start, 0.0, 0)
+        from distributed import Client, as_completed
+
+        if client is not None:
+            n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
+            return _compute(spec, writer, client, as_completed, pending, already, total,
+                            progress, t_start, n_workers)
+        with contextlib.ExitStack() as stack:
+            stack.enter_context(_quiet_distributed())
+            if scheduler is None:
+                cluster = stack.enter_context(local_cluster(workers or default_workers()))
+                client = stack.enter_context(Client(cluster))
+            else:
+                try:
+                    client = stack.enter_context(Client(scheduler, timeout="20s"))
+                except (OSError, TimeoutError) as exc:
+                    raise SweepRunError(f"could not connect to the Dask scheduler at "
+                                        f"{scheduler!r}: {exc}") from None
+                try:
+                    client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS_S)
+                except TimeoutError:
+                    raise SweepRunError(f"no Dask worker joined the scheduler at {scheduler!r}"
+                                        f" within {WAIT_FOR_WORKERS_S:g} s") from None
+            n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
+            return _compute(spec, writer, client, as_completed, pending, already, total,
+                            progress, t_start, n_workers)
+
+
+def _compute(spec, writer, client, as_completed, pending, already, total, progress, t_start,
+             n_workers) -> SweepReport:
+    from uavisac.sweep.worker import point_task
+
+    token = uuid.uuid4().hex[:12]
+    t0 = time.perf_counter()
+    futures = [client.submit(point_task, _payload(spec, i), key=f"uavisac-sweep-{token}-{i}",
+                             pure=False) for i in pending]
+    steps = 0
+    n_done = 0
+    try:
+        for fut in as_completed(futures):
+            try:
+                res = fut.result()
+            except Exception as exc:  # noqa: BLE001 - reported with the point
+                point = spec.point(int(fut.key.rsplit("-", 1)[1]))
+                msg = f"{type(exc).__name__}: {exc}".replace("\n", " ")
+                raise SweepRunError(f"grid point {point.label()} failed: {msg}") from None
+            point = spec.point(res["index"])
+            if res.get("engine") != writer.engine:
+                raise SweepRunError(
+                    f"a worker runs other uavisac engine sources than this store was made "
+                    f"with (grid point {point.label()}); restart the workers with the same "
+                    "installation, or --overwrite")
+            writer.write_point(point.indices, res["names"], res["data"])
+            fut.release()
+            steps += int(res["trial_steps"])
+            n_done += 1
+            if progress is not None:
+                progress(already + n_done, total, steps, time.perf_counter() - t0)
+    finally:
+        for f in futures:
+            if not f.done():
+                f.cancel()
+    end = time.perf_counter()
+    return SweepReport(writer.path, total, already, n_done, steps, end - t_start, end - t0,
+                       n_workers)

@@ -1,0 +1,292 @@
+"""Sweep specifications: a TOML file, validated completely before any work starts.
+
+A spec names the Monte Carlo settings and a grid whose Cartesian product is the sweep::
+
+    trials = 6000            # Monte Carlo trials per grid point (>= 1), required
+    slots = 600              # horizon N (default: the scenario's, 100)
+    seed = 7                 # run seed (>= 0, default: the scenario file's, else 0)
+    scenario = "scen.toml"   # optional scenario file (relative to this file); its [params]
+                             # are the base parameters, its policy / alpha the defaults of
+                             # axes that are not in the grid
+    [grid]                   # axis name -> non-empty list of distinct values
+    altitude_m = [30, 50, 80]        # any SystemParams name (`uavisac params`)
+    alpha = [0.2, 0.8]               # the weight α in [0, 1]
+    policy = ["proposed", "right-above"]
+
+The axes keep the order of the file: the first axis varies slowest (C order), point ``i`` of
+the sweep is ``numpy.unravel_index(i, shape)``.
+
+Every grid point uses the same seed (common random numbers): trial ``t`` of every point
+draws the same normals, so differences between policies or parameter values are not blurred
+by independent sampling noise. Statistics of different points are therefore correlated.
+
+:func:`load_spec` refuses an unknown name, an empty or non-list axis, a repeated value, a
+value of the wrong type, an unknown policy and any grid point whose :class:`SystemParams`
+is invalid, with a one-line :class:`~uavisac.params.ParameterError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import itertools
+import json
+import math
+import tomllib
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavisac.params import PARAM_SPECS, ParameterError, SystemParams
+from uavisac.simulation.scenario import Scenario, load_scenario_file
+
+#: Version of the canonical spec layout stored in a sweep store.
+SPEC_FORMAT = 1
+#: Keys allowed at the top level of a spec file.
+TOP_KEYS = ("trials", "slots", "seed", "scenario", "grid")
+#: Grid axis names besides the SystemParams names.
+EXTRA_AXES = ("policy",)
+
+
+def axis_names() -> tuple[str, ...]:
+    """Names a grid axis may have: every SystemParams name (including ``alpha``), ``policy``."""
+    return SystemParams.names() + EXTRA_AXES
+
+
+@dataclasses.dataclass(frozen=True)
+class GridPoint:
+    """One point of a sweep: flat index, index per axis and everything its run needs."""
+
+    index: int
+    indices: tuple[int, ...]
+    values: dict[str, Any]
+    params: SystemParams
+    policy: str
+    alpha: float
+
+    def label(self) -> str:
+        """``name=value`` pairs of the point, e.g. ``altitude_m=30, policy=proposed``."""
+        return ", ".join(f"{k}={_fmt(v)}" for k, v in self.values.items())
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep: Monte Carlo settings, base inputs and the grid.
+
+    Attributes
+    ----------
+    trials, slots, seed : int
+        Monte Carlo settings shared by all points.
+    scenario : Scenario
+        Initial truth, prior and horizon (``slots`` already applied).
+    base_params : SystemParams
+        Parameters of axes not in the grid (paper defaults < scenario file's [params]).
+    policy, alpha : str, float
+        Policy and α of points when they are not grid axes.
+    grid : tuple of (name, tuple of values)
+        The axes in file order with normalised values (float or int per parameter, str for
+        policy).
+    """
+
+    trials: int
+    slots: int
+    seed: int
+    scenario: Scenario
+    base_params: SystemParams
+    policy: str
+    alpha: float
+    grid: tuple[tuple[str, tuple[Any, ...]], ...]
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.grid)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(values) for _, values in self.grid)
+
+    @property
+    def n_points(self) -> int:
+        return math.prod(self.shape)
+
+    @property
+    def coords(self) -> dict[str, tuple[Any, ...]]:
+        return dict(self.grid)
+
+    def point(self, index: int) -> GridPoint:
+        """Grid point number ``index`` (C order over the axes)."""
+        idx = tuple(int(i) for i in np.unravel_index(index, self.shape))
+        values = {name: vals[i] for (name, vals), i in zip(self.grid, idx, strict=True)}
+        changes = {k: v for k, v in values.items() if k != "policy"}
+        params = self.base_params.replace(**changes) if changes else self.base_params
+        policy = values.get("policy", self.policy)
+        alpha = float(values["alpha"]) if "alpha" in values else self.alpha
+        return GridPoint(index, idx, values, params, policy, alpha)
+
+    def points(self) -> Iterator[GridPoint]:
+        for i in range(self.n_points):
+            yield self.point(i)
+
+    def canonical(self) -> dict[str, Any]:
+        """The resolved spec as plain JSON data (what a store records and compares)."""
+        return {
+            "format": SPEC_FORMAT,
+            "trials": self.trials,
+            "slots": self.slots,
+            "seed": self.seed,
+            "scenario": dataclasses.asdict(self.scenario),
+            "base_params": self.base_params.to_dict(),
+            "policy": self.policy,
+            "alpha": self.alpha,
+            "grid": [[name, list(values)] for name, values in self.grid],
+        }
+
+    def canonical_json(self) -> str:
+        """:meth:`canonical` as compact JSON with a fixed key order (byte-comparable)."""
+        return json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _check_int(name: str, value: Any, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+        raise ParameterError(f"spec {name}={value!r} is not allowed; allowed: an integer >= {lo}")
+    return value
+
+
+def _normalise_axis(name: str, values: Any) -> tuple[Any, ...]:
+    if not isinstance(values, list):
+        raise ParameterError(f"grid.{name} must be a list of values, got {values!r}")
+    if not values:
+        raise ParameterError(f"grid.{name} is an empty list; give at least one value")
+    out: list[Any] = []
+    for v in values:
+        if name == "policy":
+            from uavisac.design.policies import policy_code
+
+            if not isinstance(v, str):
+                raise ParameterError(f"grid.policy value {v!r} is not a policy name")
+            policy_code(v)
+            out.append(v)
+            continue
+        kind = PARAM_SPECS[name].kind
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise ParameterError(f"grid.{name} value {v!r} is not a finite number")
+        if kind is int:
+            if float(v) != int(v):
+                raise ParameterError(f"grid.{name} value {v!r} is not an integer")
+            out.append(int(v))
+        else:
+            out.append(float(v))
+    seen = set()
+    for v in out:
+        if v in seen:
+            raise ParameterError(f"grid.{name} repeats the value {_fmt(v)}")
+        seen.add(v)
+    return tuple(out)
+
+
+def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSpec:
+    """Validate spec data (the parsed TOML) into a :class:`SweepSpec`.
+
+    Raises
+    ------
+    ParameterError
+        For any unknown name or invalid value, and for any invalid grid point.
+    FileNotFoundError
+        For a missing scenario file.
+    """
+    data = dict(data)
+    for key in data:
+        if key not in TOP_KEYS:
+            close = difflib.get_close_matches(key, TOP_KEYS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ParameterError(
+                f"unknown spec key {key!r}{hint} (known: {', '.join(TOP_KEYS)}; grid axes go "
+                "in the [grid] table)")
+    if "trials" not in data:
+        raise ParameterError("spec lacks `trials` (Monte Carlo trials per grid point)")
+    trials = _check_int("trials", data["trials"], 1)
+
+    scenario = Scenario()
+    file_params: dict[str, Any] = {}
+    run: dict[str, Any] = {}
+    if "scenario" in data:
+        if not isinstance(data["scenario"], str):
+            raise ParameterError(f"spec scenario={data['scenario']!r} must be a file name")
+        path = Path(data["scenario"])
+        if not path.is_absolute() and base_dir is not None:
+            path = Path(base_dir) / path
+        sf = load_scenario_file(path)
+        scenario, file_params, run = sf.scenario, sf.params, sf.run
+    if scenario.trajectory_csv is not None:
+        raise ParameterError(
+            "sweeps run the Monte Carlo engine, which simulates the CV truth model only; the "
+            "scenario's trajectory_csv is not supported")
+    slots = _check_int("slots", data.get("slots", scenario.slots), 1)
+    scenario = scenario.replace(slots=slots)
+    seed = _check_int("seed", data.get("seed", run.get("seed", 0)), 0)
+    from uavisac.simulation.random import run_key
+
+    try:
+        run_key(seed)
+    except ValueError as exc:
+        raise ParameterError(f"spec seed={seed!r}: {exc}") from None
+
+    base = SystemParams.from_mapping(file_params)
+    policy = run.get("policy", "proposed")
+    from uavisac.design.policies import policy_code
+
+    policy_code(policy)
+    alpha = run.get("alpha", base.alpha)
+    base = base.replace(alpha=alpha)  # validates α
+    alpha = base.alpha
+
+    grid = data.get("grid")
+    if not isinstance(grid, dict) or not grid:
+        raise ParameterError("spec needs a non-empty [grid] table (axis name = list of values)")
+    known = axis_names()
+    for name in grid:
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ParameterError(
+                f"unknown grid axis {name!r}{hint} (allowed: a SystemParams name — see "
+                "`uavisac params` — or policy)")
+    axes = tuple((name, _normalise_axis(name, values)) for name, values in grid.items())
+    spec = SweepSpec(trials, slots, seed, scenario, base, policy, alpha, axes)
+    _validate_points(spec)
+    return spec
+
+
+def _validate_points(spec: SweepSpec) -> None:
+    """Build the SystemParams of every distinct parameter combination of the grid."""
+    param_axes = [(name, values) for name, values in spec.grid if name != "policy"]
+    names = [name for name, _ in param_axes]
+    for combo in itertools.product(*(values for _, values in param_axes)):
+        changes = dict(zip(names, combo, strict=True))
+        try:
+            spec.base_params.replace(**changes)
+        except ParameterError as exc:
+            where = ", ".join(f"{k}={_fmt(v)}" for k, v in changes.items())
+            raise ParameterError(f"grid point {where}: {exc}") from None
+
+
+def load_spec(path: Path) -> SweepSpec:
+    """Read and validate a sweep spec TOML file (see the module docstring)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"sweep spec {str(path)!r} not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc).replace("\n", " ")
+        raise ParameterError(f"sweep spec {str(path)!r} is not valid TOML: {msg}") from None
+    return parse_spec(data, base_dir=path.parent)
+
+
+__all__ = ["GridPoint", "SweepSpec", "axis_names", "load_spec", "parse_spec"]

@@ -1,0 +1,335 @@
+"""The results store of a sweep: a Zarr (v3) directory written through xarray.
+
+Layout
+------
+* one dimension per grid axis (file order) plus ``slot`` (0..N), with the grid values and
+  the slot numbers as coordinates;
+* every per-slot statistic of the engine (``engine.montecarlo.STATS_UNITS``) as a float64
+  variable over (axes..., slot), chunked one chunk per grid point × all slots;
+* ``done`` (uint8 over the axes, one chunk per point): 1 once the point's data are complete;
+* attributes ``uavisac_sweep_spec`` (the canonical spec JSON) and ``uavisac_version``.
+
+Writing and crash safety
+------------------------
+The client process is the only writer; it holds an exclusive ``flock`` on the store
+directory while it runs. The store is created complete (metadata and coordinates; data
+chunks absent = NaN, ``done`` = 0) by ``Dataset.to_zarr(compute=False)`` in a temporary
+sibling directory and renamed into place, so a crash during creation leaves no store. A
+finished point's chunks (one per variable) are then written through zarr's array API (chunk
+files only: no metadata is rewritten), and only when all of them are written is its
+``done`` chunk written. zarr's ``LocalStore``
+writes every chunk file to a temporary ``*.partial`` file and renames it (atomic on POSIX),
+so a SIGKILL at any moment leaves each chunk either old or new, never torn; a point whose
+marker is missing is recomputed on resume, and readers (:func:`open_sweep`) use done points
+only. Leftover ``*.partial`` files are removed when a writer opens the store. (The data are
+not fsync'ed: the guarantee covers process crashes and kills, not power loss.)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import difflib
+import fcntl
+import json
+import os
+import re
+import shutil
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavisac.sweep.spec import SweepSpec
+
+ATTR_SPEC = "uavisac_sweep_spec"
+ATTR_VERSION = "uavisac_version"
+ATTR_ENGINE = "uavisac_engine_sources"
+DONE = "done"
+_PARTIAL = re.compile(r"\.[0-9a-f]{32}\.partial$")
+
+
+class SweepStoreError(ValueError):
+    """The output store cannot be used (another spec, not a sweep store, in use, ...)."""
+
+
+def _version() -> str:
+    from uavisac import __version__
+
+    return __version__
+
+
+def engine_stamp() -> str:
+    """Hash of the sources the compiled engine is made of (kernels, simulation, engine).
+
+    Recorded in the store and compared on resume, and returned by every worker with its
+    result: results of different code are never mixed, even within one package version.
+    """
+    from uavisac.engine import _cache
+
+    return _cache.package_stamp().hex()
+
+
+def stat_names() -> list[str]:
+    """Names of the per-slot statistics stored per point (engine ``STATS_UNITS`` order)."""
+    from uavisac.engine.montecarlo import STATS_UNITS
+
+    return list(STATS_UNITS)
+
+
+def template(spec: SweepSpec):
+    """The store's full Dataset: NaN data (dask, never computed), coordinates and attrs."""
+    import dask.array as da
+    import xarray as xr
+
+    from uavisac.engine.montecarlo import STATS_UNITS
+
+    axes, shape = spec.axes, spec.shape
+    n = spec.slots + 1
+    coords: dict[str, Any] = {}
+    for name, values in spec.grid:
+        coords[name] = np.array(values, dtype=object if name == "policy" else None)
+    coords["slot"] = np.arange(n)
+    chunks = (1,) * len(axes) + (n,)
+    data = {
+        name: (axes + ("slot",), da.full(shape + (n,), np.nan, chunks=chunks),
+               {"units": unit})
+        for name, unit in STATS_UNITS.items()
+    }
+    data[DONE] = (axes, da.zeros(shape, dtype=np.uint8, chunks=(1,) * len(axes)),
+                  {"description": "1 when the grid point's statistics are complete"})
+    attrs = {
+        ATTR_SPEC: spec.canonical_json(),
+        ATTR_VERSION: _version(),
+        ATTR_ENGINE: engine_stamp(),
+        "description": "uavisac parameter sweep: per-slot Monte Carlo statistics per grid "
+                       "point; use only points with done == 1 (uavisac.sweep.open_sweep)",
+        "seeds": "every grid point uses the spec seed (common random numbers)",
+    }
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def read_attrs(path: Path) -> dict[str, Any]:
+    """Root attributes of the store at ``path`` (refuses a directory that is not one)."""
+    import zarr
+
+    try:
+        group = zarr.open_group(str(path), mode="r")
+        attrs = dict(group.attrs)
+    except Exception:  # noqa: BLE001 - any failure means "not a sweep store"
+        attrs = {}
+    if ATTR_SPEC not in attrs:
+        raise SweepStoreError(f"{str(path)!r} exists and is not a uavisac sweep store; "
+                              "choose another --out")
+    return attrs
+
+
+def _spec_difference(old_json: str, new_json: str) -> str:
+    old, new = json.loads(old_json), json.loads(new_json)
+    keys = [k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)]
+    parts = []
+    for k in keys:
+        if k in ("base_params", "scenario") and isinstance(old.get(k), dict):
+            sub = [s for s in sorted(set(old[k]) | set(new.get(k, {})))
+                   if old[k].get(s) != new.get(k, {}).get(s)]
+            parts.append(f"{k}: {', '.join(sub)}")
+        elif k == "grid":
+            og, ng = dict(map(tuple, old.get(k, []))), dict(map(tuple, new.get(k, [])))
+            sub = [a for a in list(og) + [a for a in ng if a not in og]
+                   if og.get(a) != ng.get(a)]
+            parts.append(f"grid: {', '.join(sub) or 'axis order'}")
+        else:
+            parts.append(k)
+    return "; ".join(parts)
+
+
+def _lock(path: Path) -> int:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise SweepStoreError(f"store {str(path)!r} is in use by another uavisac sweep"
+                              ) from None
+    return fd
+
+
+def _clean_partials(path: Path) -> int:
+    n = 0
+    for root, _, files in os.walk(path):
+        for f in files:
+            if _PARTIAL.search(f):
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(os.path.join(root, f))
+                    n += 1
+    return n
+
+
+def _create(path: Path, spec: SweepSpec) -> Path:
+    """Write the full store into a temporary sibling; return the temporary path."""
+    tmp = path.parent / f".{path.name}.creating-{uuid.uuid4().hex}"
+    try:
+        template(spec).to_zarr(str(tmp), mode="w-", compute=False, zarr_format=3,
+                               consolidated=False)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return tmp
+
+
+def _remove_leftovers(path: Path) -> None:
+    pattern = re.compile(rf"^\.{re.escape(path.name)}\.(creating|old)-[0-9a-f]{{32}}$")
+    for p in path.parent.iterdir() if path.parent.is_dir() else ():
+        if pattern.match(p.name):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+class StoreWriter:
+    """Exclusive writer of a sweep store (see the module docstring). Use as a context."""
+
+    def __init__(self, path: Path, spec: SweepSpec, fd: int, created: bool):
+        self.path = Path(path)
+        self.spec = spec
+        self.created = created
+        self._fd = fd
+        self._axes = spec.axes
+        self.engine = read_attrs(self.path).get(ATTR_ENGINE)
+        self._arrays: dict[str, Any] | None = None
+
+    def __enter__(self) -> StoreWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)  # releases the flock
+            self._fd = -1
+
+    def done_mask(self) -> np.ndarray:
+        """Boolean array over the grid: True where the point is complete."""
+        return done_mask(self.path)
+
+    def write_point(self, indices: tuple[int, ...], names: list[str], data: np.ndarray
+                    ) -> None:
+        """Write one point's statistics (len(names), slots + 1), then its done marker.
+
+        The chunks go straight through zarr's array API on arrays opened once (the
+        Dataset's layout was fixed by xarray at creation): a quarter of the client CPU
+        time of two ``Dataset.to_zarr(region=...)`` calls, which matters when the client
+        shares the cores with the workers.
+        """
+        if self._arrays is None:
+            import zarr
+
+            group = zarr.open_group(str(self.path), mode="r+")
+            self._arrays = {name: group[name] for name in stat_names() + [DONE]}
+        if list(names) != stat_names():
+            raise SweepStoreError("a worker returned statistics that do not match this "
+                                  "version's store layout (mixed uavisac versions?)")
+        idx = tuple(int(i) for i in indices)
+        for j, name in enumerate(names):
+            self._arrays[name][idx + (slice(None),)] = np.asarray(data[j], dtype=np.float64)
+        self._arrays[DONE][idx] = 1  # only after every data chunk is in place
+
+
+def open_writer(path: Path, spec: SweepSpec, overwrite: bool = False) -> StoreWriter:
+    """Create, resume or (with ``overwrite``) replace the store at ``path`` for ``spec``.
+
+    Raises
+    ------
+    SweepStoreError
+        If ``path`` is not a sweep store, was made with another spec or another uavisac
+        version (without ``overwrite``), or is in use by another writer.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    new_json = spec.canonical_json()
+    exists = path.exists()
+    if exists and path.is_dir() and not any(path.iterdir()):
+        path.rmdir()
+        exists = False
+    if exists:
+        if not path.is_dir():
+            raise SweepStoreError(f"{str(path)!r} exists and is not a uavisac sweep store; "
+                                  "choose another --out")
+        attrs = read_attrs(path)
+        same_spec = attrs[ATTR_SPEC] == new_json
+        same_code = (attrs.get(ATTR_VERSION) == _version()
+                     and attrs.get(ATTR_ENGINE) == engine_stamp())
+        if same_spec and same_code and not overwrite:
+            fd = _lock(path)
+            _clean_partials(path)
+            return StoreWriter(path, spec, fd, created=False)
+        if not overwrite:
+            if same_spec and attrs.get(ATTR_VERSION) != _version():
+                why = f"uavisac {attrs.get(ATTR_VERSION)} (this is {_version()})"
+            elif same_spec:
+                why = ("other engine sources (the model, design, simulation or engine code "
+                       "changed since)")
+            else:
+                diff = _spec_difference(attrs[ATTR_SPEC], new_json)
+                why = f"a different spec (differs in {diff})"
+            raise SweepStoreError(
+                f"store {str(path)!r} was made with {why}; refusing to mix results — use "
+                "--overwrite to start afresh or choose another --out")
+        old_fd = _lock(path)
+        try:
+            _remove_leftovers(path)
+            tmp = _create(path, spec)
+            trash = path.parent / f".{path.name}.old-{uuid.uuid4().hex}"
+            os.rename(path, trash)
+            os.rename(tmp, path)
+            fd = _lock(path)
+        finally:
+            os.close(old_fd)
+        shutil.rmtree(trash, ignore_errors=True)
+        return StoreWriter(path, spec, fd, created=True)
+    _remove_leftovers(path)
+    tmp = _create(path, spec)
+    try:
+        os.rename(tmp, path)
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise SweepStoreError(f"could not create the store {str(path)!r} (created by "
+                              "another process meanwhile?)") from None
+    return StoreWriter(path, spec, _lock(path), created=True)
+
+
+def done_mask(path: Path) -> np.ndarray:
+    """Boolean array over the grid of the store at ``path``: True where a point is done."""
+    import zarr
+
+    return np.asarray(zarr.open_array(str(Path(path) / DONE), mode="r")[...]) == 1
+
+
+def open_sweep(path: Path):
+    """Open a sweep store for reading: statistics of points not done are NaN.
+
+    Returns
+    -------
+    xarray.Dataset
+        Lazy (dask) dataset with the grid axes and ``slot``; ``done`` is a boolean variable;
+        ``attrs["uavisac_sweep_spec"]`` holds the canonical spec JSON.
+    """
+    import xarray as xr
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"sweep store {str(path)!r} not found")
+    read_attrs(path)
+    ds = xr.open_zarr(str(path), consolidated=False)
+    done = ds[DONE] == 1
+    names = [n for n in stat_names() if n in ds] + [n for n in ds.data_vars
+                                                     if n not in stat_names() and n != DONE]
+    out = ds[names].where(done)
+    out[DONE] = done
+    out.attrs = dict(ds.attrs)
+    return out
+
+
+def suggest(name: str, known: list[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``known``, or empty."""
+    close = difflib.get_close_matches(name, known, n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""

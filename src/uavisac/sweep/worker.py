@@ -1,0 +1,71 @@
+"""The task a Dask worker runs for one grid point: a Monte Carlo run, numba on one thread.
+
+Each worker process runs one task at a time on one numba thread (``threads=1``), so N
+workers use N cores. Workers of an external cluster must have the same uavisac installed
+(the client refuses results of other engine sources) and should be started with
+``--nthreads 1`` (one task per process: numba's default threading layer must not be entered
+by two threads of one process at once).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+_STAMP: str | None = None
+
+
+def _engine_stamp() -> str:
+    """This process's engine-source stamp, taken once (before the engine is first run)."""
+    global _STAMP
+    if _STAMP is None:
+        from uavisac.sweep.store import engine_stamp
+
+        _STAMP = engine_stamp()
+    return _STAMP
+
+
+def point_task(point: dict[str, Any]) -> dict[str, Any]:
+    """Run the Monte Carlo of one grid point and return its per-slot statistics.
+
+    Parameters
+    ----------
+    point : dict
+        ``index``, ``params`` (SystemParams dict), ``scenario`` (Scenario dict), ``policy``,
+        ``alpha``, ``trials``, ``seed``.
+
+    Returns
+    -------
+    dict
+        ``index``, ``names`` (statistics in ``STATS_UNITS`` order), ``data`` (float64 array
+        (len(names), slots + 1)), ``trial_steps``, ``seconds`` (worker wall time) and
+        ``engine`` (the worker's engine-source stamp).
+    """
+    from uavisac.engine.montecarlo import STATS_UNITS, run_montecarlo
+    from uavisac.params import SystemParams
+    from uavisac.simulation.scenario import Scenario
+
+    t0 = time.perf_counter()
+    stamp = _engine_stamp()
+    params = SystemParams(**point["params"])
+    scenario = Scenario(**point["scenario"])
+    result = run_montecarlo(params, scenario, point["policy"], point["alpha"],
+                            trials=point["trials"], seed=point["seed"], threads=1)
+    names = list(STATS_UNITS)
+    data = np.stack([np.asarray(result.stats[name].values, dtype=np.float64)
+                     for name in names])
+    return {"index": point["index"], "names": names, "data": data,
+            "trial_steps": result.trials * result.slots,
+            "seconds": time.perf_counter() - t0, "engine": stamp}
+
+
+def warm_up() -> float:
+    """Load (or compile) the engine in this process; returns the seconds it took."""
+    t0 = time.perf_counter()
+    from uavisac.engine.montecarlo import run_montecarlo
+
+    _engine_stamp()
+    run_montecarlo(trials=1, slots=1, threads=1)
+    return time.perf_counter() - t0
