@@ -1,0 +1,117 @@
+"""``uavisac sweep SPEC --out STORE`` and ``uavisac plot STORE --x AXIS --y METRIC``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+from uavisac.cli.main import InputError, app
+
+
+class _Progress:
+    """Rich progress on stderr: points done of total, trial-steps per second, ETA."""
+
+    def __init__(self, total: int):
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self._bar = Progress(
+            TextColumn("points"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
+            TimeRemainingColumn(), console=Console(file=sys.stderr), transient=False,
+        )
+        self._task = None
+        self._total = total
+
+    def __enter__(self):
+        self._bar.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        self._bar.__exit__(*exc)
+
+    def __call__(self, done: int, total: int, steps: int, seconds: float) -> None:
+        rate = f"{steps / seconds:.3g} trial-steps/s" if seconds > 0 and steps else ""
+        if self._task is None:
+            self._task = self._bar.add_task("sweep", total=total, completed=done, rate=rate)
+        else:
+            self._bar.update(self._task, completed=done, rate=rate)
+
+
+@app.command("sweep")
+def sweep_command(
+    spec_file: Path = typer.Argument(..., metavar="SPEC", help="Sweep spec (TOML): trials, "
+                                     "slots, seed, optional scenario, [grid] of lists."),
+    out: Path = typer.Option(..., "--out", help="Results store (Zarr directory); an existing "
+                             "store of the same spec is resumed."),
+    workers: int | None = typer.Option(None, "--workers", help="Local worker processes "
+                                       "(default: the number of cores)."),
+    scheduler: str | None = typer.Option(None, "--scheduler", help="Address of an existing "
+                                         "Dask scheduler, e.g. tcp://host:8786."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress display."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing store "
+                                   "(also one made with another spec)."),
+) -> None:
+    """Monte Carlo at every point of a parameter grid into a resumable Zarr store."""
+    from uavisac.sweep import SweepRunError, SweepStoreError, load_spec, run_sweep
+
+    spec = load_spec(spec_file)
+    show = not quiet and sys.stderr.isatty()
+    try:
+        if show:
+            with _Progress(spec.n_points) as bar:
+                report = run_sweep(spec, out, workers=workers, scheduler=scheduler,
+                                   overwrite=overwrite, progress=bar)
+        else:
+            report = run_sweep(spec, out, workers=workers, scheduler=scheduler,
+                               overwrite=overwrite)
+    except SweepStoreError as exc:
+        raise InputError(str(exc)) from None
+    except SweepRunError as exc:
+        print(f"uavisac: error: {exc}".replace("\n", " "), file=sys.stderr)
+        raise typer.Exit(1) from None
+    rate = report.trial_steps / report.compute_s if report.compute_s > 0 else 0.0
+    typer.echo(f"{report.store}: {report.total} points ({report.computed} computed, "
+               f"{report.already_done} already done) workers={report.workers} "
+               f"trial_steps_per_s={rate:.4g} wall_s={report.wall_s:.3g}")
+
+
+@app.command("plot")
+def plot_command(
+    store: Path = typer.Argument(..., help="Sweep store (from `uavisac sweep`)."),
+    x: str = typer.Option(..., "--x", help="Grid axis on the x axis."),
+    y: str = typer.Option(..., "--y", help="Metric: a per-slot statistic (steady state = mean "
+                          "over the last half of the slots), or mean_elev_deg."),
+    hue: str | None = typer.Option(None, "--hue", help="Grid axis drawn as several lines."),
+    facet: str | None = typer.Option(None, "--facet", help="Grid axis drawn as panels."),
+    sel: list[str] | None = typer.Option(None, "--sel", help="NAME=VALUE: fix a grid axis "
+                                         "(repeatable); other axes must be singletons."),
+    out: Path | None = typer.Option(None, "--out", help="Figure file (.png, .pdf, .svg; "
+                                    "default <y>-vs-<x>.png); the data go to the same name "
+                                    ".csv."),
+) -> None:
+    """Plot a metric's steady-state value against a grid axis of a sweep store."""
+    from uavisac.sweep import SweepStoreError, open_sweep
+    from uavisac.sweep.views import parse_sel, plot_view, select_view
+
+    try:
+        ds = open_sweep(store)
+    except SweepStoreError as exc:
+        raise InputError(str(exc)) from None
+    view = select_view(ds, x, y, hue=hue, facet=facet, sel=parse_sel(sel))
+    done = ds["done"].values
+    if not done.all():
+        typer.echo(f"note: {int((~done).sum())} of {done.size} grid points are not done yet "
+                   "(shown as gaps)", err=True)
+    out = out if out is not None else Path(f"{y}-vs-{x}.png")
+    for p in plot_view(view, x, hue, facet, out, title=str(store)):
+        typer.echo(str(p))
