@@ -8,6 +8,7 @@ list of files written.
 FIGURES: dict[str, str] = {
     "2a": "uavisac.experiments.fig2a:make_figure",
     "2b": "uavisac.experiments.fig2b:make_figure",
+    "2b-closed-loop": "uavisac.experiments.fig_sweep:make_figure",
     "2c": "uavisac.experiments.fig2c:make_figure",
     "mc": "uavisac.experiments.fig_mc:make_figure",
 }
