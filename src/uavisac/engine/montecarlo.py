@@ -150,7 +150,14 @@ def _accumulate(acc, out, gamma):
     acc[A_TR_MP] += out[F_TR_MP]
 
 
-@numba.njit(parallel=True, cache=True, error_model="numpy")
+#: LLVM fast-math flags of the engine loop: fused multiply-add, reassociation, reciprocals,
+#: signed zeros — never 'nnan'/'ninf' (NaN marks missing data, +inf singular bounds). The
+#: results stay within 1e-9 of the single-trial simulator (tests/test_engine.py) and remain
+#: bit-identical for any thread count or chunk size (the reduction order is fixed).
+FASTMATH = {"contract", "arcp", "reassoc", "nsz"}
+
+
+@numba.njit(parallel=True, cache=True, error_model="numpy", fastmath=FASTMATH)
 def _run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11, lq21, lq22,
                k, init, gamma, block_sums, trace_ids, traces):
     """Trials first_trial .. first_trial + n_trials − 1 (first_trial a multiple of BLOCK).
