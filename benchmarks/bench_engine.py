@@ -173,6 +173,64 @@ def bench_filterpy(n_steps, repeats):
     return statistics.median(run() for _ in range(repeats)) / n_steps
 
 
+def bench_conventional(n_slots, repeats):
+    """A conventional per-trial Python loop: filterpy EKF + the paper's SCA, per slot.
+
+    What the issue's "about 450 µs per slot for EKF plus SCA design" describes: truth and
+    measurements drawn with NumPy's Generator, the design by the paper's SCA
+    (``solve_p1_sca`` run as plain Python), the filter by filterpy's ExtendedKalmanFilter.
+    """
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    from uavisac.design.p1 import DEFAULT_MAX_ITER, DEFAULT_TOL_M, solve_p1_sca
+    from uavisac.model.motion import process_noise_cov, transition_matrix
+    from uavisac.model.radar import jacobian, measurement, noise_variances
+
+    params = SystemParams()
+    k = params.constants()
+    dt = params.slot_s
+    G = transition_matrix(dt)
+    Q = process_noise_cov(dt, params.process_noise)
+    L = np.linalg.cholesky(Q)
+
+    def run():
+        rng = np.random.default_rng(1)
+        f = ExtendedKalmanFilter(dim_x=2, dim_z=3)
+        f.x = np.array([20.0, 0.0])
+        f.P = np.eye(2)
+        f.Q = Q
+        obj = np.array([0.0, 10.0])
+        uav = np.array([-20.0, 10.0])
+        t = time.perf_counter()
+        for _ in range(n_slots):
+            mp = G @ f.P @ G.T + Q
+            r = np.linalg.inv(mp)
+            eta = f.x[0] + f.x[1] * dt + uav[1] * dt
+            xd, _, _ = solve_p1_sca(eta, f.x[0], r[0, 0], r[0, 1], r[1, 1], 0.5,
+                                    f.x[0] + f.x[1] * dt, DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
+            v_new = (eta - xd) / dt
+            dv = v_new - uav[1]
+            uav = np.array([uav[0] + v_new * dt, v_new])
+            f.F = G
+            f.B = np.eye(2)
+            f.predict(u=-np.array([dv * dt, dv]))
+            obj = G @ obj + L @ rng.standard_normal(2)
+            x, v = obj - uav
+            y = np.array(measurement(x, v, k)) + np.sqrt(noise_variances(x, k)) * \
+                rng.standard_normal(3)
+            f.R = np.diag(noise_variances(f.x[0], k))
+            f.update(y, lambda s: jacobian(s[0], s[1], k), lambda s: np.array(
+                measurement(s[0], s[1], k)))
+        return time.perf_counter() - t
+
+    import warnings
+
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # filterpy's LinAlgWarning (cond(S) ~ 1e24) each slot
+        run()
+        return statistics.median(run() for _ in range(repeats)) / n_slots
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="10x smaller sizes")
@@ -190,6 +248,7 @@ def main():
     rss_mb, rss_wall = bench_rss(100_000 // s, 1000)
     rt = bench_realtime(20_000, a.repeats)
     fp = bench_filterpy(2_000, a.repeats)
+    conv = bench_conventional(300, a.repeats)
 
     print(f"\n{'measurement':58s} {'value':>14s}  {'target / ratio':s}")
     print("-" * 100)
@@ -207,6 +266,8 @@ def main():
           f"compile/load {cli_summary['compile_s']:.2f} s")
     print(f"{'CLI process per trial-step (us)':58s} {per_step * 1e6:14.4g}  "
           f"{ratio:.0f}x faster than simulate ({'OK' if ratio >= 1000 else 'MISSED'} >= 1000x)")
+    print(f"{'conventional loop: filterpy EKF + paper SCA (us/slot)':58s} {conv * 1e6:14.4g}  "
+          f"CLI process is {conv / per_step:.0f}x faster per trial-step")
     print(f"{f'peak RSS, CLI {100_000 // s}x1000 stats only (MB)':58s} {rss_mb:14.4g}  "
           f"<= 300 {'OK' if rss_mb <= 300 else 'MISSED'} (wall {rss_wall:.1f} s)")
     print(f"{'realtime RealTimeTracker.step (us/slot)':58s} {rt['step'] * 1e6:14.4g}  "
