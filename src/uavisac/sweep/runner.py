@@ -89,12 +89,20 @@ def local_cluster(workers: int):
     import dask
     from distributed import LocalCluster
 
-    # The scheduler lives in this (the client's) process, which shares the cores with the
-    # workers: no work stealing (tasks are queued on the scheduler and handed to idle
-    # one-thread workers anyway) and a slower system monitor halve its idle CPU use.
+    # The scheduler and the nannies live in this (the client's) process, which shares the
+    # cores with the workers: keep the cluster's own CPU use low. No work stealing (tasks
+    # wait on the scheduler and go to idle one-thread workers anyway), no statistical
+    # profiler in the workers (it samples every 10 ms), a slower event-loop tick and system
+    # monitor: idle, the cluster then uses ~1 % of a core instead of ~9 %. A worker gets
+    # its next point only when it is idle (saturation 1.0, not 1.1 which sends two per
+    # one-thread worker), so the last points go to whichever worker is free.
     # No dashboard; the scheduler's HTTP endpoints on a free local port (not 8787).
     with dask.config.set({"distributed.scheduler.work-stealing": False,
-                          "distributed.admin.system-monitor.interval": "2s"}):
+                          "distributed.scheduler.worker-saturation": 1.0,
+                          "distributed.worker.profile.enabled": False,
+                          "distributed.admin.tick.interval": "500ms",
+                          "distributed.admin.system-monitor.interval": "2s",
+                          "distributed.admin.system-monitor.gil.enabled": False}):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                             host="127.0.0.1", dashboard_address=None,
                             scheduler_kwargs={"dashboard": False,
