@@ -378,3 +378,12 @@ def test_fig_sweep_small(cluster, tmp_path, monkeypatch):
     vals = [float(v) for v in rows[1].split(",")[1:]]
     assert all(0 < v < 180 for v in vals)  # arctan2(H, x): > 90° when x < 0
     assert vals[1] == pytest.approx(54.7356, abs=1e-3)  # SP1, α = 0: arctan sqrt(2)
+
+
+def test_unreachable_scheduler_fails_before_creating_the_store(tmp_path, monkeypatch):
+    from uavisac.sweep import SweepRunError, runner
+
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT_S", 1.0)
+    with pytest.raises(SweepRunError, match="could not connect to the Dask scheduler"):
+        run_sweep(parse_spec(_spec_data()), tmp_path / "s.zarr", scheduler="tcp://127.0.0.1:9")
+    assert not (tmp_path / "s.zarr").exists()

@@ -20,10 +20,12 @@ from pathlib import Path
 
 from uavisac.params import ParameterError
 from uavisac.sweep.spec import SweepSpec
-from uavisac.sweep.store import open_writer
+from uavisac.sweep.store import check_store, done_mask, open_writer
 
 #: Seconds to wait for a first worker on an external scheduler.
 WAIT_FOR_WORKERS_S = 60.0
+#: Seconds to wait for the connection to an external scheduler.
+CONNECT_TIMEOUT_S = 10.0
 
 
 class SweepRunError(RuntimeError):
@@ -176,41 +178,48 @@ def run_sweep(spec: SweepSpec, store: Path, *, workers: int | None = None,
             raise ParameterError(f"workers={workers!r} is not allowed; allowed: an integer >= 1")
     import numpy as np
 
-    with open_writer(store, spec, overwrite=overwrite) as writer:
-        done = writer.done_mask().reshape(-1)
-        already = int(done.sum())
-        pending = [int(i) for i in np.flatnonzero(~done)]
-        total = spec.n_points
+    total = spec.n_points
+    action = check_store(store, spec, overwrite)  # refuse a bad store before connecting
+    if action == "resume" and bool(done_mask(store).all()):
         if progress is not None:
-            progress(already, total, 0, 0.0)
-        if not pending:
-            return SweepReport(Path(store), total, already, 0, 0,
-                               time.perf_counter() - t_start, 0.0, 0)
-        from distributed import Client, as_completed
+            progress(total, total, 0, 0.0)
+        return SweepReport(Path(store), total, total, 0, 0, time.perf_counter() - t_start,
+                           0.0, 0)
+    from distributed import Client, as_completed
 
-        if client is not None:
-            n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
-            return _compute(spec, writer, client, as_completed, pending, already, total,
-                            progress, t_start, n_workers)
-        with contextlib.ExitStack() as stack:
+    with contextlib.ExitStack() as stack:
+        if client is None:
             stack.enter_context(_quiet_distributed())
             if scheduler is None:
                 cluster = stack.enter_context(local_cluster(workers or default_workers()))
                 client = stack.enter_context(Client(cluster))
             else:
-                try:
-                    client = stack.enter_context(Client(scheduler, timeout="20s"))
-                except (OSError, TimeoutError) as exc:
-                    raise SweepRunError(f"could not connect to the Dask scheduler at "
-                                        f"{scheduler!r}: {exc}") from None
-                try:
-                    client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS_S)
-                except TimeoutError:
-                    raise SweepRunError(f"no Dask worker joined the scheduler at {scheduler!r}"
-                                        f" within {WAIT_FOR_WORKERS_S:g} s") from None
-            n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
-            return _compute(spec, writer, client, as_completed, pending, already, total,
-                            progress, t_start, n_workers)
+                client = stack.enter_context(_connect(Client, scheduler))
+        writer = stack.enter_context(open_writer(store, spec, overwrite=overwrite))
+        done = writer.done_mask().reshape(-1)
+        already = int(done.sum())
+        pending = [int(i) for i in np.flatnonzero(~done)]
+        if progress is not None:
+            progress(already, total, 0, 0.0)
+        n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        return _compute(spec, writer, client, as_completed, pending, already, total,
+                        progress, t_start, n_workers)
+
+
+def _connect(Client, scheduler: str):
+    """A client of the scheduler at ``scheduler`` with at least one worker."""
+    try:
+        client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S:g}s")
+    except (OSError, TimeoutError) as exc:
+        raise SweepRunError(f"could not connect to the Dask scheduler at {scheduler!r}: "
+                            f"{exc}".replace("\n", " ")) from None
+    try:
+        client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS_S)
+    except TimeoutError:
+        client.close()
+        raise SweepRunError(f"no Dask worker joined the scheduler at {scheduler!r} within "
+                            f"{WAIT_FOR_WORKERS_S:g} s") from None
+    return client
 
 
 def _compute(spec, writer, client, as_completed, pending, already, total, progress, t_start,

@@ -234,46 +234,60 @@ class StoreWriter:
         self._arrays[DONE][idx] = 1  # only after every data chunk is in place
 
 
+def check_store(path: Path, spec: SweepSpec, overwrite: bool = False) -> str:
+    """What :func:`open_writer` would do with ``path``: ``"new"``, ``"resume"``, ``"replace"``.
+
+    Changes nothing on disk.
+
+    Raises
+    ------
+    SweepStoreError
+        If ``path`` is not a sweep store, or was made with another spec, another uavisac
+        version or other engine sources (without ``overwrite``).
+    """
+    path = Path(path)
+    if not path.exists() or (path.is_dir() and not any(path.iterdir())):
+        return "new"
+    if not path.is_dir():
+        raise SweepStoreError(f"{str(path)!r} exists and is not a uavisac sweep store; "
+                              "choose another --out")
+    attrs = read_attrs(path)
+    new_json = spec.canonical_json()
+    same_spec = attrs[ATTR_SPEC] == new_json
+    same_code = (attrs.get(ATTR_VERSION) == _version()
+                 and attrs.get(ATTR_ENGINE) == engine_stamp())
+    if overwrite:
+        return "replace"
+    if same_spec and same_code:
+        return "resume"
+    if same_spec and attrs.get(ATTR_VERSION) != _version():
+        why = f"uavisac {attrs.get(ATTR_VERSION)} (this is {_version()})"
+    elif same_spec:
+        why = ("other engine sources (the model, design, simulation or engine code changed "
+               "since)")
+    else:
+        why = f"a different spec (differs in {_spec_difference(attrs[ATTR_SPEC], new_json)})"
+    raise SweepStoreError(
+        f"store {str(path)!r} was made with {why}; refusing to mix results — use "
+        "--overwrite to start afresh or choose another --out")
+
+
 def open_writer(path: Path, spec: SweepSpec, overwrite: bool = False) -> StoreWriter:
     """Create, resume or (with ``overwrite``) replace the store at ``path`` for ``spec``.
 
     Raises
     ------
     SweepStoreError
-        If ``path`` is not a sweep store, was made with another spec or another uavisac
-        version (without ``overwrite``), or is in use by another writer.
+        As :func:`check_store`, and if the store is in use by another writer.
     """
     path = Path(path)
+    action = check_store(path, spec, overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
-    new_json = spec.canonical_json()
-    exists = path.exists()
-    if exists and path.is_dir() and not any(path.iterdir()):
-        path.rmdir()
-        exists = False
-    if exists:
-        if not path.is_dir():
-            raise SweepStoreError(f"{str(path)!r} exists and is not a uavisac sweep store; "
-                                  "choose another --out")
-        attrs = read_attrs(path)
-        same_spec = attrs[ATTR_SPEC] == new_json
-        same_code = (attrs.get(ATTR_VERSION) == _version()
-                     and attrs.get(ATTR_ENGINE) == engine_stamp())
-        if same_spec and same_code and not overwrite:
-            fd = _lock(path)
-            _clean_partials(path)
-            return StoreWriter(path, spec, fd, created=False)
-        if not overwrite:
-            if same_spec and attrs.get(ATTR_VERSION) != _version():
-                why = f"uavisac {attrs.get(ATTR_VERSION)} (this is {_version()})"
-            elif same_spec:
-                why = ("other engine sources (the model, design, simulation or engine code "
-                       "changed since)")
-            else:
-                diff = _spec_difference(attrs[ATTR_SPEC], new_json)
-                why = f"a different spec (differs in {diff})"
-            raise SweepStoreError(
-                f"store {str(path)!r} was made with {why}; refusing to mix results — use "
-                "--overwrite to start afresh or choose another --out")
+    if action == "resume":
+        fd = _lock(path)
+        _clean_partials(path)
+        return StoreWriter(path, spec, fd, created=False)
+    if action == "replace":
         old_fd = _lock(path)
         try:
             _remove_leftovers(path)
@@ -286,6 +300,8 @@ def open_writer(path: Path, spec: SweepSpec, overwrite: bool = False) -> StoreWr
             os.close(old_fd)
         shutil.rmtree(trash, ignore_errors=True)
         return StoreWriter(path, spec, fd, created=True)
+    if path.is_dir():
+        path.rmdir()  # empty
     _remove_leftovers(path)
     tmp = _create(path, spec)
     try:
