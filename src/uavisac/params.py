@@ -30,6 +30,21 @@ class ParameterError(ValueError):
     """
 
 
+def check_names(names, known, what: str, allowed: str | None = None) -> None:
+    """Raise :class:`ParameterError` for the first name not in ``known``.
+
+    The message reads ``unknown {what} {name!r}; did you mean {closest!r}? (known: ...)``,
+    with ``allowed`` in place of the list of known names when given.
+    """
+    known = tuple(known)
+    for name in names:
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            tail = allowed if allowed is not None else f"known: {', '.join(known)}"
+            raise ParameterError(f"unknown {what} {name!r}{hint} ({tail})")
+
+
 @dataclasses.dataclass(frozen=True)
 class ParamSpec:
     """Documentation of one parameter: its paper symbol, unit and meaning."""
@@ -231,14 +246,7 @@ class SystemParams:
     @classmethod
     def check_names(cls, names: Any) -> None:
         """Raise :class:`ParameterError` for any unknown name, suggesting the closest."""
-        known = cls.names()
-        for name in names:
-            if name not in known:
-                close = difflib.get_close_matches(name, known, n=1)
-                hint = f"; did you mean {close[0]!r}?" if close else ""
-                raise ParameterError(
-                    f"unknown parameter {name!r}{hint} (known: {', '.join(known)})"
-                )
+        check_names(names, cls.names(), "parameter")
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], base: SystemParams | None = None

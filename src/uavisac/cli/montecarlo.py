@@ -10,29 +10,15 @@ import typer
 
 from uavisac.cli.common import resolve_run_inputs
 from uavisac.cli.main import app
+from uavisac.cli.progress import ProgressBar
 from uavisac.params import ParameterError
 
 
 class _Progress:
-    """A rich progress bar of trial-steps (done / total, rate, ETA) on stderr."""
+    """Trial-steps done of total, rate and ETA (the engine's progress callback)."""
 
     def __init__(self, total: int):
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        self._bar = Progress(
-            TextColumn("trial-steps"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
-            TimeRemainingColumn(), console=Console(file=sys.stderr), transient=False,
-        )
-        self._task = self._bar.add_task("mc", total=total, rate="")
+        self._bar = ProgressBar("trial-steps", total)
         self._t0 = time.perf_counter()
 
     def __enter__(self):
@@ -44,8 +30,7 @@ class _Progress:
 
     def __call__(self, done: int, total: int) -> None:
         dt = time.perf_counter() - self._t0
-        rate = f"{done / dt:.3g} steps/s" if dt > 0 else ""
-        self._bar.update(self._task, completed=done, rate=rate)
+        self._bar.update(done, f"{done / dt:.3g} steps/s" if dt > 0 else "")
 
 
 @app.command("montecarlo")

@@ -8,43 +8,28 @@ from pathlib import Path
 import typer
 
 from uavisac.cli.main import InputError, app
+from uavisac.cli.progress import ProgressBar
 
 
 class _Progress:
-    """Rich progress on stderr: points done of total, trial-steps per second, ETA."""
+    """Points done of total, trial-steps per second and ETA (the sweep's progress callback)."""
 
     def __init__(self, total: int):
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        self._bar = Progress(
-            TextColumn("points"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
-            TimeRemainingColumn(), console=Console(file=sys.stderr), transient=False,
-        )
-        self._task = None
         self._total = total
+        self._bar = None
 
     def __enter__(self):
-        self._bar.__enter__()
         return self
 
     def __exit__(self, *exc):
-        self._bar.__exit__(*exc)
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
 
     def __call__(self, done: int, total: int, steps: int, seconds: float) -> None:
         rate = f"{steps / seconds:.3g} trial-steps/s" if seconds > 0 and steps else ""
-        if self._task is None:
-            self._task = self._bar.add_task("sweep", total=total, completed=done, rate=rate)
-        else:
-            self._bar.update(self._task, completed=done, rate=rate)
+        if self._bar is None:  # created at the first report: resumed points count as done
+            self._bar = ProgressBar("points", total, completed=done).__enter__()
+        self._bar.update(done, rate)
 
 
 @app.command("sweep")

@@ -23,7 +23,6 @@ Tr(M̆_m) ≈ 2.38e-4 at n = 40 with α = 0.5).
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import tomllib
 from pathlib import Path
@@ -31,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from uavisac.params import ParameterError, SystemParams
+from uavisac.params import ParameterError, SystemParams, check_names
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,7 +89,7 @@ class Scenario:
 
     def replace(self, **changes: Any) -> Scenario:
         """Copy with some fields changed (validated; unknown names refused)."""
-        check_names(changes, scenario_names(), "scenario")
+        check_names(changes, scenario_names(), "scenario key")
         return dataclasses.replace(self, **changes)
 
     def trajectory(self, params: SystemParams) -> tuple[np.ndarray, np.ndarray] | None:
@@ -106,15 +105,6 @@ def scenario_names() -> tuple[str, ...]:
 
 
 RUN_KEYS = ("policy", "alpha", "seed")
-
-
-def check_names(names, known, what: str) -> None:
-    """Raise ParameterError for a name not in ``known``, suggesting the closest."""
-    for name in names:
-        if name not in known:
-            close = difflib.get_close_matches(name, known, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ParameterError(f"unknown {what} key {name!r}{hint} (known: {', '.join(known)})")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,7 +130,7 @@ def load_scenario_file(path: Path) -> ScenarioFile:
         raise ParameterError(f"scenario file {str(path)!r}: [params] must be a table")
     SystemParams.check_names(params)
     run = {key: data.pop(key) for key in RUN_KEYS if key in data}
-    check_names(data, scenario_names() + RUN_KEYS + ("params",), "scenario")
+    check_names(data, scenario_names() + RUN_KEYS + ("params",), "scenario key")
     if "trajectory_csv" in data and not Path(data["trajectory_csv"]).is_absolute():
         data["trajectory_csv"] = str(path.parent / data["trajectory_csv"])
     return ScenarioFile(Scenario(**data), params, run)

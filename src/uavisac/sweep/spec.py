@@ -28,7 +28,6 @@ is invalid, with a one-line :class:`~uavisac.params.ParameterError`.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import itertools
 import json
 import math
@@ -39,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from uavisac.params import PARAM_SPECS, ParameterError, SystemParams
+from uavisac.params import PARAM_SPECS, ParameterError, SystemParams, check_names
 from uavisac.simulation.scenario import Scenario, load_scenario_file
 
 #: Version of the canonical spec layout stored in a sweep store.
@@ -201,13 +200,8 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
         For a missing scenario file.
     """
     data = dict(data)
-    for key in data:
-        if key not in TOP_KEYS:
-            close = difflib.get_close_matches(key, TOP_KEYS, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ParameterError(
-                f"unknown spec key {key!r}{hint} (known: {', '.join(TOP_KEYS)}; grid axes go "
-                "in the [grid] table)")
+    check_names(data, TOP_KEYS, "spec key",
+                f"known: {', '.join(TOP_KEYS)}; grid axes go in the [grid] table")
     if "trials" not in data:
         raise ParameterError("spec lacks `trials` (Monte Carlo trials per grid point)")
     trials = _check_int("trials", data["trials"], 1)
@@ -249,14 +243,8 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
     grid = data.get("grid")
     if not isinstance(grid, dict) or not grid:
         raise ParameterError("spec needs a non-empty [grid] table (axis name = list of values)")
-    known = axis_names()
-    for name in grid:
-        if name not in known:
-            close = difflib.get_close_matches(name, known, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ParameterError(
-                f"unknown grid axis {name!r}{hint} (allowed: a SystemParams name — see "
-                "`uavisac params` — or policy)")
+    check_names(grid, axis_names(), "grid axis",
+                "allowed: a SystemParams name — see `uavisac params` — or policy")
     axes = tuple((name, _normalise_axis(name, values)) for name, values in grid.items())
     spec = SweepSpec(trials, slots, seed, scenario, base, policy, alpha, axes)
     _validate_points(spec)
