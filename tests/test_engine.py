@@ -198,3 +198,31 @@ def test_realtime_tracker_protocol_errors():
         RealTimeTracker(SystemParams(), "proposed", 0.5, [0.0, 0.0], -np.eye(2), 0.0, 0.0)
     with pytest.raises(ParameterError):
         RealTimeTracker(SystemParams(), "bogus", 0.5, [0.0, 0.0], np.eye(2), 0.0, 0.0)
+
+
+def test_fresh_compile_and_cache_load_agree_bit_for_bit(tmp_path):
+    """Same seed, same result across processes: a cold compile and a cache load agree.
+
+    (With LLVM's 'reassoc'/'arcp' fast-math flags they did not; see engine.FASTMATH.)
+    """
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import hashlib\n"
+        "from uavisac import SystemParams\n"
+        "from uavisac.simulation.scenario import Scenario\n"
+        "from uavisac.engine.montecarlo import run_montecarlo\n"
+        "r = run_montecarlo(SystemParams(), Scenario(slots=40), 'proposed', 0.5, trials=130,"
+        " seed=3)\n"
+        "print(hashlib.sha256(r.sums.tobytes()).hexdigest(), r.compile_s)\n"
+    )
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    outs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, check=True).stdout.split() for _ in range(2)]
+    (h_cold, t_cold), (h_warm, t_warm) = outs
+    assert float(t_cold) > float(t_warm)  # the first compiled, the second loaded
+    assert h_cold == h_warm
+    assert hashlib.sha256(b"").hexdigest() not in (h_cold, h_warm)

@@ -11,6 +11,12 @@ from __future__ import annotations
 from numba.extending import register_jitable
 
 
-def jitable(fn):
-    """Mark ``fn`` as a kernel usable both from Python and from numba ``njit`` code."""
+def jitable(fn=None, *, inline: str = "never"):
+    """Mark ``fn`` as a kernel usable both from Python and from numba ``njit`` code.
+
+    ``inline="always"`` inlines the kernel into its callers at numba-IR level, which lets
+    LLVM share common subexpressions between kernels (for small, hot model functions).
+    """
+    if fn is None:
+        return lambda f: register_jitable(inline=inline)(f)
     return register_jitable(fn)

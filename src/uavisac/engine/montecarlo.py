@@ -150,11 +150,13 @@ def _accumulate(acc, out, gamma):
     acc[A_TR_MP] += out[F_TR_MP]
 
 
-#: LLVM fast-math flags of the engine loop: fused multiply-add, reassociation, reciprocals,
-#: signed zeros — never 'nnan'/'ninf' (NaN marks missing data, +inf singular bounds). The
-#: results stay within 1e-9 of the single-trial simulator (tests/test_engine.py) and remain
-#: bit-identical for any thread count or chunk size (the reduction order is fixed).
-FASTMATH = {"contract", "arcp", "reassoc", "nsz"}
+#: LLVM fast-math flags of the trial loop: only 'contract' (fused multiply-add). Fuller sets
+#: ('reassoc', 'arcp', 'nsz') were ~13 % faster but the freshly compiled loop and the same
+#: loop loaded from numba's on-disk cache then differed in the last bits, breaking "same
+#: seed, same result, bit for bit" across processes; 'nnan'/'ninf' would break NaN (missing
+#: data) and +inf (singular bounds) handling. With 'contract' a fresh compile and a cache
+#: load agree bit for bit, and the engine stays within 1e-9 of the single-trial simulator.
+FASTMATH = {"contract"}
 
 
 @numba.njit(parallel=True, cache=True, error_model="numpy", fastmath=FASTMATH)

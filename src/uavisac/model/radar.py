@@ -21,7 +21,7 @@ import numpy as np
 from uavisac._jit import jitable
 
 
-@jitable
+@jitable(inline="always")
 def measurement(x, v, k):
     """Noise-free measurement h(x) of eq. ``MeasurementModel``.
 
@@ -47,7 +47,7 @@ def measurement(x, v, k):
     return elev, delay, doppler
 
 
-@jitable
+@jitable(inline="always")
 def jacobian_terms(x, v, k):
     """Entries of the measurement Jacobian H_n (eq. ``formu::Hne``, corrected sign of ι).
 
@@ -94,7 +94,7 @@ def jacobian(x, v, k) -> np.ndarray:
     )
 
 
-@jitable
+@jitable(inline="always")
 def noise_variances(x, k):
     """Measurement-noise variances σ_1², σ_2², σ_3² at relative position x.
 
