@@ -169,8 +169,12 @@ def bench_filterpy(n_steps, repeats):
                 f.P = np.eye(2)
         return time.perf_counter() - t
 
-    run()
-    return statistics.median(run() for _ in range(repeats)) / n_steps
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # filterpy's LinAlgWarning (cond(S) ~ 1e24) each step
+        run()
+        return statistics.median(run() for _ in range(repeats)) / n_steps
 
 
 def bench_conventional(n_slots, repeats):
