@@ -1,10 +1,13 @@
 """A closed-loop counterpart of Fig. 2b: the steady elevation angle against the altitude H.
 
 A sweep (:mod:`uavisac.sweep`) runs the closed loop with the ``proposed`` policy at every
-altitude H = 20, 30, ..., 120 m for α in {0, 0.5, 1} (200 trials × 300 slots per point, all
+altitude H = 20, 30, ..., 120 m for α in {0, 0.5, 1} (400 trials × 100 slots per point, all
 points with the same seed). The simulated steady elevation angle is the mean over trials of
 φ_n = arctan(H / x_n) (x_n the true relative position), averaged over the last half of the
-slots (151..300). Beside it, the (SP1) angle φ* = arctan(H / x*) of Proposition 1
+slots (51..100). The horizon is the paper's 20 s: over much longer runs the object's speed,
+a random walk under q~ = 5 (std √(q~ t) ≈ 17 m/s after 60 s), exceeds the UAV's 30 m/s in
+a growing share of trials, the UAV falls behind and the mean angle no longer describes the
+tracking geometry. Beside it, the (SP1) angle φ* = arctan(H / x*) of Proposition 1
 (:func:`uavisac.design.sp1.optimal_state`) that the paper plots in Fig. 2b. As in Fig. 2b
 the QoS constraint is relaxed (``rate_threshold_bps_hz`` = 0), so the two are comparable.
 
@@ -30,7 +33,7 @@ ALTITUDES_M = tuple(float(h) for h in range(20, 121, 10))
 
 
 def sweep_spec(altitudes_m: Sequence[float] = ALTITUDES_M, alphas: Sequence[float] = ALPHAS,
-               trials: int = 200, slots: int = 300, seed: int = 0):
+               trials: int = 400, slots: int = 100, seed: int = 0):
     """The sweep behind the figure (a :class:`uavisac.sweep.SweepSpec`)."""
     from uavisac.sweep import parse_spec
 
@@ -42,7 +45,7 @@ def sweep_spec(altitudes_m: Sequence[float] = ALTITUDES_M, alphas: Sequence[floa
     }})
 
 
-def make_figure(out_dir: Path, *, trials: int = 200, slots: int = 300,
+def make_figure(out_dir: Path, *, trials: int = 400, slots: int = 100,
                 altitudes_m: Sequence[float] = ALTITUDES_M, alphas: Sequence[float] = ALPHAS,
                 workers: int | None = None, **_ignored) -> list[Path]:
     """Run (or resume) the sweep and plot the steady elevation angle against H.
@@ -52,7 +55,7 @@ def make_figure(out_dir: Path, *, trials: int = 200, slots: int = 300,
     out_dir : Path
         Output directory (created if needed).
     trials, slots : int
-        Monte Carlo size per grid point (default 200 × 300).
+        Monte Carlo size per grid point (default 400 × 100).
     altitudes_m, alphas : sequence of float
         The grid (default H = 20..120 m step 10, α in {0, 0.5, 1}).
     workers : int, optional
