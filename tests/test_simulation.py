@@ -283,3 +283,20 @@ def test_ndtri_matches_scipy_and_normals_are_normal():
     # Different draws of one slot are uncorrelated.
     d = draws.reshape(4000, 5)
     assert np.max(np.abs(np.corrcoef(d.T) - np.eye(5))) < 4 / math.sqrt(4000)
+
+
+def test_examples_are_valid():
+    """The files in examples/ load and validate (they are what README points users to)."""
+    from pathlib import Path
+
+    from uavisac.sweep.spec import load_spec
+
+    ex = Path(__file__).resolve().parent.parent / "examples"
+    sf = load_scenario_file(ex / "scenario.toml")
+    assert sf.scenario == Scenario()  # the file spells out the documented defaults
+    assert sf.params == {"altitude_m": 50, "max_speed_mps": 30}
+    spec = load_spec(ex / "sweep.toml")
+    assert spec.n_points == 12 and spec.trials == 6000
+    r = simulate(SystemParams(), Scenario(slots=20, trajectory_csv=str(ex / "trajectory.csv")))
+    # slot 20 is t = 4 s: 4/5 of the way to 45 m
+    np.testing.assert_allclose(r.column("object_pos_m")[[0, 20]], [0.0, 36.0])
