@@ -26,7 +26,9 @@ lint: venv
 	$(BIN)/ruff check src tests benchmarks
 
 bench: venv
-	$(BIN)/python benchmarks/run_all.py
+	$(BIN)/python benchmarks/bench_engine.py
+	$(BIN)/python benchmarks/bench_sweep.py
+	$(BIN)/python benchmarks/design_gaps.py
 
 clean:
 	rm -rf $(VENV) $(RESULTS) .pytest_cache
