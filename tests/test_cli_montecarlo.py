@@ -75,3 +75,24 @@ def test_bad_input_exits_2_one_line(tmp_path, capsys, args, word):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and word in err
+
+
+def test_checkpoint_spent_after_success_and_foreign_one_refused(tmp_path):
+    from uavisac.cli.montecarlo import CHECKPOINT
+
+    out = tmp_path / "mc"
+    base = [sys.executable, "-m", "uavisac", "montecarlo", "--trials", "64", "--slots", "5",
+            "--quiet", "--out", str(out)]
+    assert subprocess.run(base + ["--seed", "1"], capture_output=True).returncode == 0
+    assert not (out / CHECKPOINT).exists()
+    # A checkpoint left by an interrupted run with other inputs is not silently mixed in.
+    import numpy as np
+
+    from uavisac.engine.montecarlo import _save_checkpoint
+
+    _save_checkpoint(out / CHECKPOINT, "other-run", 64, np.zeros((6, 1)), np.zeros((0, 6, 1)))
+    r = subprocess.run(base + ["--seed", "2"], capture_output=True, text=True)
+    assert r.returncode == 2 and "different run" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    r = subprocess.run(base + ["--seed", "2", "--overwrite"], capture_output=True, text=True)
+    assert r.returncode == 0 and not (out / CHECKPOINT).exists()

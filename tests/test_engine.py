@@ -226,3 +226,34 @@ def test_fresh_compile_and_cache_load_agree_bit_for_bit(tmp_path):
     assert float(t_cold) > float(t_warm)  # the first compiled, the second loaded
     assert h_cold == h_warm
     assert hashlib.sha256(b"").hexdigest() not in (h_cold, h_warm)
+
+
+def test_checkpoint_resume_is_bit_identical(tmp_path):
+    """An interrupted run resumes from its checkpoint; the sums equal an uninterrupted run."""
+    from uavisac import SystemParams
+    from uavisac.engine.montecarlo import BLOCK, run_montecarlo
+    from uavisac.params import ParameterError
+    from uavisac.simulation.scenario import Scenario
+
+    kw = dict(params=SystemParams(), scenario=Scenario(slots=15), policy="proposed",
+              alpha=0.5, trials=5 * BLOCK, seed=4, trace_trials=(3, 200), chunk=BLOCK)
+    ref = run_montecarlo(**kw)
+    ckpt = tmp_path / "ck.npz"
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_two(done, total):
+        if done >= 2 * BLOCK * 15:
+            raise Stop
+
+    with pytest.raises(Stop):
+        run_montecarlo(checkpoint=ckpt, progress=stop_after_two, **kw)
+    assert ckpt.is_file()
+    seen = []
+    res = run_montecarlo(checkpoint=ckpt, progress=lambda d, t: seen.append(d), **kw)
+    assert seen[0] == 2 * BLOCK * 15  # resumed after the two saved chunks
+    assert np.array_equal(res.sums, ref.sums, equal_nan=True)
+    assert np.array_equal(res.traces, ref.traces, equal_nan=True)
+    with pytest.raises(ParameterError, match="different run"):
+        run_montecarlo(checkpoint=ckpt, **dict(kw, seed=5))

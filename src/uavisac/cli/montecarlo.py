@@ -33,6 +33,10 @@ class _Progress:
         self._bar.update(done, f"{done / dt:.3g} steps/s" if dt > 0 else "")
 
 
+#: Checkpoint of the running sums inside the output directory.
+CHECKPOINT = ".montecarlo-checkpoint.npz"
+
+
 @app.command("montecarlo")
 def montecarlo_command(
     out: Path = typer.Option(..., "--out", help="Output directory (stats.csv, stats.nc, "
@@ -51,8 +55,14 @@ def montecarlo_command(
     threads: int | None = typer.Option(None, "--threads", help="numba threads (default: "
                                        "all cores)."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Discard a checkpoint of a "
+                                   "different run in OUT instead of refusing."),
 ) -> None:
-    """Monte Carlo over many trials of the closed loop: RMSE, PCRBs, NEES, QoS per slot."""
+    """Monte Carlo over many trials of the closed loop: RMSE, PCRBs, NEES, QoS per slot.
+
+    The running sums are checkpointed in OUT after every chunk: an interrupted run resumes
+    where it stopped when the same command is run again, with bit-identical results.
+    """
     t_start = time.perf_counter()
     if isinstance(trials, bool) or trials < 1:
         raise ParameterError(f"trials={trials!r} is not allowed; allowed: an integer >= 1")
@@ -66,9 +76,13 @@ def montecarlo_command(
 
     total = trials * inputs.scenario.slots
     show = not quiet and sys.stderr.isatty()
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt = out / CHECKPOINT
+    if overwrite and ckpt.exists():
+        ckpt.unlink()
     kwargs = dict(params=inputs.params, scenario=inputs.scenario, policy=inputs.policy,
                   alpha=inputs.alpha, trials=trials, seed=inputs.seed,
-                  trace_trials=tuple(trace_trial or ()), threads=threads)
+                  trace_trials=tuple(trace_trial or ()), threads=threads, checkpoint=ckpt)
     if show:
         with _Progress(total) as bar:
             result = run_montecarlo(progress=bar, **kwargs)
@@ -77,6 +91,7 @@ def montecarlo_command(
     result = _with_process_wall(result, time.perf_counter() - t_start)
     for p in write_outputs(result, out):
         typer.echo(str(p))
+    ckpt.unlink(missing_ok=True)  # the results are written: the checkpoint is spent
     m = result.summary()["metrics"]
     typer.echo(
         f"trials={result.trials} slots={result.slots} "

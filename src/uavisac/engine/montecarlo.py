@@ -384,6 +384,7 @@ def run_montecarlo(
     progress: Callable[[int, int], None] | None = None,
     threads: int | None = None,
     chunk: int | None = None,
+    checkpoint=None,
 ) -> MonteCarloResult:
     """Run ``trials`` closed-loop trials in parallel and return per-slot statistics.
 
@@ -412,6 +413,12 @@ def run_montecarlo(
     chunk : int, optional
         Trials per chunk (rounded up to a multiple of :data:`BLOCK`); statistics do not
         depend on it.
+    checkpoint : path-like, optional
+        File where the running sums are saved atomically after every chunk. If it exists and
+        was written by the same run (same inputs and kernel sources), the run resumes after
+        the last saved chunk; the statistics are bit-for-bit those of an uninterrupted run
+        (blocks are summed in the same order). A checkpoint of a different run is refused.
+        The file is left in place; the caller removes it once the results are safe.
 
     Returns
     -------
@@ -420,7 +427,8 @@ def run_montecarlo(
     Raises
     ------
     ParameterError
-        For invalid values or a scenario with a trajectory file.
+        For invalid values, a scenario with a trajectory file, or a checkpoint of another
+        run.
     """
     from uavisac.design.policies import policy_code
     from uavisac.simulation.simulator import (
@@ -476,6 +484,10 @@ def run_montecarlo(
     totals = np.zeros((n_slots + 1, N_ACC))
     args = (code, float(alpha), float(x_star), lq11, lq21, lq22, k, init, float(gamma))
 
+    start = 0
+    if checkpoint is not None:
+        run_id = _run_identity(params, scenario, policy, alpha, trials, seed, ids)
+        start = _load_checkpoint(checkpoint, run_id, totals, traces)
     if threads is not None:
         numba.set_num_threads(threads)
     try:
@@ -483,15 +495,20 @@ def run_montecarlo(
         _run_chunk(0, 0, n_slots, key, *args, block_sums, trace_ids, traces)  # compile/load
         compile_s = time.perf_counter() - t0
         total_steps = trials * n_slots
+        if progress is not None and start:
+            progress(start * n_slots, total_steps)
         t0 = time.perf_counter()
-        for first in range(0, trials, chunk_n):
+        for first in range(start, trials, chunk_n):
             n = min(chunk_n, trials - first)
             _run_chunk(first, n, n_slots, key, *args, block_sums, trace_ids, traces)
             for b in range((n + BLOCK - 1) // BLOCK):
                 totals += block_sums[b]
+            if checkpoint is not None:
+                _save_checkpoint(checkpoint, run_id, first + n, totals, traces)
             if progress is not None:
                 progress((first + n) * n_slots, total_steps)
         loop_s = time.perf_counter() - t0
+        total_steps = (trials - start) * n_slots  # run in this call
     finally:
         if threads is not None:
             numba.set_num_threads(n_threads)
@@ -507,6 +524,54 @@ def run_montecarlo(
         trial_steps_per_s=total_steps / loop_s if loop_s > 0 else math.inf,
         compile_s=compile_s, wall_s=time.perf_counter() - t_start,
     )
+
+
+def _run_identity(params, scenario, policy, alpha, trials, seed, trace_ids) -> str:
+    """Hash of everything that determines a run's sums (inputs and kernel sources)."""
+    import hashlib
+
+    text = json.dumps({
+        "params": params.to_dict(), "scenario": dataclasses.asdict(scenario),
+        "policy": policy, "alpha": float(alpha), "trials": int(trials), "seed": int(seed),
+        "trace_trials": list(trace_ids), "block": BLOCK,
+    }, sort_keys=True)
+    return hashlib.sha256(text.encode() + _cache.package_stamp()).hexdigest()
+
+
+def _save_checkpoint(path, run_id: str, next_trial: int, totals, traces) -> None:
+    """Atomically save the running sums after ``next_trial`` trials."""
+    import io
+    from pathlib import Path
+
+    from uavisac.experiments.output import atomic_write_bytes
+
+    buf = io.BytesIO()
+    np.savez(buf, run_id=np.array(run_id), next_trial=np.int64(next_trial), totals=totals,
+             traces=traces)
+    atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def _load_checkpoint(path, run_id: str, totals, traces) -> int:
+    """Restore the sums of a checkpoint of this run into ``totals``/``traces``; next trial."""
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        return 0
+    try:
+        with np.load(path) as z:
+            saved_id = str(z["run_id"])
+            if saved_id != run_id:
+                raise ParameterError(
+                    f"checkpoint {str(path)!r} belongs to a different run (other inputs or "
+                    "code); remove it or choose another output")
+            totals[...] = z["totals"]
+            traces[...] = z["traces"]
+            return int(z["next_trial"])
+    except (OSError, KeyError, ValueError) as exc:
+        if isinstance(exc, ParameterError):
+            raise
+        raise ParameterError(f"checkpoint {str(path)!r} is unreadable: {exc}") from None
 
 
 def write_outputs(result: MonteCarloResult, out_dir) -> list:
