@@ -128,3 +128,14 @@ def test_entry_point_script():
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0
     assert json.loads(r.stdout)["phi_star_deg"] == pytest.approx(54.7356103, abs=1e-6)
+
+
+def test_version_flag():
+    import subprocess
+    import sys
+
+    import uavisac
+
+    r = subprocess.run([sys.executable, "-m", "uavisac", "--version"], capture_output=True,
+                       text=True)
+    assert r.returncode == 0 and r.stdout.strip() == f"uavisac {uavisac.__version__}"

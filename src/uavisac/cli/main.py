@@ -32,6 +32,22 @@ app = typer.Typer(
 )
 
 
+def _version(value: bool) -> None:
+    if value:
+        from uavisac import __version__
+
+        print(f"uavisac {__version__}")
+        raise Exit(0)
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="Print the version and exit."),
+) -> None:
+    """UAV-enabled ISAC target tracking: bounds, optimal state, closed loop, Monte Carlo."""
+
+
 class InputError(Exception):
     """Bad user input found by a command (exit status 2, one line)."""
 
