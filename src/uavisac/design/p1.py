@@ -62,6 +62,18 @@ DEFAULT_N_GRID = 8
 
 
 # ------------------------------------------------------------------------------ objective
+@jitable(inline="always")
+def _info_consts(k):
+    """(H², K1, K2, K3) with ι²/σ1² = K1 s⁻⁵, κ²/σ2² = K2 x² s⁻³, ν²/σ3² = K3 x² s⁻³ and
+    ζ²/σ3² = K3 H⁴ v² s⁻⁵, s = x² + H² (eqs. ``formu::Hne``, ``predMeaNoiVar``)."""
+    h2 = k.altitude_m * k.altitude_m
+    cc = k.c_mps * k.c_mps
+    k1 = h2 * h2 / k.var_scale_1
+    k2 = 4.0 / (cc * k.var_scale_2)
+    k3 = 4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3)
+    return h2, k1, k2, k3
+
+
 @jitable
 def _terms(x, xhat_prev, k):
     """Fisher-information building blocks at x̆ = x and their first/second x̆-derivatives.
@@ -69,13 +81,8 @@ def _terms(x, xhat_prev, k):
     Returns (t1, t1', t1'', t2, t2', t2'', t3, t3', t3'', t4, t4', t4'', K1, K2, K3, H²) with
     t1 = s⁻⁵, t2 = x² s⁻³, t3 = v² s⁻⁵, t4 = v x s⁻⁴, v = (x − x̂_{n−1})/ΔT, s = x² + H².
     """
-    h = k.altitude_m
     dt = k.slot_s
-    h2 = h * h
-    cc = k.c_mps * k.c_mps
-    k1 = h2 * h2 / k.var_scale_1
-    k2 = 4.0 / (cc * k.var_scale_2)
-    k3 = 4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3)
+    h2, k1, k2, k3 = _info_consts(k)
     v = (x - xhat_prev) / dt
     x2 = x * x
     p = 1.0 / (x2 + h2)
@@ -117,13 +124,8 @@ def _terms(x, xhat_prev, k):
 @jitable
 def p1_value(xb, xhat_prev, r11, r12, r22, alpha, k):
     """Objective f(x̆) of (P1) only (no derivatives); see :func:`p1_objective`."""
-    h = k.altitude_m
     dt = k.slot_s
-    h2 = h * h
-    cc = k.c_mps * k.c_mps
-    k1 = h2 * h2 / k.var_scale_1
-    k2 = 4.0 / (cc * k.var_scale_2)
-    k3 = 4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3)
+    h2, k1, k2, k3 = _info_consts(k)
     v = (xb - xhat_prev) / dt
     x2 = xb * xb
     p = 1.0 / (x2 + h2)
@@ -356,12 +358,8 @@ def solve_p1_safeguarded(eta, xhat_prev, r11, r12, r22, alpha, x0, tol, max_iter
 def _value_consts(xhat_prev, r11, r12, r22, alpha, k):
     """Slot constants of :func:`_fast_value` and :func:`_fast_parts` (hoisted out of the
     grid loop and the Newton iteration)."""
-    h2 = k.altitude_m * k.altitude_m
-    cc = k.c_mps * k.c_mps
     idt = 1.0 / k.slot_s
-    k1 = h2 * h2 / k.var_scale_1
-    k2 = 4.0 / (cc * k.var_scale_2)
-    k3 = 4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3)
+    h2, k1, k2, k3 = _info_consts(k)
     beta = 1.0 - alpha
     k4 = k3 * h2 * h2 * idt * idt
     return (xhat_prev, h2, k1, k2, k3, k4, r11 * r22 - r12 * r12, r11 * k3 + r22 * k2,
