@@ -30,6 +30,24 @@ class ParameterError(ValueError):
     """
 
 
+def read_toml(path, what: str) -> dict:
+    """Read a TOML file; a missing file is FileNotFoundError, bad TOML a ParameterError.
+
+    ``what`` names the file in messages (e.g. "scenario file").
+    """
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} {str(path)!r} not found")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc).replace("\n", " ")
+        raise ParameterError(f"{what} {str(path)!r} is not valid TOML: {msg}") from None
+
+
 def check_names(names, known, what: str, allowed: str | None = None) -> None:
     """Raise :class:`ParameterError` for the first name not in ``known``.
 

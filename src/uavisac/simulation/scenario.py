@@ -24,13 +24,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavisac.params import ParameterError, SystemParams, check_names
+from uavisac.params import ParameterError, SystemParams, check_names, read_toml
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,12 +118,7 @@ class ScenarioFile:
 def load_scenario_file(path: Path) -> ScenarioFile:
     """Read a scenario TOML file (see module docstring); unknown keys are refused."""
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"scenario file {str(path)!r} not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "scenario file")
     params = data.pop("params", {})
     if not isinstance(params, dict):
         raise ParameterError(f"scenario file {str(path)!r}: [params] must be a table")

@@ -31,14 +31,13 @@ import dataclasses
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavisac.params import PARAM_SPECS, ParameterError, SystemParams, check_names
+from uavisac.params import PARAM_SPECS, ParameterError, SystemParams, check_names, read_toml
 from uavisac.simulation.scenario import Scenario, load_scenario_file
 
 #: Version of the canonical spec layout stored in a sweep store.
@@ -267,14 +266,7 @@ def _validate_points(spec: SweepSpec) -> None:
 def load_spec(path: Path) -> SweepSpec:
     """Read and validate a sweep spec TOML file (see the module docstring)."""
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"sweep spec {str(path)!r} not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc).replace("\n", " ")
-        raise ParameterError(f"sweep spec {str(path)!r} is not valid TOML: {msg}") from None
-    return parse_spec(data, base_dir=path.parent)
+    return parse_spec(read_toml(path, "sweep spec"), base_dir=path.parent)
 
 
 __all__ = ["GridPoint", "SweepSpec", "axis_names", "load_spec", "parse_spec"]
