@@ -63,6 +63,16 @@ DEFAULT_N_GRID = 8
 
 # ------------------------------------------------------------------------------ objective
 @jitable(inline="always")
+def _quotient_rule(num, numd, numdd, det, detd, detdd):
+    """f = num / det with f' and f'' from the derivatives of numerator and denominator."""
+    r = 1.0 / det
+    f = num * r
+    f1 = (numd - f * detd) * r
+    f2 = (numdd - 2.0 * f1 * detd - f * detdd) * r
+    return f, f1, f2
+
+
+@jitable(inline="always")
 def _info_consts(k):
     """(H², K1, K2, K3) with ι²/σ1² = K1 s⁻⁵, κ²/σ2² = K2 x² s⁻³, ν²/σ3² = K3 x² s⁻³ and
     ζ²/σ3² = K3 H⁴ v² s⁻⁵, s = x² + H² (eqs. ``formu::Hne``, ``predMeaNoiVar``)."""
@@ -195,11 +205,7 @@ def p1_objective(xb, xhat_prev, r11, r12, r22, alpha, k):
     num = alpha * (r22 + j22) + beta * (r11 + j11)
     numd = alpha * j22d + beta * j11d
     numdd = alpha * j22dd + beta * j11dd
-    q = 1.0 / det
-    f = num * q
-    f1 = (numd - f * detd) * q
-    f2 = (numdd - 2.0 * f1 * detd - f * detdd) * q
-    return f, f1, f2
+    return _quotient_rule(num, numd, numdd, det, detd, detdd)
 
 
 # ---------------------------------------------------------------------------- constraints
@@ -457,12 +463,7 @@ def _fast_parts(x, c):
 def _fast_objective(x, c):
     """f, f', f'' of (P1) from :func:`_fast_parts` (the values of :func:`p1_objective` to
     rounding)."""
-    num, numd, numdd, det, detd, detdd = _fast_parts(x, c)
-    r = 1.0 / det
-    f = num * r
-    f1 = (numd - f * detd) * r
-    f2 = (numdd - 2.0 * f1 * detd - f * detdd) * r
-    return f, f1, f2
+    return _quotient_rule(*_fast_parts(x, c))
 
 
 @jitable
