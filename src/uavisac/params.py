@@ -94,6 +94,12 @@ PARAM_SPECS: dict[str, ParamSpec] = {
     "max_speed_mps": ParamSpec(
         "v_A,max", "m/s", "maximum UAV speed (not in the paper; 30 m/s chosen, see docs)"
     ),
+    "a4": ParamSpec("a_4", "rad", "azimuth-measurement constant (plane geometry, UPA)"),
+    "min_altitude_m": ParamSpec("H_min", "m", "lowest UAV altitude when climbing is allowed"),
+    "max_altitude_m": ParamSpec("H_max", "m", "highest UAV altitude when climbing is allowed"),
+    "max_climb_mps": ParamSpec(
+        "v_z,max", "m/s", "maximum UAV vertical speed (plane geometry; 0 = fixed altitude)"
+    ),
 }
 
 
@@ -126,6 +132,15 @@ class ModelConstants(NamedTuple):
         Maximum UAV speed, m/s.
     alpha : float
         Weight of the position bound.
+    var_scale_4 : float
+        Plane geometry: sigma_theta^2 = var_scale_4 * d^6 / rho^2 (azimuth), rad^2 m^-4.
+    qos_gain : float
+        2^γ_C − 1: the QoS region at altitude H is d² <= snr_const_m2 / qos_gain
+        (0 when unconstrained).
+    min_altitude_m, max_altitude_m : float
+        Altitude limits H_min, H_max, m (used when max_climb_mps > 0).
+    max_climb_mps : float
+        Maximum vertical speed v_z,max, m/s (0: fixed altitude).
     """
 
     altitude_m: float
@@ -140,6 +155,11 @@ class ModelConstants(NamedTuple):
     process_noise: float
     max_speed_mps: float
     alpha: float
+    var_scale_4: float
+    qos_gain: float
+    min_altitude_m: float
+    max_altitude_m: float
+    max_climb_mps: float
 
 
 def dbm_to_w(p_dbm: float) -> float:
@@ -181,6 +201,15 @@ class SystemParams:
         Maximum UAV speed v_A,max, m/s. Not given in the paper; the default 30 m/s is three
         times the reference object speed of 10 m/s and reproduces the paper's
         Tr(M_p) ≈ 1.014 at n = 40.
+    a4 : float
+        Azimuth-measurement constant of the plane geometry's planar array, rad (default 1,
+        the counterpart of a1): σ_θ² = a4² d⁶ / (K ρ²). Not in the paper (footnote 1).
+    min_altitude_m, max_altitude_m : float
+        Altitude limits of the plane geometry when climbing is allowed, m (defaults 10, 300).
+    max_climb_mps : float
+        Maximum vertical speed, m/s (default 0: the altitude stays at ``altitude_m``). When
+        > 0, ``altitude_m`` is the initial altitude and must lie in
+        [min_altitude_m, max_altitude_m].
 
     Raises
     ------
@@ -205,6 +234,10 @@ class SystemParams:
     altitude_m: float = 50.0
     alpha: float = 0.5
     max_speed_mps: float = 30.0
+    a4: float = 1.0
+    min_altitude_m: float = 10.0
+    max_altitude_m: float = 300.0
+    max_climb_mps: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -231,7 +264,7 @@ class SystemParams:
                     f"parameter {name}={getattr(self, name)!r} out of range; allowed: >= 1"
                 )
         for name in ("altitude_m", "slot_s", "carrier_hz", "rcs_m2", "a1", "a2", "a3",
-                     "max_speed_mps"):
+                     "max_speed_mps", "a4", "min_altitude_m", "max_altitude_m"):
             if getattr(self, name) <= 0:
                 raise ParameterError(
                     f"parameter {name}={getattr(self, name)!r} out of range; allowed: > 0"
@@ -246,6 +279,23 @@ class SystemParams:
             raise ParameterError(
                 f"parameter rate_threshold_bps_hz={self.rate_threshold_bps_hz!r} out of range; "
                 "allowed: >= 0"
+            )
+        if self.max_climb_mps < 0:
+            raise ParameterError(
+                f"parameter max_climb_mps={self.max_climb_mps!r} out of range; allowed: >= 0"
+            )
+        if self.min_altitude_m > self.max_altitude_m:
+            raise ParameterError(
+                f"parameter min_altitude_m={self.min_altitude_m!r} exceeds max_altitude_m="
+                f"{self.max_altitude_m!r}; allowed: min_altitude_m <= max_altitude_m"
+            )
+        if self.max_climb_mps > 0 and not (
+            self.min_altitude_m <= self.altitude_m <= self.max_altitude_m
+        ):
+            raise ParameterError(
+                f"parameter altitude_m={self.altitude_m!r} outside [min_altitude_m, "
+                f"max_altitude_m] = [{self.min_altitude_m:g}, {self.max_altitude_m:g}] while "
+                "climbing is allowed (max_climb_mps > 0); allowed: inside that interval"
             )
         rmax = self.max_rate_bps_hz
         if self.rate_threshold_bps_hz > rmax:
@@ -359,6 +409,11 @@ class SystemParams:
             process_noise=self.process_noise,
             max_speed_mps=self.max_speed_mps,
             alpha=self.alpha,
+            var_scale_4=self.a4**2 / k,
+            qos_gain=2.0**self.rate_threshold_bps_hz - 1.0,
+            min_altitude_m=self.min_altitude_m,
+            max_altitude_m=self.max_altitude_m,
+            max_climb_mps=self.max_climb_mps,
         )
 
 

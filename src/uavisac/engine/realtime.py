@@ -46,7 +46,7 @@ N_CONST = len(ModelConstants._fields)
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _constants(c):
     return ModelConstants(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
-                          c[11])
+                          c[11], c[12], c[13], c[14], c[15], c[16])
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
