@@ -137,11 +137,21 @@ def test_memory_is_o_trials_plus_slots():
     assert peaks[1] < 16_000 * slots * 8 / 10  # far below one float per trial-step
 
 
-def test_input_validation(tmp_path):
+def test_engine_runs_a_given_path_like_simulate(tmp_path):
+    """Issue 8: a given object path runs in the engine (same path, different noise per
+    trial), and each trial equals ``simulate`` of that trial."""
     csv = tmp_path / "traj.csv"
-    csv.write_text("time_s,position_m\n0,0\n100,1000\n")
-    with pytest.raises(ParameterError, match="trajectory_csv"):
-        run_montecarlo(scenario=Scenario(trajectory_csv=str(csv)), trials=2)
+    csv.write_text("time_s,position_m\n0,0\n5,40\n10,110\n20,180\n")
+    scen = Scenario(slots=60, trajectory_csv=str(csv))
+    res = run_montecarlo(scenario=scen, trials=3, seed=4, trace_trials=(0, 2))
+    for t in (0, 2):
+        ref = simulate(SystemParams(), scen, "proposed", None, seed=4, trial=t).trace
+        np.testing.assert_allclose(res.trace(t), ref, rtol=1e-9, atol=1e-12)
+    obj = TRACE_FIELDS.index("object_pos_m")
+    np.testing.assert_array_equal(res.trace(0)[:, obj], res.trace(2)[:, obj])
+
+
+def test_input_validation(tmp_path):
     with pytest.raises(ParameterError, match="trace trial"):
         run_montecarlo(trials=5, slots=3, trace_trials=(5,))
     with pytest.raises(ParameterError, match="trials"):

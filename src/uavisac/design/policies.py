@@ -37,26 +37,12 @@ from uavisac.design.p1 import (
     solve_p1_global,
     solve_p1_sca,
 )
-from uavisac.params import ParameterError
-
-#: Policy names and their integer codes (what the compiled kernels take).
-POLICIES: dict[str, int] = {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "right-above": 3}
-
-
-def policy_code(name: str) -> int:
-    """Integer code of the policy ``name`` (see :data:`POLICIES`).
-
-    Raises
-    ------
-    ParameterError
-        For an unknown name; the message lists the allowed ones.
-    """
-    try:
-        return POLICIES[name]
-    except (KeyError, TypeError):
-        raise ParameterError(
-            f"unknown policy {name!r}; allowed: {', '.join(POLICIES)}"
-        ) from None
+from uavisac.design.registry import (  # noqa: F401 (re-exported)
+    PLANE_POLICIES,
+    POLICIES,
+    check_plane_policy,
+    policy_code,
+)
 
 
 @jitable

@@ -65,7 +65,7 @@ from uavisac.simulation.closed_loop import (
     closed_loop_slot,
     init_trial,
 )
-from uavisac.simulation.random import run_key, trial_key
+from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
 
 _cache.install()
@@ -161,15 +161,15 @@ FASTMATH = {"contract"}
 
 @numba.njit(parallel=True, cache=True, error_model="numpy", fastmath=FASTMATH)
 def _run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11, lq21, lq22,
-               k, init, gamma, block_sums, trace_ids, traces):
+               k, init, gamma, path, block_sums, trace_ids, traces):
     """Trials first_trial .. first_trial + n_trials − 1 (first_trial a multiple of BLOCK).
 
     ``block_sums[b]`` receives the per-slot sums of block b of the chunk (trial order);
     ``traces[j]`` the full trace of trial ``trace_ids[j]`` if it is in the chunk.
-    ``init`` = (obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p0_22).
+    ``init`` = (obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p0_22); ``path`` the
+    object's given path (``RunSetup.path``; NaN rows: the CV truth model).
     """
     n_blocks = (n_trials + BLOCK - 1) // BLOCK
-    nan = np.nan
     for b in numba.prange(n_blocks):
         S = np.empty(N_STATE)
         out = np.empty(N_FIELDS)
@@ -191,7 +191,7 @@ def _run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11,
                 traces[tr, 0, :] = out
             for n in range(1, n_slots + 1):
                 closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k,
-                                 nan, nan)
+                                 path[n, 0], path[n, 1])
                 _accumulate(acc[n], out, gamma)
                 if tr >= 0:
                     traces[tr, n, :] = out
@@ -393,7 +393,8 @@ def run_montecarlo(
     params : SystemParams, optional
         System parameters (paper defaults).
     scenario : Scenario, optional
-        Initial truth, prior and horizon (CV truth only: ``trajectory_csv`` is refused).
+        Initial truth, prior, horizon, geometry and truth model (a ``trajectory_csv`` path is
+        the same for every trial).
     policy : str
         One of ``design.policies.POLICIES``.
     alpha : float, optional
@@ -427,34 +428,18 @@ def run_montecarlo(
     Raises
     ------
     ParameterError
-        For invalid values, a scenario with a trajectory file, or a checkpoint of another
+        For invalid values or a checkpoint of another
         run.
     """
-    from uavisac.design.policies import policy_code
-    from uavisac.simulation.simulator import (
-        fixed_angle_target,
-        process_noise_chol,
-        resolve_alpha,
-    )
+    from uavisac.simulation.setup import prepare_run
 
     t_start = time.perf_counter()
-    params = params if params is not None else SystemParams()
     scenario = scenario if scenario is not None else Scenario()
-    if scenario.trajectory_csv is not None:
-        raise ParameterError(
-            "the Monte Carlo engine simulates the CV truth model only; scenario "
-            f"trajectory_csv={scenario.trajectory_csv!r} is not supported (use `uavisac "
-            "simulate` for a given trajectory)")
     if slots is not None:
         scenario = scenario.replace(slots=slots)
-    n_slots = scenario.slots
-    alpha = resolve_alpha(params, alpha)
-    code = policy_code(policy)
+    run = prepare_run(params, scenario, policy, alpha, seed)
+    params, alpha, key, n_slots = run.params, run.alpha, run.key, run.slots
     trials = _check_int("trials", trials, 1)
-    try:
-        key = run_key(seed)
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
     ids = sorted({_check_int("trace trial", t, 0) for t in trace_trials})
     if ids and ids[-1] >= trials:
         raise ParameterError(f"trace trial {ids[-1]} out of range; allowed: 0..{trials - 1}")
@@ -470,23 +455,21 @@ def run_montecarlo(
     else:
         chunk_n = BLOCK * math.ceil(_check_int("chunk", chunk, 1) / BLOCK)
 
-    k = params.constants()
-    x_star = fixed_angle_target(params, alpha) if policy == "fixed-angle" else 0.0
-    lq11, lq21, lq22 = process_noise_chol(params)
-    p0 = scenario.prior_cov
-    init = np.array([scenario.object_pos_m, scenario.object_vel_mps, scenario.uav_pos_m,
-                     scenario.uav_vel_mps, p0[0, 0], p0[0, 1], p0[1, 1]])
+    k = run.k
+    lq11, lq21, lq22 = run.lq
+    init = np.concatenate([run.init, run.p0])
     gamma = params.rate_threshold_bps_hz
     trace_ids = np.array(ids, dtype=np.int64)
     traces = np.full((len(ids), n_slots + 1, N_FIELDS), np.nan)
     n_chunk_blocks = chunk_n // BLOCK
     block_sums = np.zeros((n_chunk_blocks, n_slots + 1, N_ACC))
     totals = np.zeros((n_slots + 1, N_ACC))
-    args = (code, float(alpha), float(x_star), lq11, lq21, lq22, k, init, float(gamma))
+    args = (run.code, float(alpha), float(run.x_star), lq11, lq21, lq22, k, init, float(gamma),
+            run.path)
 
     start = 0
     if checkpoint is not None:
-        run_id = _run_identity(params, scenario, policy, alpha, trials, seed, ids)
+        run_id = _run_identity(params, scenario, policy, alpha, trials, seed, ids, run.path)
         start = _load_checkpoint(checkpoint, run_id, totals, traces)
     if threads is not None:
         numba.set_num_threads(threads)
@@ -526,14 +509,16 @@ def run_montecarlo(
     )
 
 
-def _run_identity(params, scenario, policy, alpha, trials, seed, trace_ids) -> str:
-    """Hash of everything that determines a run's sums (inputs and kernel sources)."""
+def _run_identity(params, scenario, policy, alpha, trials, seed, trace_ids, path) -> str:
+    """Hash of everything that determines a run's sums (inputs, the given path's samples
+    and the kernel sources)."""
     import hashlib
 
     text = json.dumps({
         "params": params.to_dict(), "scenario": dataclasses.asdict(scenario),
         "policy": policy, "alpha": float(alpha), "trials": int(trials), "seed": int(seed),
         "trace_trials": list(trace_ids), "block": BLOCK,
+        "path": hashlib.sha256(np.ascontiguousarray(path).tobytes()).hexdigest(),
     }, sort_keys=True)
     return hashlib.sha256(text.encode() + _cache.package_stamp()).hexdigest()
 

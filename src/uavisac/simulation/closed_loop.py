@@ -28,6 +28,7 @@ from uavisac.estimation.ekf import ekf_predict, iekf_update, inverse_2x2
 from uavisac.model.communication import rate_bps_hz
 from uavisac.model.radar import measurement, noise_variances
 from uavisac.simulation.random import standard_normal
+from uavisac.simulation.schema import LINE_TRACE
 
 #: Linearisations of the EKF update per slot. 1 is the paper's EKF; under the paper's
 #: process noise its Doppler linearisation error makes it overconfident (NEES ≈ 5 instead
@@ -38,19 +39,9 @@ UPDATE_ITERATIONS = 2
 S_OBJ_POS, S_OBJ_VEL, S_UAV_POS, S_UAV_VEL, S_XHAT, S_VHAT, S_M11, S_M12, S_M22 = range(9)
 N_STATE = 9
 
-#: Columns of one slot's output row (the trace columns of ``uavisac simulate``).
-TRACE_FIELDS = (
-    "slot", "time_s",
-    "object_pos_m", "object_vel_mps", "uav_pos_m", "uav_vel_mps",
-    "rel_pos_m", "rel_vel_mps", "elev_rad",
-    "design_pos_m", "pred_pos_m", "pred_vel_mps",
-    "meas_elev_rad", "meas_delay_s", "meas_doppler_hz",
-    "est_pos_m", "est_vel_mps", "cov_pos_pos", "cov_pos_vel", "cov_vel_vel",
-    "trace_Mp", "trace_Mm_pred",
-    "pcrb_pos_pred", "pcrb_vel_pred", "pcrb_weighted_pred",
-    "pcrb_pos_actual", "pcrb_vel_actual", "pcrb_weighted_actual",
-    "rate_bps_hz", "qos_ok", "design_iters", "nees",
-)
+#: Columns of one slot's output row (the trace columns of ``uavisac simulate``), declared in
+#: :data:`uavisac.simulation.schema.LINE_TRACE`.
+TRACE_FIELDS = LINE_TRACE.names
 (F_SLOT, F_TIME, F_OBJ_POS, F_OBJ_VEL, F_UAV_POS, F_UAV_VEL, F_REL_POS, F_REL_VEL, F_ELEV,
  F_DESIGN, F_PRED_POS, F_PRED_VEL, F_MEAS_ELEV, F_MEAS_DELAY, F_MEAS_DOPPLER,
  F_EST_POS, F_EST_VEL, F_COV11, F_COV12, F_COV22, F_TR_MP, F_TR_MM,
@@ -59,6 +50,7 @@ TRACE_FIELDS = (
  F_RATE, F_QOS_OK, F_ITERS, F_NEES) = range(32)
 N_FIELDS = 32
 assert len(TRACE_FIELDS) == N_FIELDS
+assert TRACE_FIELDS[F_COV11] == "cov_pos_pos" and TRACE_FIELDS[F_NEES] == "nees"
 
 
 @jitable

@@ -10,6 +10,7 @@ A scenario is given by flags or by a TOML file::
     prior_std_pos_m = 1.0       # prior P0 = diag(std_pos², std_vel²); the prior mean is the
     prior_std_vel_mps = 1.0     # true initial relative state plus an error drawn from N(0, P0)
     trajectory_csv = "obj.csv"  # optional: columns time_s, position_m [, velocity_mps]
+    geometry = "line"           # "line" (default) or "plane"
     policy = "proposed"         # optional run settings
     alpha = 0.5
     seed = 0
@@ -18,6 +19,24 @@ A scenario is given by flags or by a TOML file::
 
 The defaults reproduce the paper's reference set-up (Fig. 2a: Tr(M_p) ≈ 1.014 and
 Tr(M̆_m) ≈ 2.38e-4 at n = 40 with α = 0.5).
+
+The ``plane`` geometry (paper footnote 1: object and UAV in parallel planes) has its own
+initial-state keys, the line's reference set-up placed on the x-axis by default::
+
+    geometry = "plane"
+    object_x_m = 0.0            # object at the origin ...
+    object_y_m = 0.0
+    object_vx_mps = 10.0        # ... moving at 10 m/s along x
+    object_vy_mps = 0.0
+    uav_x_m = -20.0             # the UAV 20 m behind, same velocity
+    uav_y_m = 0.0
+    uav_vx_mps = 10.0
+    uav_vy_mps = 0.0
+    object_turn_rate_dps = 0.0  # coordinated turn of the truth (the filter keeps its CV model)
+    trajectory_csv = "road.csv" # optional: columns time_s, x_m, y_m [, vx_mps, vy_mps]
+
+The prior standard deviations apply per axis. Keys of the other geometry must keep their
+defaults (a line key in a plane scenario, or the reverse, is refused).
 """
 
 from __future__ import annotations
@@ -47,9 +66,20 @@ class Scenario:
     prior_std_pos_m, prior_std_vel_mps : float
         Prior standard deviations (> 0) of the relative position and velocity.
     trajectory_csv : str or None
-        CSV file with the object's trajectory (columns ``time_s``, ``position_m`` and
-        optionally ``velocity_mps``); replaces the CV truth model and the initial object
-        state. Linear interpolation at the slot times; velocity by differences if absent.
+        CSV file with the object's trajectory (line: columns ``time_s``, ``position_m`` and
+        optionally ``velocity_mps``; plane: ``time_s``, ``x_m``, ``y_m`` and optionally
+        ``vx_mps``, ``vy_mps``); replaces the truth model and the initial object state (the
+        same path for every trial; the measurement noise differs). Linear interpolation at
+        the slot times; velocity by differences if absent.
+    geometry : {"line", "plane"}
+        The paper's straight line with a ULA (default), or the plane with a planar array.
+    object_x_m, object_y_m, object_vx_mps, object_vy_mps : float
+        Plane geometry: initial object position (m) and velocity (m/s).
+    uav_x_m, uav_y_m, uav_vx_mps, uav_vy_mps : float
+        Plane geometry: initial UAV position (m) and horizontal velocity (m/s).
+    object_turn_rate_dps : float
+        Plane geometry: the truth moves on a coordinated turn at this rate, deg/s (positive
+        counter-clockwise), with the CV process noise on top; 0 = constant velocity.
     """
 
     slots: int = 100
@@ -60,11 +90,25 @@ class Scenario:
     prior_std_pos_m: float = 1.0
     prior_std_vel_mps: float = 1.0
     trajectory_csv: str | None = None
+    geometry: str = "line"
+    object_x_m: float = 0.0
+    object_y_m: float = 0.0
+    object_vx_mps: float = 10.0
+    object_vy_mps: float = 0.0
+    uav_x_m: float = -20.0
+    uav_y_m: float = 0.0
+    uav_vx_mps: float = 10.0
+    uav_vy_mps: float = 0.0
+    object_turn_rate_dps: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.geometry not in GEOMETRIES:
+            raise ParameterError(
+                f"scenario geometry={self.geometry!r} is not allowed; allowed: "
+                f"{', '.join(GEOMETRIES)}")
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name == "trajectory_csv":
+            if f.name in ("trajectory_csv", "geometry"):
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
                 value
@@ -80,6 +124,17 @@ class Scenario:
                 raise ParameterError(
                     f"scenario {name}={getattr(self, name)!r} out of range; allowed: > 0"
                 )
+        other = PLANE_KEYS if self.geometry == "line" else LINE_KEYS
+        for name in other:
+            if getattr(self, name) != _DEFAULTS[name]:
+                raise ParameterError(
+                    f"scenario {name}={getattr(self, name)!r} applies to the "
+                    f"{'plane' if self.geometry == 'line' else 'line'} geometry only; this "
+                    f"scenario has geometry={self.geometry!r}")
+        if abs(self.object_turn_rate_dps) > 360.0:
+            raise ParameterError(
+                f"scenario object_turn_rate_dps={self.object_turn_rate_dps!r} out of range; "
+                "allowed: [-360, 360]")
 
     @property
     def prior_cov(self) -> np.ndarray:
@@ -92,10 +147,49 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
     def trajectory(self, params: SystemParams) -> tuple[np.ndarray, np.ndarray] | None:
-        """Object positions and velocities at slots 0..N from the CSV, or None (CV truth)."""
+        """Line geometry: object positions and velocities at slots 0..N from the CSV, or
+        None (CV truth)."""
         if self.trajectory_csv is None:
             return None
         return load_trajectory(Path(self.trajectory_csv), self.slots, params.slot_s)
+
+    def path(self, params: SystemParams) -> np.ndarray:
+        """The object's given path at slots 0..N as an array (slots + 1, 4), NaN without one.
+
+        Columns: line (position m, velocity m/s, NaN, NaN); plane (x m, y m, v_x m/s,
+        v_y m/s). NaN rows mean "move by the truth model".
+        """
+        out = np.full((self.slots + 1, 4), np.nan)
+        if self.trajectory_csv is None:
+            return out
+        if self.geometry == "line":
+            pos, vel = self.trajectory(params)
+            out[:, 0], out[:, 1] = pos, vel
+        else:
+            out[:] = load_path(Path(self.trajectory_csv), self.slots, params.slot_s,
+                               ("x_m", "y_m"), ("vx_mps", "vy_mps"))
+        return out
+
+    def initial_state(self) -> np.ndarray:
+        """Initial truth: line (obj pos, obj vel, UAV pos, UAV vel); plane (obj x, y, v_x,
+        v_y, UAV x, y, v_x, v_y). A given path replaces the object's part (see
+        :meth:`path`)."""
+        if self.geometry == "line":
+            return np.array([self.object_pos_m, self.object_vel_mps, self.uav_pos_m,
+                             self.uav_vel_mps])
+        return np.array([self.object_x_m, self.object_y_m, self.object_vx_mps,
+                         self.object_vy_mps, self.uav_x_m, self.uav_y_m, self.uav_vx_mps,
+                         self.uav_vy_mps])
+
+
+#: The geometries (``Scenario.geometry``).
+GEOMETRIES = ("line", "plane")
+#: Scenario keys of the line geometry only.
+LINE_KEYS = ("object_pos_m", "object_vel_mps", "uav_pos_m", "uav_vel_mps")
+#: Scenario keys of the plane geometry only.
+PLANE_KEYS = ("object_x_m", "object_y_m", "object_vx_mps", "object_vy_mps", "uav_x_m",
+              "uav_y_m", "uav_vx_mps", "uav_vy_mps", "object_turn_rate_dps")
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scenario)}
 
 
 def scenario_names() -> tuple[str, ...]:
@@ -131,7 +225,19 @@ def load_scenario_file(path: Path) -> ScenarioFile:
 
 
 def load_trajectory(path: Path, slots: int, slot_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Object positions and velocities at t = n ΔT, n = 0..slots, from a trajectory CSV."""
+    """Line geometry: object positions and velocities at t = n ΔT, n = 0..slots, from a
+    trajectory CSV (columns time_s, position_m [, velocity_mps])."""
+    out = load_path(path, slots, slot_s, ("position_m",), ("velocity_mps",))
+    return out[:, 0], out[:, 1]
+
+
+def load_path(path: Path, slots: int, slot_s: float, pos_cols: tuple[str, ...],
+              vel_cols: tuple[str, ...]) -> np.ndarray:
+    """A path CSV sampled at t = n ΔT, n = 0..slots: array (slots + 1, 2 len(pos_cols)).
+
+    Positions (columns ``pos_cols``) are interpolated linearly; velocities from the columns
+    ``vel_cols`` when all are present, else by differences of the sampled positions.
+    """
     if not path.is_file():
         raise FileNotFoundError(f"trajectory file {str(path)!r} not found")
     try:
@@ -139,14 +245,14 @@ def load_trajectory(path: Path, slots: int, slot_s: float) -> tuple[np.ndarray, 
     except ValueError as exc:
         raise ParameterError(f"trajectory file {str(path)!r} could not be read: {exc}") from None
     names = table.dtype.names or ()
-    for col in ("time_s", "position_m"):
+    for col in ("time_s", *pos_cols):
         if col not in names:
             raise ParameterError(
                 f"trajectory file {str(path)!r} lacks column {col!r} (has: {', '.join(names)})"
             )
     t = np.atleast_1d(table["time_s"])
-    p = np.atleast_1d(table["position_m"])
-    if t.size < 2 or not np.all(np.isfinite(t)) or not np.all(np.isfinite(p)):
+    ps = [np.atleast_1d(table[c]) for c in pos_cols]
+    if t.size < 2 or not np.all(np.isfinite(t)) or not all(np.all(np.isfinite(p)) for p in ps):
         raise ParameterError(f"trajectory file {str(path)!r} needs >= 2 finite rows")
     if np.any(np.diff(t) <= 0):
         raise ParameterError(f"trajectory file {str(path)!r}: time_s must increase strictly")
@@ -156,9 +262,18 @@ def load_trajectory(path: Path, slots: int, slot_s: float) -> tuple[np.ndarray, 
             f"trajectory file {str(path)!r} covers t in [{t[0]:g}, {t[-1]:g}] s; the run "
             f"needs [0, {ts[-1]:g}] s"
         )
-    pos = np.interp(ts, t, p)
-    if "velocity_mps" in names:
-        vel = np.interp(ts, t, np.atleast_1d(table["velocity_mps"]))
-    else:
-        vel = np.gradient(pos, slot_s) if ts.size > 1 else np.zeros_like(pos)
-    return pos, vel
+    npos = len(pos_cols)
+    out = np.empty((ts.size, 2 * npos))
+    have_vel = all(c in names for c in vel_cols)
+    for i, p in enumerate(ps):
+        out[:, i] = np.interp(ts, t, p)
+        if have_vel:
+            v = np.atleast_1d(table[vel_cols[i]])
+            if not np.all(np.isfinite(v)):
+                raise ParameterError(
+                    f"trajectory file {str(path)!r}: column {vel_cols[i]!r} is not finite")
+            out[:, npos + i] = np.interp(ts, t, v)
+        else:
+            out[:, npos + i] = (np.gradient(out[:, i], slot_s) if ts.size > 1
+                                else np.zeros(ts.size))
+    return out

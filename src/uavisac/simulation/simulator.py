@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavisac.design.policies import POLICIES, policy_code
+from uavisac.design.policies import POLICIES
 from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.closed_loop import (
     F_ITERS,
@@ -28,50 +27,18 @@ from uavisac.simulation.closed_loop import (
     closed_loop_slot,
     init_trial,
 )
-from uavisac.simulation.random import run_key, trial_key
+from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
+from uavisac.simulation.schema import LINE_TRACE
+from uavisac.simulation.setup import (  # noqa: F401 (re-exported)
+    fixed_angle_target,
+    prepare_run,
+    process_noise_chol,
+    resolve_alpha,
+)
 
-#: Units of the trace columns (netCDF attributes).
-TRACE_UNITS = {
-    "slot": "1", "time_s": "s", "object_pos_m": "m", "object_vel_mps": "m/s",
-    "uav_pos_m": "m", "uav_vel_mps": "m/s", "rel_pos_m": "m", "rel_vel_mps": "m/s",
-    "elev_rad": "rad", "design_pos_m": "m", "pred_pos_m": "m", "pred_vel_mps": "m/s",
-    "meas_elev_rad": "rad", "meas_delay_s": "s", "meas_doppler_hz": "Hz",
-    "est_pos_m": "m", "est_vel_mps": "m/s", "cov_pos_pos": "m2", "cov_pos_vel": "m2/s",
-    "cov_vel_vel": "m2/s2", "trace_Mp": "mixed (m2 + m2/s2)", "trace_Mm_pred": "mixed",
-    "pcrb_pos_pred": "m2", "pcrb_vel_pred": "m2/s2", "pcrb_weighted_pred": "mixed",
-    "pcrb_pos_actual": "m2", "pcrb_vel_actual": "m2/s2", "pcrb_weighted_actual": "mixed",
-    "rate_bps_hz": "bps/Hz", "qos_ok": "bool", "design_iters": "1", "nees": "1",
-}
-
-
-def resolve_alpha(params: SystemParams, alpha: float | None) -> float:
-    """The weight α to use: ``alpha`` if given (validated) else ``params.alpha``."""
-    if alpha is None:
-        return params.alpha
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not (
-        0.0 <= alpha <= 1.0
-    ):
-        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
-    return float(alpha)
-
-
-def fixed_angle_target(params: SystemParams, alpha: float) -> float:
-    """x* of (SP1) for the ``fixed-angle`` policy (m, >= 0)."""
-    from uavisac.design.sp1 import optimal_state
-
-    return float(optimal_state(params, alpha).x_star_m)
-
-
-def process_noise_chol(params: SystemParams) -> tuple[float, float, float]:
-    """Cholesky factor (l11, l21, l22) of Q_s (zeros when q~ = 0)."""
-    from uavisac.model.motion import process_noise_cov
-
-    q = process_noise_cov(params.slot_s, params.process_noise)
-    if params.process_noise == 0:
-        return 0.0, 0.0, 0.0
-    low = np.linalg.cholesky(q)
-    return float(low[0, 0]), float(low[1, 0]), float(low[1, 1])
+#: Units of the trace columns (netCDF attributes), from the declared schema.
+TRACE_UNITS = LINE_TRACE.units
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,37 +121,30 @@ def simulate(
     -------
     SimulationResult
     """
-    params = params if params is not None else SystemParams()
-    scenario = scenario if scenario is not None else Scenario()
-    alpha = resolve_alpha(params, alpha)
-    code = policy_code(policy)
-    try:
-        key = run_key(seed)
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
     if isinstance(trial, bool) or not isinstance(trial, int) or trial < 0:
         raise ParameterError(f"trial={trial!r} is not allowed; allowed: an integer >= 0")
-    k = params.constants()
-    x_star = fixed_angle_target(params, alpha) if policy == "fixed-angle" else 0.0
-    lq11, lq21, lq22 = process_noise_chol(params)
-    traj = scenario.trajectory(params)
-    obj_pos, obj_vel = scenario.object_pos_m, scenario.object_vel_mps
-    if traj is not None:
-        obj_pos, obj_vel = float(traj[0][0]), float(traj[1][0])
-    p0 = scenario.prior_cov
-    n_slots = scenario.slots
+    run = prepare_run(params, scenario, policy, alpha, seed)
+    if run.geometry == "plane":
+        from uavisac.simulation.plane_loop import run_plane_trial
+
+        trace = run_plane_trial(run, trial)
+        return SimulationResult(trace, run.params, run.scenario, policy, run.alpha,
+                                int(seed), trial)
+    k = run.k
+    lq11, lq21, lq22 = run.lq
+    path = run.path
+    obj_pos, obj_vel, uav_pos, uav_vel = (float(v) for v in run.init)
+    n_slots = run.slots
     trace = np.empty((n_slots + 1, N_FIELDS))
     S = np.empty(N_STATE)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        tkey = trial_key(key, np.uint64(trial))
-        init_trial(S, trace[0], tkey, obj_pos, obj_vel, scenario.uav_pos_m,
-                   scenario.uav_vel_mps, p0[0, 0], p0[0, 1], p0[1, 1], k)
+        tkey = trial_key(run.key, np.uint64(trial))
+        init_trial(S, trace[0], tkey, obj_pos, obj_vel, uav_pos, uav_vel, *run.p0, k)
         for n in range(1, n_slots + 1):
-            tp, tv = (float(traj[0][n]), float(traj[1][n])) if traj is not None else (
-                math.nan, math.nan)
-            closed_loop_slot(S, trace[n], tkey, n, code, alpha, x_star, lq11, lq21, lq22, k,
-                             tp, tv)
-    return SimulationResult(trace, params, scenario, policy, alpha, int(seed), trial)
+            closed_loop_slot(S, trace[n], tkey, n, run.code, run.alpha, run.x_star, lq11,
+                             lq21, lq22, k, float(path[n, 0]), float(path[n, 1]))
+    return SimulationResult(trace, run.params, run.scenario, policy, run.alpha, int(seed),
+                            trial)
 
 
 def summarise(result: SimulationResult) -> dict[str, Any]:

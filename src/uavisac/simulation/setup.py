@@ -1,0 +1,161 @@
+"""The run set-up shared by the single-trial simulator, the Monte Carlo engine and the
+real-time tracker: everything a closed-loop run needs besides its random numbers.
+
+:func:`prepare_run` validates the inputs once and resolves them into a :class:`RunSetup`
+(policy code, the weight α, the run's random key, the model constants, the SP1 target x* of
+the ``fixed-angle`` policy, the Cholesky factor of Q_s, the initial truth and prior, the
+object's given path and the truth-model constants), so that the three callers cannot
+disagree on any of them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from uavisac.params import ModelConstants, ParameterError, SystemParams
+from uavisac.simulation.scenario import Scenario
+
+
+def resolve_alpha(params: SystemParams, alpha: float | None) -> float:
+    """The weight α to use: ``alpha`` if given (validated) else ``params.alpha``."""
+    if alpha is None:
+        return params.alpha
+    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not (
+        0.0 <= alpha <= 1.0
+    ):
+        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
+    return float(alpha)
+
+
+def fixed_angle_target(params: SystemParams, alpha: float) -> float:
+    """x* of (SP1) for the ``fixed-angle`` policy (m, >= 0)."""
+    from uavisac.design.sp1 import optimal_state
+
+    return float(optimal_state(params, alpha).x_star_m)
+
+
+def process_noise_chol(params: SystemParams) -> tuple[float, float, float]:
+    """Cholesky factor (l11, l21, l22) of Q_s (zeros when q~ = 0)."""
+    from uavisac.model.motion import process_noise_cov
+
+    q = process_noise_cov(params.slot_s, params.process_noise)
+    if params.process_noise == 0:
+        return 0.0, 0.0, 0.0
+    low = np.linalg.cholesky(q)
+    return float(low[0, 0]), float(low[1, 0]), float(low[1, 1])
+
+
+def check_seed(seed) -> np.uint64:
+    """The run key of ``seed`` (ParameterError for a seed outside 0 <= seed < 2**64)."""
+    from uavisac.simulation.random import run_key
+
+    try:
+        return run_key(seed)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+#: Geometry codes of the compiled kernels.
+GEOMETRY_CODES = {"line": 0, "plane": 1}
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSetup:
+    """Resolved inputs of a closed-loop run (see :func:`prepare_run`).
+
+    Attributes
+    ----------
+    params : SystemParams
+    scenario : Scenario
+    geometry : str
+        ``"line"`` or ``"plane"``; ``geometry_code`` its kernel code.
+    policy : str
+        Policy name; ``code`` its kernel code.
+    alpha : float
+    seed : int
+    key : numpy.uint64
+        The run's random key (``simulation.random.run_key``).
+    k : ModelConstants
+    x_star : float
+        SP1 optimum x* (m) for ``fixed-angle``, else 0.
+    lq : tuple of float
+        Cholesky factor (l11, l21, l22) of Q_s.
+    init : ndarray
+        Initial truth (``Scenario.initial_state``), the object's part replaced by the given
+        path's first row when there is one.
+    p0 : ndarray, shape (3,)
+        Prior MSE per axis (p0_11, p0_12, p0_22).
+    path : ndarray, shape (slots + 1, 4)
+        The object's given path (NaN rows: move by the truth model), ``Scenario.path``.
+    turn_rad_s : float
+        Turn rate of the truth (plane geometry), rad/s.
+    """
+
+    params: SystemParams
+    scenario: Scenario
+    geometry: str
+    geometry_code: int
+    policy: str
+    code: int
+    alpha: float
+    seed: int
+    key: np.uint64
+    k: ModelConstants
+    x_star: float
+    lq: tuple[float, float, float]
+    init: np.ndarray
+    p0: np.ndarray
+    path: np.ndarray
+    turn_rad_s: float
+
+    @property
+    def slots(self) -> int:
+        return self.scenario.slots
+
+
+def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy: str,
+                alpha: float | None, seed: int) -> RunSetup:
+    """Validate and resolve the inputs of a closed-loop run.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown policy, α outside [0, 1], a bad seed, or a path file that cannot be
+        used (FileNotFoundError when it is missing).
+    """
+    from uavisac.design.policies import policy_code
+
+    params = params if params is not None else SystemParams()
+    scenario = scenario if scenario is not None else Scenario()
+    alpha = resolve_alpha(params, alpha)
+    code = policy_code(policy)
+    key = check_seed(seed)
+    geometry = scenario.geometry
+    if geometry == "plane":
+        from uavisac.design.policies import check_plane_policy
+
+        check_plane_policy(policy)
+    x_star = fixed_angle_target(params, alpha) if policy == "fixed-angle" else 0.0
+    path = scenario.path(params)
+    init = scenario.initial_state()
+    if not math.isnan(path[0, 0]):
+        if geometry == "line":
+            init[0], init[1] = path[0, 0], path[0, 1]
+        else:
+            init[0:4] = path[0]
+    p0 = scenario.prior_cov
+    return RunSetup(
+        params=params, scenario=scenario, geometry=geometry,
+        geometry_code=GEOMETRY_CODES[geometry], policy=policy, code=code, alpha=alpha,
+        seed=int(seed), key=key, k=params.constants(), x_star=x_star,
+        lq=process_noise_chol(params), init=init,
+        p0=np.array([p0[0, 0], p0[0, 1], p0[1, 1]]), path=path,
+        turn_rad_s=math.radians(scenario.object_turn_rate_dps),
+    )
+
+
+__all__ = ["GEOMETRY_CODES", "RunSetup", "check_seed", "fixed_angle_target", "prepare_run",
+           "process_noise_chol", "resolve_alpha"]
