@@ -27,6 +27,7 @@ def resolve_run_inputs(
     alpha: float | None,
     slots: int | None,
     seed: int | None,
+    geometry: str | None = None,
 ) -> RunInputs:
     """Combine defaults < scenario file < flags into validated run inputs.
 
@@ -48,6 +49,8 @@ def resolve_run_inputs(
     values = dict(file_params)
     values.update(parse_param_assignments(param or []))
     params = SystemParams.from_mapping(values)
+    if geometry is not None and geometry != scenario.geometry:
+        scenario = scenario.replace(geometry=geometry)
     if slots is not None:
         scenario = scenario.replace(slots=slots)
     policy = policy if policy is not None else run.get("policy", "proposed")

@@ -50,6 +50,8 @@ def montecarlo_command(
     seed: int | None = typer.Option(None, "--seed", help="Run seed (>= 0)."),
     param: list[str] | None = typer.Option(
         None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    geometry: str | None = typer.Option(
+        None, "--geometry", help="line (default) or plane (overrides the scenario file)."),
     trace_trial: list[int] | None = typer.Option(
         None, "--trace-trial", help="Keep the full trace of this trial (repeatable)."),
     threads: int | None = typer.Option(None, "--threads", help="numba threads (default: "
@@ -66,11 +68,7 @@ def montecarlo_command(
     t_start = time.perf_counter()
     if isinstance(trials, bool) or trials < 1:
         raise ParameterError(f"trials={trials!r} is not allowed; allowed: an integer >= 1")
-    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed)
-    if inputs.scenario.trajectory_csv is not None:
-        raise ParameterError(
-            "montecarlo simulates the CV truth model only; the scenario's trajectory_csv is "
-            "not supported (use `uavisac simulate`)")
+    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry)
 
     from uavisac.engine.montecarlo import run_montecarlo, write_outputs
 

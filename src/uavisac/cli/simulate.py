@@ -22,11 +22,13 @@ def simulate_command(
     seed: int | None = typer.Option(None, "--seed", help="Run seed (>= 0)."),
     param: list[str] | None = typer.Option(
         None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    geometry: str | None = typer.Option(
+        None, "--geometry", help="line (default) or plane (overrides the scenario file)."),
 ) -> None:
     """Simulate one trial of the closed loop: design, fly, measure, EKF (Sec. II-A, III-A)."""
     from uavisac.simulation.simulator import simulate, write_outputs
 
-    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed)
+    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry)
     result = simulate(inputs.params, inputs.scenario, inputs.policy, inputs.alpha, inputs.seed)
     for p in write_outputs(result, out):
         typer.echo(str(p))

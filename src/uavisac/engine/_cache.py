@@ -28,7 +28,7 @@ _ENGINE_DIR = Path(__file__).resolve().parent
 
 
 #: Parts of the package that hold kernels (what compiled engine code can inline).
-KERNEL_PARTS = ("_jit.py", "params.py", "model", "bounds", "estimation", "design",
+KERNEL_PARTS = ("_jit.py", "params.py", "sym4.py", "model", "bounds", "estimation", "design",
                 "simulation", "engine")
 
 

@@ -61,12 +61,39 @@ from uavisac.simulation.closed_loop import (
     F_TR_MP,
     N_FIELDS,
     N_STATE,
-    TRACE_FIELDS,
     closed_loop_slot,
     init_trial,
 )
+from uavisac.simulation.plane_loop import (
+    NP_FIELDS,
+    NP_STATE,
+    PF_ELEV,
+    PF_EST_VX,
+    PF_EST_VY,
+    PF_EST_X,
+    PF_EST_Y,
+    PF_ITERS,
+    PF_NEES,
+    PF_PCRB_POS_ACT,
+    PF_PCRB_POS_PRED,
+    PF_PCRB_VEL_ACT,
+    PF_PCRB_VEL_PRED,
+    PF_PCRB_W_ACT,
+    PF_PCRB_W_PRED,
+    PF_QOS_OK,
+    PF_RATE,
+    PF_REL_VX,
+    PF_REL_VY,
+    PF_REL_X,
+    PF_REL_Y,
+    PF_TR_MP,
+    init_plane_trial,
+    plane_closed_loop_slot,
+)
+from uavisac.simulation.plane_loop import PF_COV as PF_COV0
 from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
+from uavisac.simulation.schema import STATS, trace_schema
 
 _cache.install()
 
@@ -93,32 +120,9 @@ ACC_FIELDS = (
 N_ACC = 20
 assert len(ACC_FIELDS) == N_ACC
 
-#: Columns of ``stats.csv`` / variables of ``stats.nc`` (besides the ``slot`` coordinate).
-STATS_UNITS = {
-    "time_s": "s",
-    "rmse_pos_m": "m",
-    "rmse_vel_mps": "m/s",
-    "mean_err_pos_m": "m",
-    "mean_err_vel_mps": "m/s",
-    "mean_abs_rel_pos_m": "m",
-    "mean_elev_rad": "rad",
-    "mean_pcrb_pos_pred": "m2",
-    "mean_pcrb_vel_pred": "m2/s2",
-    "mean_pcrb_weighted_pred": "mixed",
-    "mean_pcrb_pos_actual": "m2",
-    "mean_pcrb_vel_actual": "m2/s2",
-    "mean_pcrb_weighted_actual": "mixed",
-    "mean_cov_pos_pos": "m2",
-    "mean_cov_vel_vel": "m2/s2",
-    "mean_trace_Mp": "mixed (m2 + m2/s2)",
-    "nees_mean": "1",
-    "nees_lo95": "1",
-    "nees_hi95": "1",
-    "mean_rate_bps_hz": "bps/Hz",
-    "qos_violation_rate": "1",
-    "qos_infeasible_rate": "1",
-    "mean_design_iters": "1",
-}
+#: Columns of ``stats.csv`` / variables of ``stats.nc`` (besides the ``slot`` coordinate),
+#: from the declared schema :data:`uavisac.simulation.schema.STATS`.
+STATS_UNITS = STATS.units
 
 
 # ------------------------------------------------------------------------------ kernels
@@ -150,6 +154,47 @@ def _accumulate(acc, out, gamma):
     acc[A_TR_MP] += out[F_TR_MP]
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _accumulate_plane(acc, out, gamma):
+    """The per-slot sums of a plane row: squared errors and errors as Euclidean norms,
+    ρ for the relative distance, block traces for the covariances."""
+    ex = out[PF_EST_X] - out[PF_REL_X]
+    ey = out[PF_EST_Y] - out[PF_REL_Y]
+    evx = out[PF_EST_VX] - out[PF_REL_VX]
+    evy = out[PF_EST_VY] - out[PF_REL_VY]
+    sp = ex * ex + ey * ey
+    sv = evx * evx + evy * evy
+    acc[A_SE_POS] += sp
+    acc[A_SE_VEL] += sv
+    acc[A_ERR_POS] += np.sqrt(sp)
+    acc[A_ERR_VEL] += np.sqrt(sv)
+    acc[A_ABS_REL_POS] += np.sqrt(out[PF_REL_X] ** 2 + out[PF_REL_Y] ** 2)
+    acc[A_ELEV] += out[PF_ELEV]
+    acc[A_PCRB_POS_PRED] += out[PF_PCRB_POS_PRED]
+    acc[A_PCRB_VEL_PRED] += out[PF_PCRB_VEL_PRED]
+    acc[A_PCRB_W_PRED] += out[PF_PCRB_W_PRED]
+    acc[A_PCRB_POS_ACT] += out[PF_PCRB_POS_ACT]
+    acc[A_PCRB_VEL_ACT] += out[PF_PCRB_VEL_ACT]
+    acc[A_PCRB_W_ACT] += out[PF_PCRB_W_ACT]
+    acc[A_NEES] += out[PF_NEES]
+    acc[A_RATE] += out[PF_RATE]
+    if out[PF_RATE] < gamma:
+        acc[A_QOS_VIOL] += 1.0
+    if out[PF_QOS_OK] == 0.0:
+        acc[A_QOS_INF] += 1.0
+    acc[A_ITERS] += out[PF_ITERS]
+    acc[A_COV_POS] += out[PF_COV0] + out[PF_COV0 + 4]
+    acc[A_COV_VEL] += out[PF_COV0 + 7] + out[PF_COV0 + 9]
+    acc[A_TR_MP] += out[PF_TR_MP]
+
+
+#: Geometry codes (``simulation.setup.GEOMETRY_CODES``).
+GEOM_LINE = 0
+GEOM_PLANE = 1
+_N_OUT = max(N_FIELDS, NP_FIELDS)
+_N_S = max(N_STATE, NP_STATE)
+
+
 #: LLVM fast-math flags of the trial loop: only 'contract' (fused multiply-add). Fuller sets
 #: ('reassoc', 'arcp', 'nsz') were ~13 % faster but the freshly compiled loop and the same
 #: loop loaded from numba's on-disk cache then differed in the last bits, breaking "same
@@ -160,19 +205,21 @@ FASTMATH = {"contract"}
 
 
 @numba.njit(parallel=True, cache=True, error_model="numpy", fastmath=FASTMATH)
-def _run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11, lq21, lq22,
-               k, init, gamma, path, block_sums, trace_ids, traces):
+def _run_chunk(first_trial, n_trials, n_slots, key, geometry, policy, alpha, x_star, lq11,
+               lq21, lq22, turn_rad_s, k, init, gamma, path, block_sums, trace_ids, traces):
     """Trials first_trial .. first_trial + n_trials − 1 (first_trial a multiple of BLOCK).
 
     ``block_sums[b]`` receives the per-slot sums of block b of the chunk (trial order);
     ``traces[j]`` the full trace of trial ``trace_ids[j]`` if it is in the chunk.
-    ``init`` = (obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p0_22); ``path`` the
-    object's given path (``RunSetup.path``; NaN rows: the CV truth model).
+    ``geometry``: GEOM_LINE or GEOM_PLANE. ``init``: the initial truth
+    (``RunSetup.init``) followed by (p0_11, p0_12, p0_22); ``path`` the object's given path
+    (``RunSetup.path``; NaN rows: the truth model).
     """
     n_blocks = (n_trials + BLOCK - 1) // BLOCK
+    nf = traces.shape[2]
     for b in numba.prange(n_blocks):
-        S = np.empty(N_STATE)
-        out = np.empty(N_FIELDS)
+        S = np.empty(_N_S)
+        out = np.empty(_N_OUT)
         acc = block_sums[b]
         acc[:, :] = 0.0
         lo = b * BLOCK
@@ -184,20 +231,35 @@ def _run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11,
             for j in range(trace_ids.size):
                 if trace_ids[j] == trial:
                     tr = j
-            init_trial(S, out, tkey, init[0], init[1], init[2], init[3], init[4], init[5],
-                       init[6], k)
-            _accumulate(acc[0], out, gamma)
+            if geometry == GEOM_LINE:
+                init_trial(S, out, tkey, init[0], init[1], init[2], init[3], init[4],
+                           init[5], init[6], k)
+                _accumulate(acc[0], out, gamma)
+            else:
+                init_plane_trial(S, out, tkey, init, k)
+                _accumulate_plane(acc[0], out, gamma)
             if tr >= 0:
-                traces[tr, 0, :] = out
+                traces[tr, 0, :] = out[:nf]
             for n in range(1, n_slots + 1):
-                closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k,
-                                 path[n, 0], path[n, 1])
-                _accumulate(acc[n], out, gamma)
+                if geometry == GEOM_LINE:
+                    closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21,
+                                     lq22, k, path[n, 0], path[n, 1])
+                    _accumulate(acc[n], out, gamma)
+                else:
+                    plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11,
+                                           lq21, lq22, turn_rad_s, k, path[n, 0],
+                                           path[n, 1], path[n, 2], path[n, 3])
+                    _accumulate_plane(acc[n], out, gamma)
                 if tr >= 0:
-                    traces[tr, n, :] = out
+                    traces[tr, n, :] = out[:nf]
 
 
 # ------------------------------------------------------------------------------- result
+def nees_dof(geometry: str) -> int:
+    """State dimension of ``geometry``: 2 (line: x, v) or 4 (plane: x, y, v_x, v_y)."""
+    return 4 if geometry == "plane" else 2
+
+
 def nees_band(trials: int, level: float = 0.95, dof: int = 2) -> tuple[float, float]:
     """Two-sided ``level`` band of the mean NEES of ``trials`` trials of a consistent filter.
 
@@ -222,7 +284,8 @@ class MonteCarloResult:
         :data:`STATS_UNITS`.
     sums : ndarray, shape (slots + 1, N_ACC)
         The raw per-slot sums over trials (columns :data:`ACC_FIELDS`).
-    traces : ndarray, shape (len(trace_trials), slots + 1, len(TRACE_FIELDS))
+    traces : ndarray, shape (len(trace_trials), slots + 1, n_columns)
+        (n_columns: the geometry's trace schema, ``simulation.schema.trace_schema``)
         Full traces of the chosen trials (the rows :func:`simulate` would give).
     trace_trials : tuple of int
     params : SystemParams
@@ -257,8 +320,13 @@ class MonteCarloResult:
     compile_s: float
     wall_s: float
 
+    @property
+    def nees_dof(self) -> int:
+        """Degrees of freedom of the NEES (the state dimension of the geometry)."""
+        return nees_dof(self.scenario.geometry)
+
     def trace(self, trial: int) -> np.ndarray:
-        """Full trace (slots + 1, len(TRACE_FIELDS)) of a traced trial."""
+        """Full trace (slots + 1, trace columns of the geometry) of a traced trial."""
         if trial not in self.trace_trials:
             raise KeyError(f"trial {trial} was not traced (traced: {list(self.trace_trials)})")
         return self.traces[self.trace_trials.index(trial)]
@@ -267,11 +335,10 @@ class MonteCarloResult:
         """The traces as an :class:`xarray.Dataset` with dimensions (trial, slot)."""
         import xarray as xr
 
-        from uavisac.simulation.simulator import TRACE_UNITS
-
+        schema = trace_schema(self.scenario.geometry)
         data = {
-            name: (("trial", "slot"), self.traces[:, :, i], {"units": TRACE_UNITS.get(name, "")})
-            for i, name in enumerate(TRACE_FIELDS) if name != "slot"
+            name: (("trial", "slot"), self.traces[:, :, i], {"units": unit})
+            for i, (name, unit) in enumerate(schema.columns) if name != "slot"
         }
         return xr.Dataset(data, coords={"trial": list(self.trace_trials),
                                         "slot": np.arange(self.slots + 1)})
@@ -283,7 +350,7 @@ class MonteCarloResult:
         def mean(name):
             return float(st[name].mean())
 
-        lo, hi = nees_band(self.trials * self.slots)
+        lo, hi = nees_band(self.trials * self.slots, dof=self.nees_dof)
         metrics = {
             "rmse_pos_m": float(np.sqrt(np.mean(st["rmse_pos_m"].values ** 2))),
             "rmse_vel_mps": float(np.sqrt(np.mean(st["rmse_vel_mps"].values ** 2))),
@@ -302,6 +369,7 @@ class MonteCarloResult:
         }
         return {
             "params": self.params.to_dict(),
+            "geometry": self.scenario.geometry,
             "scenario": dataclasses.asdict(self.scenario),
             "policy": self.policy,
             "alpha": self.alpha,
@@ -335,13 +403,15 @@ def _check_int(name: str, value, lo: int) -> int:
     return int(value)
 
 
-def stats_from_sums(sums: np.ndarray, trials: int, slot_s: float):
-    """Per-slot statistics (xarray Dataset) from the per-slot sums over ``trials`` trials."""
+def stats_from_sums(sums: np.ndarray, trials: int, slot_s: float, dof: int = 2):
+    """Per-slot statistics (xarray Dataset) from the per-slot sums over ``trials`` trials
+    (``dof``: the state dimension, 2 in the line geometry and 4 in the plane, for the NEES
+    band)."""
     import xarray as xr
 
     t = float(trials)
     m = sums / t
-    lo, hi = nees_band(trials)
+    lo, hi = nees_band(trials, dof=dof)
     n = sums.shape[0]
     cols = {
         "time_s": np.arange(n) * slot_s,
@@ -460,12 +530,12 @@ def run_montecarlo(
     init = np.concatenate([run.init, run.p0])
     gamma = params.rate_threshold_bps_hz
     trace_ids = np.array(ids, dtype=np.int64)
-    traces = np.full((len(ids), n_slots + 1, N_FIELDS), np.nan)
+    traces = np.full((len(ids), n_slots + 1, len(trace_schema(run.geometry))), np.nan)
     n_chunk_blocks = chunk_n // BLOCK
     block_sums = np.zeros((n_chunk_blocks, n_slots + 1, N_ACC))
     totals = np.zeros((n_slots + 1, N_ACC))
-    args = (run.code, float(alpha), float(run.x_star), lq11, lq21, lq22, k, init, float(gamma),
-            run.path)
+    args = (run.geometry_code, run.code, float(alpha), float(run.x_star), lq11, lq21, lq22,
+            run.turn_rad_s, k, init, float(gamma), run.path)
 
     start = 0
     if checkpoint is not None:
@@ -496,7 +566,7 @@ def run_montecarlo(
         if threads is not None:
             numba.set_num_threads(n_threads)
 
-    stats = stats_from_sums(totals, trials, params.slot_s)
+    stats = stats_from_sums(totals, trials, params.slot_s, dof=nees_dof(run.geometry))
     stats.attrs.update(policy=policy, alpha=alpha, seed=int(seed), trials=trials,
                        params=json.dumps(params.to_dict()),
                        scenario=json.dumps(dataclasses.asdict(scenario)))

@@ -26,10 +26,14 @@ import numba
 import numpy as np
 
 from uavisac.bounds.pcrb import predicted_pcrb
+from uavisac.bounds.plane import plane_predicted_pcrb
 from uavisac.engine import _cache
 from uavisac.estimation.ekf import iekf_update
+from uavisac.estimation.ekf_plane import PlaneEstimate, plane_iekf_update_info
 from uavisac.params import ModelConstants, ParameterError, SystemParams
 from uavisac.simulation.closed_loop import UPDATE_ITERATIONS, plan_slot
+from uavisac.simulation.plane_loop import plane_plan_slot
+from uavisac.sym4 import Sym4
 
 _cache.install()
 
@@ -171,7 +175,7 @@ class RealTimeTracker:
     def __init__(self, params: SystemParams, policy: str, alpha: float | None, x0, P0,
                  uav_pos: float, uav_vel: float):
         from uavisac.design.policies import policy_code
-        from uavisac.simulation.simulator import fixed_angle_target, resolve_alpha
+        from uavisac.simulation.setup import fixed_angle_target, resolve_alpha
 
         self.params = params
         self.policy = policy
@@ -267,3 +271,261 @@ class RealTimeTracker:
 
 
 __all__ = ["Estimate", "RealTimeTracker", "Waypoint"]
+
+
+# ------------------------------------------------------------------------ plane geometry
+# state vector of the plane tracker: posterior (4 + 10), UAV (x, y, vx, vy, h), prediction
+# (4 + 10), M_p^-1 (10), previous design (2), planned flag, slot, the slot's vz
+(PR_EST, PR_UAV_X, PR_UAV_Y, PR_UAV_VX, PR_UAV_VY, PR_UAV_H, PR_PRED, PR_INFO, PR_PREV_X,
+ PR_PREV_Y, PR_PLANNED, PR_SLOT, PR_UAV_VZ) = (0, 14, 15, 16, 17, 18, 19, 33, 43, 44, 45, 46,
+                                               47)
+N_PRSTATE = 48
+# waypoint of the plane tracker
+(PW_UAV_X, PW_UAV_Y, PW_UAV_VX, PW_UAV_VY, PW_UAV_H, PW_UAV_VZ, PW_DES_X, PW_DES_Y, PW_ITERS,
+ PW_QOS_OK, PW_PCRB_POS, PW_PCRB_VEL) = range(12)
+N_PWAYPOINT = 12
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _load_est(st, i0):
+    return PlaneEstimate(st[i0], st[i0 + 1], st[i0 + 2], st[i0 + 3],
+                         Sym4(st[i0 + 4], st[i0 + 5], st[i0 + 6], st[i0 + 7], st[i0 + 8],
+                              st[i0 + 9], st[i0 + 10], st[i0 + 11], st[i0 + 12],
+                              st[i0 + 13]))
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _store_est(st, i0, e):
+    st[i0] = e.x_m
+    st[i0 + 1] = e.y_m
+    st[i0 + 2] = e.vx_mps
+    st[i0 + 3] = e.vy_mps
+    c = e.cov
+    st[i0 + 4] = c.m00
+    st[i0 + 5] = c.m01
+    st[i0 + 6] = c.m02
+    st[i0 + 7] = c.m03
+    st[i0 + 8] = c.m11
+    st[i0 + 9] = c.m12
+    st[i0 + 10] = c.m13
+    st[i0 + 11] = c.m22
+    st[i0 + 12] = c.m23
+    st[i0 + 13] = c.m33
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _plane_plan(st, wp, policy, alpha, x_star, k):
+    dt = k.slot_s
+    pl = plane_plan_slot(_load_est(st, PR_EST), st[PR_UAV_VX], st[PR_UAV_VY], st[PR_UAV_H],
+                         st[PR_PREV_X], st[PR_PREV_Y], policy, alpha, x_star, k)
+    st[PR_UAV_X] += pl.uav_vx_mps * dt
+    st[PR_UAV_Y] += pl.uav_vy_mps * dt
+    st[PR_UAV_VX] = pl.uav_vx_mps
+    st[PR_UAV_VY] = pl.uav_vy_mps
+    st[PR_UAV_H] = pl.altitude_m
+    st[PR_UAV_VZ] = pl.uav_vz_mps
+    _store_est(st, PR_PRED, pl.pred)
+    i = pl.prior_info
+    st[PR_INFO:PR_INFO + 10] = (i.m00, i.m01, i.m02, i.m03, i.m11, i.m12, i.m13, i.m22,
+                                i.m23, i.m33)
+    st[PR_PREV_X] = pl.design_x_m
+    st[PR_PREV_Y] = pl.design_y_m
+    st[PR_PLANNED] = 1.0
+    st[PR_SLOT] += 1.0
+    p = pl.pred
+    pp, pv = plane_predicted_pcrb(p.x_m, p.y_m, p.vx_mps, p.vy_mps, pl.altitude_m,
+                                  pl.uav_vz_mps, i, k)
+    wp[PW_UAV_X] = st[PR_UAV_X]
+    wp[PW_UAV_Y] = st[PR_UAV_Y]
+    wp[PW_UAV_VX] = pl.uav_vx_mps
+    wp[PW_UAV_VY] = pl.uav_vy_mps
+    wp[PW_UAV_H] = pl.altitude_m
+    wp[PW_UAV_VZ] = pl.uav_vz_mps
+    wp[PW_DES_X] = pl.design_x_m
+    wp[PW_DES_Y] = pl.design_y_m
+    wp[PW_ITERS] = pl.iterations
+    wp[PW_QOS_OK] = 1.0 if pl.qos_ok else 0.0
+    wp[PW_PCRB_POS] = pp
+    wp[PW_PCRB_VEL] = pv
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _plane_update(st, y1, y2, y3, y4, k):
+    s = st
+    info = Sym4(s[PR_INFO], s[PR_INFO + 1], s[PR_INFO + 2], s[PR_INFO + 3], s[PR_INFO + 4],
+                s[PR_INFO + 5], s[PR_INFO + 6], s[PR_INFO + 7], s[PR_INFO + 8], s[PR_INFO + 9])
+    post = plane_iekf_update_info(_load_est(st, PR_PRED), info, y1, y2, y3, y4, st[PR_UAV_H],
+                                  st[PR_UAV_VZ], UPDATE_ITERATIONS, k)
+    _store_est(st, PR_EST, post)
+    st[PR_PLANNED] = 0.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rt_plane_plan(st, wp, policy, alpha, x_star, c):
+    """Compiled: plan the next plane slot."""
+    _plane_plan(st, wp, policy, alpha, x_star, _constants(c))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rt_plane_update(st, y1, y2, y3, y4, c):
+    """Compiled: plane EKF update of the planned slot with (elevation, azimuth, delay,
+    Doppler)."""
+    _plane_update(st, y1, y2, y3, y4, _constants(c))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rt_plane_step(st, wp, y1, y2, y3, y4, policy, alpha, x_star, c):
+    """Compiled hot path of the plane tracker: update, then plan the next slot."""
+    k = _constants(c)
+    _plane_update(st, y1, y2, y3, y4, k)
+    _plane_plan(st, wp, policy, alpha, x_star, k)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlaneWaypoint:
+    """The UAV motion planned for a plane slot (where to be at its end and how to fly).
+
+    Attributes
+    ----------
+    slot : int
+    uav_x_m, uav_y_m, altitude_m : float
+        The UAV's position at the end of the slot, m.
+    uav_vx_mps, uav_vy_mps, uav_vz_mps : float
+        Its velocity during the slot, m/s.
+    design_x_m, design_y_m : float
+        Designed relative position r̆_n, m.
+    design_iters : int
+    qos_ok : bool
+    pcrb_pos_pred, pcrb_vel_pred : float
+        Predicted PCRBs (traces of the position and velocity blocks) at the design.
+    """
+
+    slot: int
+    uav_x_m: float
+    uav_y_m: float
+    altitude_m: float
+    uav_vx_mps: float
+    uav_vy_mps: float
+    uav_vz_mps: float
+    design_x_m: float
+    design_y_m: float
+    design_iters: int
+    qos_ok: bool
+    pcrb_pos_pred: float
+    pcrb_vel_pred: float
+
+
+class PlaneRealTimeTracker:
+    """Slot-by-slot design and tracking in the plane geometry (one compiled call per slot).
+
+    The equations are the plane closed loop's
+    (:func:`uavisac.simulation.plane_loop.plane_plan_slot` and
+    :func:`uavisac.estimation.ekf_plane.plane_iekf_update_info`): driven with the
+    measurements of a plane ``simulate`` trace it reproduces that trace's waypoints and
+    estimates.
+
+    Parameters
+    ----------
+    params : SystemParams
+    policy : str
+        One of ``design.registry.PLANE_POLICIES``.
+    alpha : float or None
+    s0 : array_like, shape (4,)
+        Prior mean of the relative state [x, y, v_x, v_y] (object − UAV), m and m/s.
+    P0 : array_like, shape (4, 4)
+        Prior MSE matrix (symmetric positive definite).
+    uav_xy : (float, float)
+        The UAV's current horizontal position, m.
+    uav_vxy : (float, float)
+        Its current horizontal velocity, m/s.
+    altitude_m : float, optional
+        Its current altitude (default ``params.altitude_m``).
+    """
+
+    def __init__(self, params: SystemParams, policy: str, alpha: float | None, s0, P0,
+                 uav_xy, uav_vxy, altitude_m: float | None = None):
+        from uavisac.design.registry import check_plane_policy, policy_code
+        from uavisac.simulation.setup import fixed_angle_target, resolve_alpha
+
+        check_plane_policy(policy)
+        self.params = params
+        self.policy = policy
+        self._code = policy_code(policy)
+        self.alpha = resolve_alpha(params, alpha)
+        self._x_star = fixed_angle_target(params, self.alpha) if policy == "fixed-angle" else 0.0
+        s0 = np.asarray(s0, dtype=float).reshape(-1)
+        P0 = np.asarray(P0, dtype=float)
+        if s0.shape != (4,) or not np.all(np.isfinite(s0)):
+            raise ParameterError(f"s0={s0.tolist()!r} must be 4 finite numbers")
+        if (P0.shape != (4, 4) or not np.all(np.isfinite(P0)) or not np.allclose(P0, P0.T)
+                or np.any(np.linalg.eigvalsh(P0) <= 0)):
+            raise ParameterError(f"P0={P0.tolist()!r} is not symmetric positive definite")
+        h = params.altitude_m if altitude_m is None else float(altitude_m)
+        for name, v in (("uav_xy", uav_xy[0]), ("uav_xy", uav_xy[1]), ("uav_vxy", uav_vxy[0]),
+                        ("uav_vxy", uav_vxy[1]), ("altitude_m", h)):
+            if not math.isfinite(v):
+                raise ParameterError(f"{name}={v!r} is not finite")
+        if h <= 0:
+            raise ParameterError(f"altitude_m={h!r} out of range; allowed: > 0")
+        self._c = np.array(params.constants(), dtype=float)
+        st = np.full(N_PRSTATE, np.nan)
+        st[PR_EST:PR_EST + 4] = s0
+        st[PR_EST + 4:PR_EST + 14] = [P0[i, j] for i in range(4) for j in range(i, 4)]
+        st[[PR_UAV_X, PR_UAV_Y]] = uav_xy
+        st[[PR_UAV_VX, PR_UAV_VY]] = uav_vxy
+        st[PR_UAV_H] = h
+        st[PR_UAV_VZ] = 0.0
+        st[PR_PLANNED] = 0.0
+        st[PR_SLOT] = 0.0
+        self._st = st
+        self._wp = np.full(N_PWAYPOINT, np.nan)
+
+    @property
+    def slot(self) -> int:
+        """Index of the last planned slot (0 before the first plan)."""
+        return int(self._st[PR_SLOT])
+
+    @property
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The current posterior (mean [x, y, v_x, v_y], 4 × 4 MSE matrix)."""
+        from uavisac.sym4 import sym4_to_array
+
+        s = self._st
+        return s[PR_EST:PR_EST + 4].copy(), sym4_to_array(Sym4(*s[PR_EST + 4:PR_EST + 14]))
+
+    def _waypoint(self) -> PlaneWaypoint:
+        w = self._wp
+        return PlaneWaypoint(self.slot, float(w[PW_UAV_X]), float(w[PW_UAV_Y]),
+                             float(w[PW_UAV_H]), float(w[PW_UAV_VX]), float(w[PW_UAV_VY]),
+                             float(w[PW_UAV_VZ]), float(w[PW_DES_X]), float(w[PW_DES_Y]),
+                             int(w[PW_ITERS]), bool(w[PW_QOS_OK]), float(w[PW_PCRB_POS]),
+                             float(w[PW_PCRB_VEL]))
+
+    def plan(self) -> PlaneWaypoint:
+        """Plan the next slot (closed-loop steps 1–3)."""
+        if self._st[PR_PLANNED]:
+            raise RuntimeError("slot already planned: call update() with its measurement")
+        rt_plane_plan(self._st, self._wp, self._code, self.alpha, self._x_star, self._c)
+        return self._waypoint()
+
+    def update(self, measurement):
+        """EKF update with y = (elevation rad, azimuth rad, delay s, Doppler Hz) (NaN:
+        missing)."""
+        if not self._st[PR_PLANNED]:
+            raise RuntimeError("no slot planned: call plan() first")
+        y1, y2, y3, y4 = (float(v) for v in measurement)
+        rt_plane_update(self._st, y1, y2, y3, y4, self._c)
+        return self.estimate
+
+    def step(self, measurement):
+        """Update the planned slot and plan the next (one compiled call); returns
+        (estimate, next waypoint)."""
+        if not self._st[PR_PLANNED]:
+            raise RuntimeError("no slot planned: call plan() first")
+        y1, y2, y3, y4 = (float(v) for v in measurement)
+        rt_plane_step(self._st, self._wp, y1, y2, y3, y4, self._code, self.alpha,
+                      self._x_star, self._c)
+        return self.estimate, self._waypoint()
+
+
+__all__ += ["PlaneRealTimeTracker", "PlaneWaypoint"]

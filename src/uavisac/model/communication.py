@@ -25,6 +25,15 @@ def rate_bps_hz(x, k):
     return np.log2(1.0 + snr(x, k))
 
 
+@jitable
+def rate_from_distance(d2, k):
+    """Achievable rate log2(1 + snr_const_m2 / d²), bps/Hz, at squared distance d² (m²).
+
+    The form of the plane geometry, whose altitude varies per slot.
+    """
+    return np.log2(1.0 + k.snr_const_m2 / d2)
+
+
 def qos_radius(snr_const_m2: float, altitude_m: float, rate_threshold_bps_hz: float) -> float:
     """QoS radius x_c: the largest |x| with R(x) >= γ_C, m (inf for γ_C = 0, nan if none)."""
     g = 2.0**rate_threshold_bps_hz - 1.0

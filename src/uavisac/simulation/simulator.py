@@ -17,19 +17,14 @@ import numpy as np
 from uavisac.design.policies import POLICIES
 from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.closed_loop import (
-    F_ITERS,
-    F_NEES,
-    F_QOS_OK,
-    F_RATE,
     N_FIELDS,
     N_STATE,
-    TRACE_FIELDS,
     closed_loop_slot,
     init_trial,
 )
 from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
-from uavisac.simulation.schema import LINE_TRACE
+from uavisac.simulation.schema import LINE_TRACE, trace_schema
 from uavisac.simulation.setup import (  # noqa: F401 (re-exported)
     fixed_angle_target,
     prepare_run,
@@ -47,7 +42,8 @@ class SimulationResult:
 
     Attributes
     ----------
-    trace : ndarray, shape (slots + 1, len(TRACE_FIELDS))
+    trace : ndarray, shape (slots + 1, n_columns)
+        Columns of the geometry's declared trace schema (:attr:`schema`).
         One row per slot; row 0 holds the initial truth and the prior.
     params : SystemParams
     scenario : Scenario
@@ -67,7 +63,17 @@ class SimulationResult:
 
     def column(self, name: str) -> np.ndarray:
         """One trace column by name."""
-        return self.trace[:, TRACE_FIELDS.index(name)]
+        return self.trace[:, self.schema.index(name)]
+
+    @property
+    def geometry(self) -> str:
+        """``"line"`` or ``"plane"``."""
+        return self.scenario.geometry
+
+    @property
+    def schema(self):
+        """The trace schema (names and units of the columns) of the geometry."""
+        return trace_schema(self.scenario.geometry)
 
     def summary(self) -> dict[str, Any]:
         """Parameters used and summary metrics (RMSEs, mean PCRBs, QoS, iterations)."""
@@ -78,8 +84,8 @@ class SimulationResult:
         import xarray as xr
 
         data = {
-            name: ("slot", self.trace[:, i], {"units": TRACE_UNITS.get(name, "")})
-            for i, name in enumerate(TRACE_FIELDS)
+            name: ("slot", self.trace[:, i], {"units": unit})
+            for i, (name, unit) in enumerate(self.schema.columns)
             if name != "slot"
         }
         ds = xr.Dataset(data, coords={"slot": self.trace[:, 0].astype(np.int64)})
@@ -150,9 +156,19 @@ def simulate(
 def summarise(result: SimulationResult) -> dict[str, Any]:
     """Summary metrics of a trial over slots 1..N."""
     tr = result.trace[1:]
-    col = {name: tr[:, i] for i, name in enumerate(TRACE_FIELDS)}
-    err_p = col["est_pos_m"] - col["rel_pos_m"]
-    err_v = col["est_vel_mps"] - col["rel_vel_mps"]
+    col = {name: tr[:, i] for i, name in enumerate(result.schema.names)}
+    if result.geometry == "plane":  # errors as Euclidean norms
+        err_p = np.hypot(col["est_x_m"] - col["rel_x_m"], col["est_y_m"] - col["rel_y_m"])
+        err_v = np.hypot(col["est_vx_mps"] - col["rel_vx_mps"],
+                         col["est_vy_mps"] - col["rel_vy_mps"])
+        final = {"final_rel_x_m": float(col["rel_x_m"][-1]),
+                 "final_rel_y_m": float(col["rel_y_m"][-1]),
+                 "final_altitude_m": float(col["altitude_m"][-1])}
+    else:
+        err_p = col["est_pos_m"] - col["rel_pos_m"]
+        err_v = col["est_vel_mps"] - col["rel_vel_mps"]
+        final = {"final_rel_pos_m": float(col["rel_pos_m"][-1]),
+                 "final_rel_vel_mps": float(col["rel_vel_mps"][-1])}
     gamma = result.params.rate_threshold_bps_hz
 
     def mean(name):
@@ -167,17 +183,17 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
         "mean_pcrb_pos_actual": mean("pcrb_pos_actual"),
         "mean_pcrb_vel_actual": mean("pcrb_vel_actual"),
         "mean_pcrb_weighted_actual": mean("pcrb_weighted_actual"),
-        "mean_nees": float(np.mean(tr[:, F_NEES])),
-        "qos_infeasible_slots": int(np.sum(tr[:, F_QOS_OK] == 0)),
-        "rate_below_threshold_slots": int(np.sum(tr[:, F_RATE] < gamma)),
-        "mean_design_iters": float(np.mean(tr[:, F_ITERS])),
-        "max_design_iters": int(np.max(tr[:, F_ITERS])),
+        "mean_nees": float(np.mean(col["nees"])),
+        "qos_infeasible_slots": int(np.sum(col["qos_ok"] == 0)),
+        "rate_below_threshold_slots": int(np.sum(col["rate_bps_hz"] < gamma)),
+        "mean_design_iters": float(np.mean(col["design_iters"])),
+        "max_design_iters": int(np.max(col["design_iters"])),
         "final_elev_deg": float(np.degrees(col["elev_rad"][-1])),
-        "final_rel_pos_m": float(col["rel_pos_m"][-1]),
-        "final_rel_vel_mps": float(col["rel_vel_mps"][-1]),
+        **final,
     }
     return {
         "params": result.params.to_dict(),
+        "geometry": result.geometry,
         "scenario": dataclasses.asdict(result.scenario),
         "policy": result.policy,
         "alpha": result.alpha,
@@ -194,7 +210,7 @@ def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cols = {name: result.trace[:, i] for i, name in enumerate(TRACE_FIELDS)}
+    cols = {name: result.trace[:, i] for i, name in enumerate(result.schema.names)}
     cols["slot"] = cols["slot"].astype(np.int64)
     cols["qos_ok"] = np.where(np.isnan(cols["qos_ok"]), 1, cols["qos_ok"]).astype(bool)
     cols["design_iters"] = np.nan_to_num(cols["design_iters"]).astype(np.int64)

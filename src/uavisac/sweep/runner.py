@@ -129,7 +129,7 @@ def _quiet_distributed():
 def _payload(spec: SweepSpec, index: int) -> dict:
     p = spec.point(index)
     return {"index": index, "params": p.params.to_dict(),
-            "scenario": dataclasses.asdict(spec.scenario), "policy": p.policy,
+            "scenario": dataclasses.asdict(p.scenario), "policy": p.policy,
             "alpha": p.alpha, "trials": spec.trials, "seed": spec.seed}
 
 

@@ -8,10 +8,12 @@ A spec names the Monte Carlo settings and a grid whose Cartesian product is the 
     scenario = "scen.toml"   # optional scenario file (relative to this file); its [params]
                              # are the base parameters, its policy / alpha the defaults of
                              # axes that are not in the grid
+    geometry = "plane"       # optional: "line" (default: the scenario's) or "plane"
     [grid]                   # axis name -> non-empty list of distinct values
     altitude_m = [30, 50, 80]        # any SystemParams name (`uavisac params`)
     alpha = [0.2, 0.8]               # the weight α in [0, 1]
     policy = ["proposed", "right-above"]
+    geometry = ["line", "plane"]     # the geometry (the scenario's keys of that geometry)
 
 The axes keep the order of the file: the first axis varies slowest (C order), point ``i`` of
 the sweep is ``numpy.unravel_index(i, shape)``.
@@ -43,13 +45,14 @@ from uavisac.simulation.scenario import Scenario, load_scenario_file
 #: Version of the canonical spec layout stored in a sweep store.
 SPEC_FORMAT = 1
 #: Keys allowed at the top level of a spec file.
-TOP_KEYS = ("trials", "slots", "seed", "scenario", "grid")
-#: Grid axis names besides the SystemParams names.
-EXTRA_AXES = ("policy",)
+TOP_KEYS = ("trials", "slots", "seed", "scenario", "geometry", "grid")
+#: Grid axis names besides the SystemParams names (string-valued axes).
+EXTRA_AXES = ("policy", "geometry")
 
 
 def axis_names() -> tuple[str, ...]:
-    """Names a grid axis may have: every SystemParams name (including ``alpha``), ``policy``."""
+    """Names a grid axis may have: every SystemParams name (including ``alpha``), ``policy``,
+    ``geometry``."""
     return SystemParams.names() + EXTRA_AXES
 
 
@@ -63,6 +66,7 @@ class GridPoint:
     params: SystemParams
     policy: str
     alpha: float
+    scenario: Scenario
 
     def label(self) -> str:
         """``name=value`` pairs of the point, e.g. ``altitude_m=30, policy=proposed``."""
@@ -117,11 +121,14 @@ class SweepSpec:
         """Grid point number ``index`` (C order over the axes)."""
         idx = tuple(int(i) for i in np.unravel_index(index, self.shape))
         values = {name: vals[i] for (name, vals), i in zip(self.grid, idx, strict=True)}
-        changes = {k: v for k, v in values.items() if k != "policy"}
+        changes = {k: v for k, v in values.items() if k not in EXTRA_AXES}
         params = self.base_params.replace(**changes) if changes else self.base_params
         policy = values.get("policy", self.policy)
         alpha = float(values["alpha"]) if "alpha" in values else self.alpha
-        return GridPoint(index, idx, values, params, policy, alpha)
+        scenario = self.scenario
+        if "geometry" in values and values["geometry"] != scenario.geometry:
+            scenario = scenario.replace(geometry=values["geometry"])
+        return GridPoint(index, idx, values, params, policy, alpha, scenario)
 
     def points(self) -> Iterator[GridPoint]:
         for i in range(self.n_points):
@@ -164,11 +171,20 @@ def _normalise_axis(name: str, values: Any) -> tuple[Any, ...]:
     out: list[Any] = []
     for v in values:
         if name == "policy":
-            from uavisac.design.policies import policy_code
+            from uavisac.design.registry import policy_code
 
             if not isinstance(v, str):
                 raise ParameterError(f"grid.policy value {v!r} is not a policy name")
             policy_code(v)
+            out.append(v)
+            continue
+        if name == "geometry":
+            from uavisac.simulation.scenario import GEOMETRIES
+
+            if v not in GEOMETRIES:
+                raise ParameterError(
+                    f"grid.geometry value {v!r} is not allowed; allowed: "
+                    f"{', '.join(GEOMETRIES)}")
             out.append(v)
             continue
         kind = PARAM_SPECS[name].kind
@@ -216,10 +232,8 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
             path = Path(base_dir) / path
         sf = load_scenario_file(path)
         scenario, file_params, run = sf.scenario, sf.params, sf.run
-    if scenario.trajectory_csv is not None:
-        raise ParameterError(
-            "sweeps run the Monte Carlo engine, which simulates the CV truth model only; the "
-            "scenario's trajectory_csv is not supported")
+    if "geometry" in data:
+        scenario = scenario.replace(geometry=data["geometry"])
     slots = _check_int("slots", data.get("slots", scenario.slots), 1)
     scenario = scenario.replace(slots=slots)
     seed = _check_int("seed", data.get("seed", run.get("seed", 0)), 0)
@@ -247,12 +261,32 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
     axes = tuple((name, _normalise_axis(name, values)) for name, values in grid.items())
     spec = SweepSpec(trials, slots, seed, scenario, base, policy, alpha, axes)
     _validate_points(spec)
+    _validate_geometries(spec)
     return spec
+
+
+def _validate_geometries(spec: SweepSpec) -> None:
+    """Every (geometry, policy) pair of the grid runs, and every point's path loads."""
+    from uavisac.design.registry import check_plane_policy
+
+    geos = dict(spec.grid).get("geometry", (spec.scenario.geometry,))
+    pols = dict(spec.grid).get("policy", (spec.policy,))
+    for g in geos:
+        scen = spec.scenario if g == spec.scenario.geometry else spec.scenario.replace(
+            geometry=g)
+        if g == "plane":
+            for pol in pols:
+                try:
+                    check_plane_policy(pol)
+                except ParameterError as exc:
+                    raise ParameterError(f"grid point geometry=plane, policy={pol}: {exc}"
+                                         ) from None
+        scen.path(spec.base_params)
 
 
 def _validate_points(spec: SweepSpec) -> None:
     """Build the SystemParams of every distinct parameter combination of the grid."""
-    param_axes = [(name, values) for name, values in spec.grid if name != "policy"]
+    param_axes = [(name, values) for name, values in spec.grid if name not in EXTRA_AXES]
     names = [name for name, _ in param_axes]
     for combo in itertools.product(*(values for _, values in param_axes)):
         changes = dict(zip(names, combo, strict=True))

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from uavisac.sweep.spec import SweepSpec
+from uavisac.sweep.spec import EXTRA_AXES, SweepSpec
 
 ATTR_SPEC = "uavisac_sweep_spec"
 ATTR_VERSION = "uavisac_version"
@@ -88,7 +88,7 @@ def template(spec: SweepSpec):
     n = spec.slots + 1
     coords: dict[str, Any] = {}
     for name, values in spec.grid:
-        coords[name] = np.array(values, dtype=object if name == "policy" else None)
+        coords[name] = np.array(values, dtype=object if name in EXTRA_AXES else None)
     coords["slot"] = np.arange(n)
     chunks = (1,) * len(axes) + (n,)
     data = {
