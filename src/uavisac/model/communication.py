@@ -25,13 +25,20 @@ def rate_bps_hz(x, k):
     return np.log2(1.0 + snr(x, k))
 
 
+@jitable
+def qos_radius_from_gain(snr_const_m2, qos_gain, altitude_m):
+    """QoS radius x_c = (snr_const_m2 / qos_gain − H²)^(1/2), m, from the gain
+    qos_gain = 2^γ_C − 1 (kernel; +inf for qos_gain <= 0, nan if the threshold cannot be met
+    at this altitude, 0 for a relative excess below 1e-12, which is rounding at x_c = 0)."""
+    if not qos_gain > 0.0:
+        return np.inf
+    r2 = snr_const_m2 / qos_gain - altitude_m**2
+    if r2 < 0.0:
+        return 0.0 if r2 > -1e-12 * altitude_m**2 else np.nan
+    return np.sqrt(r2)
+
+
 def qos_radius(snr_const_m2: float, altitude_m: float, rate_threshold_bps_hz: float) -> float:
     """QoS radius x_c: the largest |x| with R(x) >= γ_C, m (inf for γ_C = 0, nan if none)."""
-    g = 2.0**rate_threshold_bps_hz - 1.0
-    if g <= 0.0:
-        return np.inf
-    r2 = snr_const_m2 / g - altitude_m**2
-    if r2 < 0.0:
-        # Infeasible threshold; a relative excess below 1e-12 is rounding at x_c = 0.
-        return 0.0 if r2 > -1e-12 * altitude_m**2 else np.nan
-    return float(np.sqrt(r2))
+    return float(qos_radius_from_gain(snr_const_m2, 2.0**rate_threshold_bps_hz - 1.0,
+                                      altitude_m))
