@@ -32,7 +32,7 @@ from uavisac.estimation.ekf import iekf_update
 from uavisac.estimation.ekf_plane import PlaneEstimate, plane_iekf_update_info
 from uavisac.params import ModelConstants, ParameterError, SystemParams
 from uavisac.simulation.closed_loop import UPDATE_ITERATIONS, plan_slot
-from uavisac.simulation.plane_loop import plane_plan_slot
+from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS, plane_plan_slot
 from uavisac.sym4 import Sym4
 
 _cache.install()
@@ -355,7 +355,7 @@ def _plane_update(st, y1, y2, y3, y4, k):
     info = Sym4(s[PR_INFO], s[PR_INFO + 1], s[PR_INFO + 2], s[PR_INFO + 3], s[PR_INFO + 4],
                 s[PR_INFO + 5], s[PR_INFO + 6], s[PR_INFO + 7], s[PR_INFO + 8], s[PR_INFO + 9])
     post = plane_iekf_update_info(_load_est(st, PR_PRED), info, y1, y2, y3, y4, st[PR_UAV_H],
-                                  st[PR_UAV_VZ], UPDATE_ITERATIONS, k)
+                                  st[PR_UAV_VZ], PLANE_UPDATE_ITERATIONS, k)
     _store_est(st, PR_EST, post)
     st[PR_PLANNED] = 0.0
 

@@ -11,7 +11,7 @@ The slot is the line geometry's (:mod:`uavisac.simulation.closed_loop`) with vec
 4. truth: the object moves by the CV model with process noise on each axis, on a
    coordinated turn (``object_turn_rate_dps``) with the same noise, or along a given path;
 5. measure (φ, θ, τ, μ) at the true relative state with the true noise variances;
-6. iterated EKF update at the prediction (``UPDATE_ITERATIONS`` linearisations);
+6. iterated EKF update at the prediction (``PLANE_UPDATE_ITERATIONS`` linearisations);
 7. bounds: predicted PCRBs at the prediction, actual PCRBs at the true state, same M_p⁻¹.
 
 Random draws of slot n (``simulation.random``): 0, 1 process noise of the x axis (the line
@@ -34,13 +34,15 @@ from uavisac.design.p1_plane import plane_design_step
 from uavisac.estimation.ekf_plane import PlaneEstimate, plane_ekf_predict, plane_iekf_update_info
 from uavisac.model.communication import rate_from_distance
 from uavisac.model.plane import plane_measurement, plane_noise_variances, wrap_angle_scalar
-from uavisac.simulation.closed_loop import UPDATE_ITERATIONS
-
-#: Linearisations of the plane EKF update per slot.
-PLANE_UPDATE_ITERATIONS = 4
 from uavisac.simulation.random import standard_normal
 from uavisac.simulation.schema import PLANE_TRACE
 from uavisac.sym4 import Sym4, sym4_inverse, sym4_quadform
+
+#: Linearisations of the plane EKF update per slot. The line geometry's 2
+#: (``closed_loop.UPDATE_ITERATIONS``) leave the first update overconfident in the plane
+#: (mean NEES 5.9 at slot 1 instead of 4: the tangential velocity is known only to ~1 m/s
+#: there, and the Doppler is bilinear); 4 bring it to 4.2 (4000 trials).
+PLANE_UPDATE_ITERATIONS = 4
 
 # ----------------------------------------------------------------------------- carried state
 (Q_OBJ_X, Q_OBJ_Y, Q_OBJ_VX, Q_OBJ_VY, Q_UAV_X, Q_UAV_Y, Q_UAV_VX, Q_UAV_VY, Q_UAV_H,
