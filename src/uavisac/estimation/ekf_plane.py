@@ -44,6 +44,7 @@ from uavisac._jit import jitable
 from uavisac.bounds.plane import plane_fisher_from_terms
 from uavisac.estimation.ekf import ekf_predict
 from uavisac.model.plane import (
+    PlaneJacobian,
     plane_information_weights,
     plane_jacobian_terms,
     plane_measurement,
@@ -105,6 +106,37 @@ def plane_ekf_predict(est, dpos_x_m, dvel_x_mps, dpos_y_m, dvel_y_mps, k):
                                                   m.m23, p33))
 
 
+#: The update switches to direction cosines when the predicted horizontal distance is below
+#: this many standard deviations of the predicted position (see plane_iekf_update_info).
+NADIR_SIGMAS = 3.0
+
+
+@jitable(inline="always")
+def _direction_cosine_rows(jt, xi, yi, h_m, ux, uy, pu, pt, w_u, w_t, dx, dy):
+    """The angle rows of the update in direction cosines (see
+    :func:`plane_iekf_update_info`): the Jacobian ``jt`` with its elevation / azimuth rows
+    replaced by the radial / tangential projections of ∂((x, y)/d)/∂(x, y) at the iterate,
+    and the two weighted residuals."""
+    d2 = xi * xi + yi * yi + h_m * h_m
+    d = np.sqrt(d2)
+    i1 = 1.0 / d
+    i3 = i1 / d2
+    j00 = i1 - xi * xi * i3
+    j01 = -xi * yi * i3
+    j11 = i1 - yi * yi * i3
+    hu = (ux * xi + uy * yi) * i1
+    ht = (-uy * xi + ux * yi) * i1
+    rux = ux * j00 + uy * j01
+    ruy = ux * j01 + uy * j11
+    rtx = -uy * j00 + ux * j01
+    rty = -uy * j01 + ux * j11
+    re = w_u * (pu - hu - rux * dx - ruy * dy)
+    ra = w_t * (pt - ht - rtx * dx - rty * dy)
+    rows = PlaneJacobian(rux, ruy, rtx, rty, jt.delay_x, jt.delay_y, jt.dopp_x, jt.dopp_y,
+                         jt.dopp_vx, jt.dopp_vy)
+    return rows, re, ra
+
+
 @jitable
 def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps,
                            iterations, k):
@@ -152,6 +184,33 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
     w_a = w_a if have_a else 0.0
     w_d = w_d if have_d else 0.0
     w_m = w_m if have_m else 0.0
+    # Near the nadir (the prediction within 3σ of ρ = 0, NADIR_SIGMAS) with both angles
+    # measured, the update uses the direction cosines (a, b) = cos φ (cos θ, sin θ) =
+    # (x, y)/d, smooth where (φ, θ) is singular, projected on the radial and tangential unit
+    # vectors u, t of the prediction (errata E22). Their linearly propagated noise is
+    # d⁴ (c1 u uᵀ + c4 t tᵀ): weights 1/(c1 d⁴), 1/(c4 d⁴), the same Fisher information as
+    # (φ, θ) wherever ρ > 0.
+    mp = pred.cov
+    dc = (have_e and have_a
+          and xp * xp + yp * yp < NADIR_SIGMAS * NADIR_SIGMAS * (mp.m00 + mp.m11))
+    ux = 1.0
+    uy = 0.0
+    pu = 0.0
+    pt = 0.0
+    if dc:
+        rho_p = np.sqrt(xp * xp + yp * yp)
+        if rho_p > 0.0:
+            ux = xp / rho_p
+            uy = yp / rho_p
+        d2p = xp * xp + yp * yp + h_m * h_m
+        d4p = d2p * d2p
+        w_e = 1.0 / (k.var_scale_1 * d4p)
+        w_a = 1.0 / (k.var_scale_4 * d4p)
+        cphi = np.cos(y_elev)
+        am = cphi * np.cos(y_azim)
+        bm = cphi * np.sin(y_azim)
+        pu = ux * am + uy * bm
+        pt = -uy * am + ux * bm
     xi = xp
     yi = yp
     vxi = vxp
@@ -164,10 +223,14 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
         dy = yp - yi
         dvx = vxp - vxi
         dvy = vyp - vyi
-        # weighted residuals w_j (y_j − h_j(s_i) − h_j (s̆ − s_i))
-        re = w_e * (y_elev - he - jt.elev_x * dx - jt.elev_y * dy) if have_e else 0.0
-        ra = (w_a * (wrap_angle_scalar(y_azim - ha) - jt.azim_x * dx - jt.azim_y * dy)
-              if have_a else 0.0)
+        if dc:
+            jt, re, ra = _direction_cosine_rows(jt, xi, yi, h_m, ux, uy, pu, pt, w_e, w_a,
+                                                dx, dy)
+        else:
+            # weighted residuals w_j (y_j − h_j(s_i) − h_j (s̆ − s_i))
+            re = w_e * (y_elev - he - jt.elev_x * dx - jt.elev_y * dy) if have_e else 0.0
+            ra = (w_a * (wrap_angle_scalar(y_azim - ha) - jt.azim_x * dx - jt.azim_y * dy)
+                  if have_a else 0.0)
         rd = w_d * (y_delay - hd - jt.delay_x * dx - jt.delay_y * dy) if have_d else 0.0
         rm = (w_m * (y_doppler - hm - jt.dopp_x * dx - jt.dopp_y * dy - jt.dopp_vx * dvx
                      - jt.dopp_vy * dvy) if have_m else 0.0)
