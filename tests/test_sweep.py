@@ -387,3 +387,26 @@ def test_unreachable_scheduler_fails_before_creating_the_store(tmp_path, monkeyp
     with pytest.raises(SweepRunError, match="could not connect to the Dask scheduler"):
         run_sweep(parse_spec(_spec_data()), tmp_path / "s.zarr", scheduler="tcp://127.0.0.1:9")
     assert not (tmp_path / "s.zarr").exists()
+
+
+def test_geometry_axis_sweep_equals_engine(cluster, tmp_path):
+    """Issue 8: geometry is a grid axis; each point equals the engine run of its geometry;
+    the plane refuses the paper's SCA up front."""
+    from uavisac.engine.montecarlo import run_montecarlo
+    from uavisac.params import SystemParams
+    from uavisac.simulation.scenario import Scenario
+
+    spec = parse_spec({"trials": 64, "slots": 15, "seed": 2,
+                       "grid": {"geometry": ["line", "plane"],
+                                "policy": ["proposed", "right-above"]}})
+    store = tmp_path / "g.zarr"
+    report = run_sweep(spec, store, client=cluster)
+    assert report.computed == 4
+    ds = open_sweep(store)
+    for g in ("line", "plane"):
+        ref = run_montecarlo(SystemParams(), Scenario(geometry=g, slots=15), "right-above",
+                             None, trials=64, seed=2)
+        got = ds["rmse_pos_m"].sel(geometry=g, policy="right-above").values
+        np.testing.assert_array_equal(got, ref.stats["rmse_pos_m"].values)
+    with pytest.raises(ParameterError, match="paper-sca"):
+        parse_spec({"trials": 4, "geometry": "plane", "grid": {"policy": ["paper-sca"]}})

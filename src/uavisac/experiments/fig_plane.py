@@ -41,7 +41,7 @@ def _ellipse(cov_xx, cov_xy, cov_yy, n_sigma=2.0, n=48):
 
 
 def make_figure(out_dir: Path, *, slots: int = 150, seed: int = 2, alpha: float = 0.5,
-                every: int = 10, ellipse_scale: float = 20.0) -> list[Path]:
+                every: int = 3, ellipse_scale: float = 50.0) -> list[Path]:
     """Write ``fig_plane.png``, ``fig_plane.pdf`` and ``fig_plane.csv`` into ``out_dir``.
 
     Parameters
@@ -101,12 +101,15 @@ def make_figure(out_dir: Path, *, slots: int = 150, seed: int = 2, alpha: float 
                     data[f"est_object_y_{key}_m"][n] + e[1], "-", color="C3", lw=0.8)
         m = r.summary()["metrics"]
         ax.set_title(f"{name}: RMSE {m['rmse_pos_m']:.3g} m, {m['rmse_vel_mps']:.3g} m/s\n"
-                     f"(2σ position ellipses ×{ellipse_scale:g}, every {every} slots)")
+                     f"the bend; 2σ position ellipses ×{ellipse_scale:g} every {every} slots",
+                     fontsize=10)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlim(40.0, 130.0)  # the bend (the whole road is in the CSV)
+        ax.set_ylim(-20.0, 70.0)
+        ax.set_aspect("equal")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc="lower right", fontsize=8)
     ax = axes[1, 0]
     t = data["time_s"]
     for name, style in (("proposed", "-"), ("right-above", "--"), ("proposed-climbing", ":")):
