@@ -17,7 +17,7 @@ from uavisac.engine.realtime import PlaneRealTimeTracker
 from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.paths import road_bend, write_path_csv
 from uavisac.simulation.scenario import Scenario
-from uavisac.simulation.schema import PLANE_TRACE
+from uavisac.simulation.schema import PLANE_TRACE, trace_schema
 from uavisac.simulation.simulator import simulate, write_outputs
 
 PLANE = Scenario(geometry="plane", slots=40)
@@ -171,3 +171,26 @@ def test_write_outputs_plane(tmp_path):
     r = simulate(SystemParams(), Scenario(geometry="plane", slots=5), "right-above", 0.5)
     paths = write_outputs(r, tmp_path)
     assert {p.name for p in paths} == {"trace.csv", "trace.nc", "summary.json"}
+
+
+@pytest.mark.parametrize("geometry", ["line", "plane"])
+def test_mean_reverting_speed_stays_bounded(geometry):
+    """Scenario object_speed_tau_s: the velocity deviation is an AR(1) with coefficient
+    a = exp(−ΔT/τ) and the CV noise: stationary variance q~ ΔT / (1 − a²) per axis (the
+    CV random walk's grows without bound); the statistic outrun_rate counts the trials whose
+    object is faster than max_speed_mps."""
+    p = SystemParams(max_speed_mps=18.0)
+    tau = 2.0
+    slots = 400
+    scen = Scenario(geometry=geometry, slots=slots, object_speed_tau_s=tau)
+    mc = run_montecarlo(p, scen, "fixed-angle", 0.5, trials=640, seed=3,
+                        trace_trials=tuple(range(0, 640, 8)))
+    a = math.exp(-p.slot_s / tau)
+    var_pred = p.process_noise * p.slot_s / (1.0 - a * a)
+    name = "object_vel_mps" if geometry == "line" else "object_vx_mps"
+    dev = mc.traces[:, 200:, trace_schema(geometry).index(name)] - 10.0
+    assert abs(np.mean(dev**2) / var_pred - 1.0) < 0.1, (np.mean(dev**2), var_pred)
+    cv = run_montecarlo(p, Scenario(geometry=geometry, slots=slots), "fixed-angle", 0.5,
+                        trials=640, seed=3)
+    assert cv.stats["outrun_rate"].values[-1] > 5 * mc.stats["outrun_rate"].values[-1]
+    assert cv.summary()["metrics"]["max_outrun_rate"] > 0.1

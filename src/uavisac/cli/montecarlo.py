@@ -91,6 +91,12 @@ def montecarlo_command(
         typer.echo(str(p))
     ckpt.unlink(missing_ok=True)  # the results are written: the checkpoint is spent
     m = result.summary()["metrics"]
+    if m["max_outrun_rate"] > 0:
+        typer.echo(
+            f"uavisac: warning: the object is faster than the UAV (max_speed_mps="
+            f"{result.params.max_speed_mps:g}) in up to {100 * m['max_outrun_rate']:.3g} % of "
+            "the trials at some slot: the CV random walk's speed grows as sqrt(q~ t); set the "
+            "scenario's object_speed_tau_s for a bounded speed", err=True)
     typer.echo(
         f"trials={result.trials} slots={result.slots} "
         f"trial_steps_per_s={result.trial_steps_per_s:.4g} "

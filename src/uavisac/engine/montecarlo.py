@@ -48,6 +48,7 @@ from uavisac.simulation.closed_loop import (
     F_EST_VEL,
     F_ITERS,
     F_NEES,
+    F_OBJ_VEL,
     F_PCRB_POS_ACT,
     F_PCRB_POS_PRED,
     F_PCRB_VEL_ACT,
@@ -74,6 +75,8 @@ from uavisac.simulation.plane_loop import (
     PF_EST_Y,
     PF_ITERS,
     PF_NEES,
+    PF_OBJ_VX,
+    PF_OBJ_VY,
     PF_PCRB_POS_ACT,
     PF_PCRB_POS_PRED,
     PF_PCRB_VEL_ACT,
@@ -110,14 +113,14 @@ ACC_FIELDS = (
     "pcrb_pos_pred", "pcrb_vel_pred", "pcrb_w_pred",
     "pcrb_pos_act", "pcrb_vel_act", "pcrb_w_act",
     "nees", "rate", "qos_violation", "qos_infeasible", "iters",
-    "cov_pos", "cov_vel", "tr_mp",
+    "cov_pos", "cov_vel", "tr_mp", "outrun",
 )
 (A_SE_POS, A_SE_VEL, A_ERR_POS, A_ERR_VEL, A_ABS_REL_POS, A_ELEV,
  A_PCRB_POS_PRED, A_PCRB_VEL_PRED, A_PCRB_W_PRED,
  A_PCRB_POS_ACT, A_PCRB_VEL_ACT, A_PCRB_W_ACT,
  A_NEES, A_RATE, A_QOS_VIOL, A_QOS_INF, A_ITERS,
- A_COV_POS, A_COV_VEL, A_TR_MP) = range(20)
-N_ACC = 20
+ A_COV_POS, A_COV_VEL, A_TR_MP, A_OUTRUN) = range(21)
+N_ACC = 21
 assert len(ACC_FIELDS) == N_ACC
 
 #: Columns of ``stats.csv`` / variables of ``stats.nc`` (besides the ``slot`` coordinate),
@@ -127,7 +130,7 @@ STATS_UNITS = STATS.units
 
 # ------------------------------------------------------------------------------ kernels
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _accumulate(acc, out, gamma):
+def _accumulate(acc, out, gamma, vmax):
     ep = out[F_EST_POS] - out[F_REL_POS]
     ev = out[F_EST_VEL] - out[F_REL_VEL]
     acc[A_SE_POS] += ep * ep
@@ -152,10 +155,12 @@ def _accumulate(acc, out, gamma):
     acc[A_COV_POS] += out[F_COV11]
     acc[A_COV_VEL] += out[F_COV22]
     acc[A_TR_MP] += out[F_TR_MP]
+    if abs(out[F_OBJ_VEL]) > vmax:
+        acc[A_OUTRUN] += 1.0
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _accumulate_plane(acc, out, gamma):
+def _accumulate_plane(acc, out, gamma, vmax):
     """The per-slot sums of a plane row: squared errors and errors as Euclidean norms,
     ρ for the relative distance, block traces for the covariances."""
     ex = out[PF_EST_X] - out[PF_REL_X]
@@ -186,6 +191,8 @@ def _accumulate_plane(acc, out, gamma):
     acc[A_COV_POS] += out[PF_COV0] + out[PF_COV0 + 4]
     acc[A_COV_VEL] += out[PF_COV0 + 7] + out[PF_COV0 + 9]
     acc[A_TR_MP] += out[PF_TR_MP]
+    if out[PF_OBJ_VX] ** 2 + out[PF_OBJ_VY] ** 2 > vmax * vmax:
+        acc[A_OUTRUN] += 1.0
 
 
 #: Geometry codes (``simulation.setup.GEOMETRY_CODES``).
@@ -206,7 +213,7 @@ FASTMATH = {"contract"}
 
 @numba.njit(parallel=True, cache=True, error_model="numpy", fastmath=FASTMATH)
 def _run_chunk(first_trial, n_trials, n_slots, key, geometry, policy, alpha, x_star, lq11,
-               lq21, lq22, turn_rad_s, k, init, gamma, path, block_sums, trace_ids, traces):
+               lq21, lq22, truth, k, init, gamma, path, block_sums, trace_ids, traces):
     """Trials first_trial .. first_trial + n_trials − 1 (first_trial a multiple of BLOCK).
 
     ``block_sums[b]`` receives the per-slot sums of block b of the chunk (trial order);
@@ -234,22 +241,22 @@ def _run_chunk(first_trial, n_trials, n_slots, key, geometry, policy, alpha, x_s
             if geometry == GEOM_LINE:
                 init_trial(S, out, tkey, init[0], init[1], init[2], init[3], init[4],
                            init[5], init[6], k)
-                _accumulate(acc[0], out, gamma)
+                _accumulate(acc[0], out, gamma, k.max_speed_mps)
             else:
                 init_plane_trial(S, out, tkey, init, k)
-                _accumulate_plane(acc[0], out, gamma)
+                _accumulate_plane(acc[0], out, gamma, k.max_speed_mps)
             if tr >= 0:
                 traces[tr, 0, :] = out[:nf]
             for n in range(1, n_slots + 1):
                 if geometry == GEOM_LINE:
                     closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21,
-                                     lq22, k, path[n, 0], path[n, 1])
-                    _accumulate(acc[n], out, gamma)
+                                     lq22, k, path[n, 0], path[n, 1], truth)
+                    _accumulate(acc[n], out, gamma, k.max_speed_mps)
                 else:
                     plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11,
-                                           lq21, lq22, turn_rad_s, k, path[n, 0],
+                                           lq21, lq22, truth, k, path[n, 0],
                                            path[n, 1], path[n, 2], path[n, 3])
-                    _accumulate_plane(acc[n], out, gamma)
+                    _accumulate_plane(acc[n], out, gamma, k.max_speed_mps)
                 if tr >= 0:
                     traces[tr, n, :] = out[:nf]
 
@@ -361,6 +368,7 @@ class MonteCarloResult:
                 "mean_pcrb_pos_actual", "mean_pcrb_vel_actual", "mean_pcrb_weighted_actual",
                 "mean_abs_rel_pos_m", "mean_rate_bps_hz", "qos_violation_rate",
                 "qos_infeasible_rate", "mean_design_iters")},
+            "max_outrun_rate": float(np.max(st["outrun_rate"].values)),
             "nees_mean": mean("nees_mean"),
             "nees_band95_all_slots": [lo, hi],
             "nees_band95_per_slot": [float(self.stats["nees_lo95"].values[0]),
@@ -437,6 +445,7 @@ def stats_from_sums(sums: np.ndarray, trials: int, slot_s: float, dof: int = 2):
         "qos_violation_rate": m[:, A_QOS_VIOL],
         "qos_infeasible_rate": m[:, A_QOS_INF],
         "mean_design_iters": m[:, A_ITERS],
+        "outrun_rate": m[:, A_OUTRUN],
     }
     data = {name: ("slot", v, {"units": STATS_UNITS[name]}) for name, v in cols.items()}
     return xr.Dataset(data, coords={"slot": np.arange(n)})
@@ -535,7 +544,7 @@ def run_montecarlo(
     block_sums = np.zeros((n_chunk_blocks, n_slots + 1, N_ACC))
     totals = np.zeros((n_slots + 1, N_ACC))
     args = (run.geometry_code, run.code, float(alpha), float(run.x_star), lq11, lq21, lq22,
-            run.turn_rad_s, k, init, float(gamma), run.path)
+            run.truth, k, init, float(gamma), run.path)
 
     start = 0
     if checkpoint is not None:

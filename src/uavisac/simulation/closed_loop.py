@@ -162,7 +162,7 @@ def plan_slot(xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha
 
 @jitable
 def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k,
-                     traj_pos, traj_vel):
+                     traj_pos, traj_vel, truth):
     """Advance one trial by slot ``n`` >= 1 (design, fly, truth, measure, EKF, bounds).
 
     Parameters
@@ -187,6 +187,10 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
     traj_pos, traj_vel : float
         The object's given position and velocity at slot n, or NaN to move it by the CV
         model with process noise.
+    truth : TruthModel
+        ``simulation.setup.TruthModel``: with ``decay`` < 1 the object's velocity deviation
+        from ``mean_vx_mps`` shrinks by ``decay`` before the process noise is added (bounded
+        speed); ``decay`` = 1 is the paper's CV model.
     """
     dt = k.slot_s
     # 1.-3. prediction, design, fly
@@ -201,7 +205,10 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
         z0 = standard_normal(tkey, n, 0)
         z1 = standard_normal(tkey, n, 1)
         obj_pos = S[S_OBJ_POS] + dt * S[S_OBJ_VEL] + lq11 * z0
-        obj_vel = S[S_OBJ_VEL] + lq21 * z0 + lq22 * z1
+        vel = S[S_OBJ_VEL]
+        if truth.decay != 1.0:
+            vel = truth.mean_vx_mps + truth.decay * (vel - truth.mean_vx_mps)
+        obj_vel = vel + lq21 * z0 + lq22 * z1
     x = obj_pos - uav_pos
     v = obj_vel - uav_vel
     # 5. measure at the true state with the true noise variances

@@ -244,12 +244,15 @@ def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, policy, 
 
 
 @jitable
-def plane_truth_step(px, py, vx, vy, turn_rad_s, lq11, lq21, lq22, tkey, n, dt):
+def plane_truth_step(px, py, vx, vy, truth, lq11, lq21, lq22, tkey, n, dt):
     """The object's motion over one slot: CV (turn rate 0) or a coordinated turn, plus the
-    CV process noise on each axis (draws 0, 1 for x and 5, 6 for y).
+    CV process noise on each axis (draws 0, 1 for x and 5, 6 for y); with
+    ``truth.decay`` < 1 the velocity's deviation from (mean_vx, mean_vy) shrinks by it
+    first (bounded speed; ``simulation.setup.TruthModel``).
 
     Returns (x, y, v_x, v_y) of slot n.
     """
+    turn_rad_s = truth.turn_rad_s
     z0 = standard_normal(tkey, n, 0)
     z1 = standard_normal(tkey, n, 1)
     z5 = standard_normal(tkey, n, 5)
@@ -267,13 +270,16 @@ def plane_truth_step(px, py, vx, vy, turn_rad_s, lq11, lq21, lq22, tkey, n, dt):
         ny = py + ((1.0 - c) * vx + s * vy) / turn_rad_s
         nvx = c * vx - s * vy
         nvy = s * vx + c * vy
+    if truth.decay != 1.0:
+        nvx = truth.mean_vx_mps + truth.decay * (nvx - truth.mean_vx_mps)
+        nvy = truth.mean_vy_mps + truth.decay * (nvy - truth.mean_vy_mps)
     return (nx + lq11 * z0, ny + lq11 * z5, nvx + lq21 * z0 + lq22 * z1,
             nvy + lq21 * z5 + lq22 * z6)
 
 
 @jitable
 def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22,
-                           turn_rad_s, k, path_x, path_y, path_vx, path_vy):
+                           truth, k, path_x, path_y, path_vx, path_vy):
     """Advance one plane trial by slot ``n`` >= 1 (design, fly, truth, measure, EKF, bounds).
 
     Parameters
@@ -288,8 +294,9 @@ def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, l
     alpha, x_star : float
     lq11, lq21, lq22 : float
         Cholesky factor of Q_s (per axis).
-    turn_rad_s : float
-        Turn rate of the truth, rad/s.
+    truth : TruthModel
+        Constants of the truth model (``simulation.setup.TruthModel``: turn rate, mean
+        reversion).
     k : ModelConstants
     path_x, path_y, path_vx, path_vy : float
         The object's given state at slot n, or NaN to move it by the truth model.
@@ -312,7 +319,7 @@ def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, l
         ovy = path_vy
     else:
         ox, oy, ovx, ovy = plane_truth_step(S[Q_OBJ_X], S[Q_OBJ_Y], S[Q_OBJ_VX], S[Q_OBJ_VY],
-                                            turn_rad_s, lq11, lq21, lq22, tkey, n, dt)
+                                            truth, lq11, lq21, lq22, tkey, n, dt)
     x = ox - ux
     y = oy - uy
     vx = ovx - pl.uav_vx_mps
@@ -414,7 +421,7 @@ def run_plane_trial(run, trial: int) -> np.ndarray:
         init_plane_trial(S, trace[0], tkey, init, k)
         for n in range(1, run.slots + 1):
             plane_closed_loop_slot(S, trace[n], tkey, n, run.code, run.alpha, run.x_star,
-                                   lq11, lq21, lq22, run.turn_rad_s, k, float(path[n, 0]),
+                                   lq11, lq21, lq22, run.truth, k, float(path[n, 0]),
                                    float(path[n, 1]), float(path[n, 2]), float(path[n, 3]))
     return trace
 

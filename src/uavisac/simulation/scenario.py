@@ -33,6 +33,7 @@ initial-state keys, the line's reference set-up placed on the x-axis by default:
     uav_vx_mps = 10.0
     uav_vy_mps = 0.0
     object_turn_rate_dps = 0.0  # coordinated turn of the truth (the filter keeps its CV model)
+    object_speed_tau_s = 0.0    # both geometries: mean-reverting velocity (0 = CV random walk)
     trajectory_csv = "road.csv" # optional: columns time_s, x_m, y_m [, vx_mps, vy_mps]
 
 The prior standard deviations apply per axis. Keys of the other geometry must keep their
@@ -80,6 +81,13 @@ class Scenario:
     object_turn_rate_dps : float
         Plane geometry: the truth moves on a coordinated turn at this rate, deg/s (positive
         counter-clockwise), with the CV process noise on top; 0 = constant velocity.
+    object_speed_tau_s : float
+        Both geometries: the object's velocity reverts to its initial value with this time
+        constant, s (each slot its deviation is multiplied by exp(−ΔT/τ) before the CV
+        process noise is added), so that its speed stays bounded (stationary deviation std
+        √(q~ ΔT / (1 − e^(−2ΔT/τ))) ≈ √(q~ τ / 2) per axis; 3.5 m/s for q~ = 5, τ = 5 s).
+        0 (default): the paper's CV random walk, whose speed grows without bound (√(q~ t)).
+        The filter keeps its CV model.
     """
 
     slots: int = 100
@@ -100,6 +108,7 @@ class Scenario:
     uav_vx_mps: float = 10.0
     uav_vy_mps: float = 0.0
     object_turn_rate_dps: float = 0.0
+    object_speed_tau_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.geometry not in GEOMETRIES:
@@ -131,6 +140,10 @@ class Scenario:
                     f"scenario {name}={getattr(self, name)!r} applies to the "
                     f"{'plane' if self.geometry == 'line' else 'line'} geometry only; this "
                     f"scenario has geometry={self.geometry!r}")
+        if self.object_speed_tau_s < 0:
+            raise ParameterError(
+                f"scenario object_speed_tau_s={self.object_speed_tau_s!r} out of range; "
+                "allowed: 0 (off) or > 0 s")
         if abs(self.object_turn_rate_dps) > 360.0:
             raise ParameterError(
                 f"scenario object_turn_rate_dps={self.object_turn_rate_dps!r} out of range; "

@@ -93,7 +93,8 @@ PLANE_TRACE = Schema("trace", (
 
 #: Per-slot Monte Carlo statistics (`uavisac montecarlo` stats.csv, besides ``slot``). In
 #: the plane geometry the errors are Euclidean norms (mean_err_* the mean norm) and
-#: mean_abs_rel_pos_m is the mean horizontal distance ρ.
+#: mean_abs_rel_pos_m is the mean horizontal distance ρ. ``outrun_rate``: the fraction of
+#: trials whose object is faster than the UAV can fly (max_speed_mps) in that slot.
 STATS = Schema("stats", (
     ("time_s", "s"),
     ("rmse_pos_m", "m"), ("rmse_vel_mps", "m/s"),
@@ -108,6 +109,7 @@ STATS = Schema("stats", (
     ("nees_mean", "1"), ("nees_lo95", "1"), ("nees_hi95", "1"),
     ("mean_rate_bps_hz", "bps/Hz"), ("qos_violation_rate", "1"),
     ("qos_infeasible_rate", "1"), ("mean_design_iters", "1"),
+    ("outrun_rate", "1"),
 ))
 
 

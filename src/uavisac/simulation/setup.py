@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -58,6 +59,26 @@ def check_seed(seed) -> np.uint64:
         raise ParameterError(str(exc)) from None
 
 
+class TruthModel(NamedTuple):
+    """Constants of the object's motion model passed to the slot kernels.
+
+    Attributes
+    ----------
+    turn_rad_s : float
+        Coordinated-turn rate (plane geometry), rad/s; 0 = straight.
+    decay : float
+        exp(−ΔT/τ) of the mean-reverting velocity (``Scenario.object_speed_tau_s``); 1 = the
+        CV random walk.
+    mean_vx_mps, mean_vy_mps : float
+        The velocity it reverts to (the initial object velocity; line: mean_vx only), m/s.
+    """
+
+    turn_rad_s: float
+    decay: float
+    mean_vx_mps: float
+    mean_vy_mps: float
+
+
 #: Geometry codes of the compiled kernels.
 GEOMETRY_CODES = {"line": 0, "plane": 1}
 
@@ -90,8 +111,8 @@ class RunSetup:
         Prior MSE per axis (p0_11, p0_12, p0_22).
     path : ndarray, shape (slots + 1, 4)
         The object's given path (NaN rows: move by the truth model), ``Scenario.path``.
-    turn_rad_s : float
-        Turn rate of the truth (plane geometry), rad/s.
+    truth : TruthModel
+        Constants of the object's motion model (turn rate, mean reversion).
     """
 
     params: SystemParams
@@ -109,7 +130,7 @@ class RunSetup:
     init: np.ndarray
     p0: np.ndarray
     path: np.ndarray
-    turn_rad_s: float
+    truth: TruthModel
 
     @property
     def slots(self) -> int:
@@ -153,9 +174,19 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy: 
         seed=int(seed), key=key, k=params.constants(), x_star=x_star,
         lq=process_noise_chol(params), init=init,
         p0=np.array([p0[0, 0], p0[0, 1], p0[1, 1]]), path=path,
-        turn_rad_s=math.radians(scenario.object_turn_rate_dps),
+        truth=truth_model(scenario, params, init),
     )
 
 
-__all__ = ["GEOMETRY_CODES", "RunSetup", "check_seed", "fixed_angle_target", "prepare_run",
-           "process_noise_chol", "resolve_alpha"]
+def truth_model(scenario: Scenario, params: SystemParams, init: np.ndarray) -> TruthModel:
+    """The :class:`TruthModel` of a scenario (``init``: its initial truth)."""
+    tau = scenario.object_speed_tau_s
+    decay = math.exp(-params.slot_s / tau) if tau > 0 else 1.0
+    if scenario.geometry == "line":
+        return TruthModel(0.0, decay, float(init[1]), 0.0)
+    return TruthModel(math.radians(scenario.object_turn_rate_dps), decay, float(init[2]),
+                      float(init[3]))
+
+
+__all__ = ["GEOMETRY_CODES", "RunSetup", "TruthModel", "check_seed", "fixed_angle_target",
+           "prepare_run", "process_noise_chol", "resolve_alpha", "truth_model"]

@@ -148,7 +148,7 @@ def simulate(
         init_trial(S, trace[0], tkey, obj_pos, obj_vel, uav_pos, uav_vel, *run.p0, k)
         for n in range(1, n_slots + 1):
             closed_loop_slot(S, trace[n], tkey, n, run.code, run.alpha, run.x_star, lq11,
-                             lq21, lq22, k, float(path[n, 0]), float(path[n, 1]))
+                             lq21, lq22, k, float(path[n, 0]), float(path[n, 1]), run.truth)
     return SimulationResult(trace, run.params, run.scenario, policy, run.alpha, int(seed),
                             trial)
 
@@ -157,7 +157,9 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
     """Summary metrics of a trial over slots 1..N."""
     tr = result.trace[1:]
     col = {name: tr[:, i] for i, name in enumerate(result.schema.names)}
+    vmax = result.params.max_speed_mps
     if result.geometry == "plane":  # errors as Euclidean norms
+        speed = np.hypot(col["object_vx_mps"], col["object_vy_mps"])
         err_p = np.hypot(col["est_x_m"] - col["rel_x_m"], col["est_y_m"] - col["rel_y_m"])
         err_v = np.hypot(col["est_vx_mps"] - col["rel_vx_mps"],
                          col["est_vy_mps"] - col["rel_vy_mps"])
@@ -165,6 +167,7 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
                  "final_rel_y_m": float(col["rel_y_m"][-1]),
                  "final_altitude_m": float(col["altitude_m"][-1])}
     else:
+        speed = np.abs(col["object_vel_mps"])
         err_p = col["est_pos_m"] - col["rel_pos_m"]
         err_v = col["est_vel_mps"] - col["rel_vel_mps"]
         final = {"final_rel_pos_m": float(col["rel_pos_m"][-1]),
@@ -188,6 +191,7 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
         "rate_below_threshold_slots": int(np.sum(col["rate_bps_hz"] < gamma)),
         "mean_design_iters": float(np.mean(col["design_iters"])),
         "max_design_iters": int(np.max(col["design_iters"])),
+        "outrun_slots": int(np.sum(speed > vmax)),
         "final_elev_deg": float(np.degrees(col["elev_rad"][-1])),
         **final,
     }
