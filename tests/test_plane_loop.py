@@ -194,3 +194,26 @@ def test_mean_reverting_speed_stays_bounded(geometry):
                         trials=640, seed=3)
     assert cv.stats["outrun_rate"].values[-1] > 5 * mc.stats["outrun_rate"].values[-1]
     assert cv.summary()["metrics"]["max_outrun_rate"] > 0.1
+
+
+def test_plane_and_bounded_speed_examples_are_valid():
+    """The plane and bounded-speed files in examples/ load, and the paths there are those
+    that uavisac.simulation.paths writes."""
+    from pathlib import Path
+
+    from uavisac.simulation.paths import roundabout
+    from uavisac.simulation.scenario import load_scenario_file, load_path
+
+    ex = Path(__file__).resolve().parent.parent / "examples"
+    road = load_scenario_file(ex / "plane_road.toml")
+    assert road.scenario.geometry == "plane" and road.scenario.slots == 150
+    turn = load_scenario_file(ex / "plane_turn.toml")
+    assert turn.scenario.object_turn_rate_dps == 6.0
+    bounded = load_scenario_file(ex / "bounded_speed.toml")
+    assert bounded.scenario.object_speed_tau_s == 5.0 and bounded.scenario.geometry == "line"
+    for name, fn in (("road_bend.csv", road_bend), ("roundabout.csv", roundabout)):
+        t, x, y, vx, vy = fn()
+        got = load_path(ex / name, 100, 0.2, ("x_m", "y_m"), ("vx_mps", "vy_mps"))
+        ts = np.arange(101) * 0.2
+        np.testing.assert_allclose(got[:, 0], np.interp(ts, t, x), atol=1e-9)
+        np.testing.assert_allclose(got[:, 3], np.interp(ts, t, vy), atol=1e-9)
