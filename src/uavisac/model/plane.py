@@ -74,16 +74,20 @@ def wrap_angle(a):
     """Angle(s) wrapped to (−π, π], rad (NumPy arrays; see :func:`wrap_angle_scalar`)."""
     a = np.asarray(a, dtype=float)
     b = a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
-    # floor maps a = π to −π; the interval is closed at +π
-    return np.where(b == -np.pi, np.pi, b)
+    # floor maps a = π to −π (the interval is closed at +π), and the rounded quotient can
+    # land one period off next to the odd multiples of π: fold once more.
+    b = np.where(b <= -np.pi, b + 2.0 * np.pi, b)
+    return np.where(b > np.pi, b - 2.0 * np.pi, b)
 
 
 @jitable
 def wrap_angle_scalar(a):
     """Scalar :func:`wrap_angle` (the form compiled into the filter): (−π, π], rad."""
     b = a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
-    if b == -np.pi:
-        return np.pi
+    if b <= -np.pi:
+        b += 2.0 * np.pi
+    elif b > np.pi:
+        b -= 2.0 * np.pi
     return b
 
 
@@ -112,6 +116,8 @@ def plane_measurement(x, y, vx, vy, h, vz, k):
     d = np.sqrt(rho * rho + h * h)
     elev = np.arctan2(h, rho)
     azim = np.arctan2(y, x)
+    # atan2 returns −π for y = −0.0 or y < 0 tiny (rounded) with x < 0: map it to +π
+    azim = azim + (azim == -np.pi) * (2.0 * np.pi)
     delay = 2.0 * d / k.c_mps
     doppler = -2.0 * k.carrier_hz * (x * vx + y * vy + h * vz) / (k.c_mps * d)
     return elev, azim, delay, doppler

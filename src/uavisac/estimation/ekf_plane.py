@@ -1,0 +1,276 @@
+"""Iterated extended Kalman filter of the plane geometry (paper Sec. II-A, footnote 1).
+
+State s = [x, y, v_x, v_y] (object minus UAV, horizontal; m and m/s), covariance a
+:class:`~uavisac.sym4.Sym4`; the UAV's altitude H (m) and vertical speed v_z (m/s) of the
+slot are known inputs; measurements y = [φ, θ, τ, μ] (:mod:`uavisac.model.plane`).
+
+Prediction (eq. ``SEmodel`` on each horizontal axis, the axes independent)::
+
+    s̆   = G s − u_A,   G = [[I, ΔT I], [0, I]],  u_A = (Δv ΔT, Δv) per axis
+    M_p = G M Gᵀ + Q_s,  Q_s = q~ [[ΔT³/3 I, ΔT²/2 I], [ΔT²/2 I, ΔT I]]
+
+Each axis is the line geometry's :func:`uavisac.estimation.ekf.ekf_predict` (bit for bit);
+the cross-axis covariance blocks move by G alone.
+
+Update: the line geometry's iterated EKF (:func:`uavisac.estimation.ekf.iekf_update`) in
+4-D. Gauss-Newton on the MAP cost with the noise variances at the prediction s̆ (eq.
+``predMeaNoiVar``): iteration i linearises h at s_i (s_0 = s̆) and sets
+
+    Y_i     = M_p⁻¹ + Σ_j w_j h_jᵀ h_j                 (w_j = 1/σ̆_j², h_j: row j of H(s_i))
+    s_{i+1} = s̆ + Y_i⁻¹ Σ_j w_j h_jᵀ (y_j − h_j(s_i) − h_j (s̆ − s_i)),
+    M       = Y_i⁻¹  (last iteration),
+
+the information form, which never forms the 4 × 4 innovation covariance (condition number
+~1e24 in SI units). The weights w_j multiply the residuals directly rather than whitening
+rows and residuals by √w_j: the products are the same up to rounding (double precision has
+the range) and four square roots per update are saved. The azimuth residual y_θ − θ(s_i) is
+wrapped to (−π, π]. A NaN (or infinite) component carries no information (weight and
+residual 0); all four NaN: prediction only. Y_i is inverted through its Cholesky factor
+(:func:`uavisac.sym4.sym4_inverse`), so M is symmetric by construction and positive
+definite whenever the factorisation succeeds (Y_i = M_p⁻¹ + J with J positive
+semidefinite).
+
+All functions are kernels (:mod:`uavisac._jit`): floats and named tuples in and out, no
+arrays allocated, compiled unchanged into the Monte Carlo engine.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from uavisac._jit import jitable
+from uavisac.bounds.plane import plane_fisher_from_terms
+from uavisac.estimation.ekf import ekf_predict
+from uavisac.model.plane import (
+    plane_information_weights,
+    plane_jacobian_terms,
+    plane_measurement,
+    wrap_angle_scalar,
+)
+from uavisac.sym4 import Sym4, sym4_add, sym4_from_array, sym4_inverse, sym4_matvec, sym4_to_array
+
+
+class PlaneEstimate(NamedTuple):
+    """State estimate of the plane filter and its MSE matrix.
+
+    Attributes
+    ----------
+    x_m, y_m : float
+        Relative position (object − UAV), m.
+    vx_mps, vy_mps : float
+        Relative velocity, m/s.
+    cov : Sym4
+        MSE (covariance) matrix in state order (x, y, v_x, v_y); m², m²/s, m²/s².
+    """
+
+    x_m: float
+    y_m: float
+    vx_mps: float
+    vy_mps: float
+    cov: Sym4
+
+
+@jitable
+def plane_ekf_predict(est, dpos_x_m, dvel_x_mps, dpos_y_m, dvel_y_mps, k):
+    """Prediction s̆ = G s − u_A, M_p = G M Gᵀ + Q_s (eq. ``SEmodel`` on each axis).
+
+    Parameters
+    ----------
+    est : PlaneEstimate
+        Posterior of the previous slot.
+    dpos_x_m, dvel_x_mps, dpos_y_m, dvel_y_mps : float
+        Control input per axis, ((v_A,n − v_A,n−1) ΔT, v_A,n − v_A,n−1), m and m/s.
+    k : ModelConstants
+        Uses slot_s and process_noise.
+
+    Returns
+    -------
+    PlaneEstimate
+        Predicted state s̆ and state-prediction MSE matrix M_p.
+    """
+    m = est.cov
+    dt = k.slot_s
+    # each axis: the line geometry's prediction (state, variances, Q_s)
+    xp, vxp, p00, p02, p22 = ekf_predict(est.x_m, est.vx_mps, m.m00, m.m02, m.m22,
+                                         dpos_x_m, dvel_x_mps, k)
+    yp, vyp, p11, p13, p33 = ekf_predict(est.y_m, est.vy_mps, m.m11, m.m13, m.m33,
+                                         dpos_y_m, dvel_y_mps, k)
+    # cross-axis block C = cov((x, v_x), (y, v_y)) moves by G C Gᵀ (Q_s has no cross terms)
+    p03 = m.m03 + dt * m.m23
+    p12 = m.m12 + dt * m.m23
+    p01 = m.m01 + dt * (m.m03 + m.m12) + dt * dt * m.m23
+    return PlaneEstimate(xp, yp, vxp, vyp, Sym4(p00, p01, p02, p03, p11, p12, p13, p22,
+                                                  m.m23, p33))
+
+
+@jitable
+def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps,
+                           iterations, k):
+    """Iterated EKF update from the prior information M_p⁻¹ (see the module docstring).
+
+    The form for callers that already hold M_p⁻¹ (the design needs it too): one 4 × 4
+    inversion fewer than :func:`plane_iekf_update`.
+
+    Parameters
+    ----------
+    pred : PlaneEstimate
+        Prediction s̆ and M_p (M_p is returned unchanged when all four components are NaN).
+    prior_info : Sym4
+        M_p⁻¹.
+    y_elev, y_azim, y_delay, y_doppler : float
+        Measured elevation (rad), azimuth (rad), round-trip delay (s), Doppler (Hz); NaN =
+        missing.
+    h_m, vz_mps : float
+        UAV altitude (m, > 0) and vertical speed (m/s) of the slot.
+    iterations : int
+        Number of linearisations (>= 1; 1 is the plain EKF;
+        ``simulation.closed_loop.UPDATE_ITERATIONS`` in the closed loop).
+    k : ModelConstants
+
+    Returns
+    -------
+    PlaneEstimate
+        Posterior ŝ and M.
+    """
+    # NaN (missing) and ±inf (e.g. the azimuth measured at ρ = 0, where σ_θ = ∞) carry no
+    # information
+    have_e = abs(y_elev) < np.inf
+    have_a = abs(y_azim) < np.inf
+    have_d = abs(y_delay) < np.inf
+    have_m = abs(y_doppler) < np.inf
+    if not (have_e or have_a or have_d or have_m):
+        return pred
+    xp = pred.x_m
+    yp = pred.y_m
+    vxp = pred.vx_mps
+    vyp = pred.vy_mps
+    # information weights at the prediction (eq. predMeaNoiVar); missing components: 0
+    w_e, w_a, w_d, w_m = plane_information_weights(xp, yp, h_m, k)
+    w_e = w_e if have_e else 0.0
+    w_a = w_a if have_a else 0.0
+    w_d = w_d if have_d else 0.0
+    w_m = w_m if have_m else 0.0
+    xi = xp
+    yi = yp
+    vxi = vxp
+    vyi = vyp
+    cov = pred.cov
+    for _ in range(max(iterations, 1)):
+        jt = plane_jacobian_terms(xi, yi, vxi, vyi, h_m, vz_mps, k)
+        he, ha, hd, hm = plane_measurement(xi, yi, vxi, vyi, h_m, vz_mps, k)
+        dx = xp - xi
+        dy = yp - yi
+        dvx = vxp - vxi
+        dvy = vyp - vyi
+        # weighted residuals w_j (y_j − h_j(s_i) − h_j (s̆ − s_i))
+        re = w_e * (y_elev - he - jt.elev_x * dx - jt.elev_y * dy) if have_e else 0.0
+        ra = (w_a * (wrap_angle_scalar(y_azim - ha) - jt.azim_x * dx - jt.azim_y * dy)
+              if have_a else 0.0)
+        rd = w_d * (y_delay - hd - jt.delay_x * dx - jt.delay_y * dy) if have_d else 0.0
+        rm = (w_m * (y_doppler - hm - jt.dopp_x * dx - jt.dopp_y * dy - jt.dopp_vx * dvx
+                     - jt.dopp_vy * dvy) if have_m else 0.0)
+        g0 = jt.elev_x * re + jt.azim_x * ra + jt.delay_x * rd + jt.dopp_x * rm
+        g1 = jt.elev_y * re + jt.azim_y * ra + jt.delay_y * rd + jt.dopp_y * rm
+        g2 = jt.dopp_vx * rm
+        g3 = jt.dopp_vy * rm
+        cov = sym4_inverse(sym4_add(prior_info, plane_fisher_from_terms(jt, w_e, w_a, w_d,
+                                                                          w_m)))
+        d0, d1, d2, d3 = sym4_matvec(cov, g0, g1, g2, g3)
+        xi = xp + d0
+        yi = yp + d1
+        vxi = vxp + d2
+        vyi = vyp + d3
+    return PlaneEstimate(xi, yi, vxi, vyi, cov)
+
+
+@jitable
+def plane_iekf_update(pred, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps, iterations, k):
+    """Iterated EKF update of the plane geometry from the prediction and M_p.
+
+    :func:`plane_iekf_update_info` with M_p⁻¹ computed here (through the Cholesky factor of
+    M_p). Parameters and return value as there.
+    """
+    return plane_iekf_update_info(pred, sym4_inverse(pred.cov), y_elev, y_azim, y_delay,
+                                  y_doppler, h_m, vz_mps, iterations, k)
+
+
+@jitable
+def plane_ekf_update(pred, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps, k):
+    """The plain EKF update (one linearisation at the prediction): :func:`plane_iekf_update`
+    with ``iterations = 1``."""
+    return plane_iekf_update(pred, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps, 1, k)
+
+
+class PlaneExtendedKalmanFilter:
+    """A thin stateful iterated EKF of the plane geometry; the equations live in the kernels.
+
+    Parameters
+    ----------
+    params : SystemParams
+        System parameters.
+    s0 : array_like, shape (4,)
+        Prior mean [x m, y m, v_x m/s, v_y m/s].
+    P0 : array_like, shape (4, 4)
+        Prior MSE matrix (symmetric positive definite).
+    iterations : int, optional
+        Linearisations per update (default ``simulation.closed_loop.UPDATE_ITERATIONS``).
+
+    Attributes
+    ----------
+    s : ndarray, shape (4,)
+        Current estimate (posterior after :meth:`update`, prediction after :meth:`predict`).
+    P : ndarray, shape (4, 4)
+        Current MSE matrix.
+    """
+
+    def __init__(self, params, s0, P0, iterations: int | None = None):
+        from uavisac.simulation.closed_loop import UPDATE_ITERATIONS
+
+        self._k = params.constants()
+        self.iterations = UPDATE_ITERATIONS if iterations is None else int(iterations)
+        if self.iterations < 1:
+            raise ValueError(f"iterations={iterations!r} out of range; allowed: >= 1")
+        s0 = np.asarray(s0, dtype=float).reshape(4)
+        P0 = np.asarray(P0, dtype=float).reshape(4, 4)
+        # The kernels read the upper triangle: check and keep exactly that matrix.
+        sym = np.triu(P0) + np.triu(P0, 1).T
+        if (not np.all(np.isfinite(P0)) or not np.allclose(P0, P0.T)
+                or np.any(np.linalg.eigvalsh(sym) <= 0)):
+            raise ValueError(f"P0={P0.tolist()!r} is not symmetric positive definite")
+        self._est = PlaneEstimate(*(float(a) for a in s0), sym4_from_array(sym))
+
+    @property
+    def estimate(self) -> PlaneEstimate:
+        """The current estimate as the kernels' :class:`PlaneEstimate`."""
+        return self._est
+
+    @property
+    def s(self) -> np.ndarray:
+        e = self._est
+        return np.array([e.x_m, e.y_m, e.vx_mps, e.vy_mps])
+
+    @property
+    def P(self) -> np.ndarray:
+        return sym4_to_array(self._est.cov)
+
+    def predict(self, dpos_x_m: float = 0.0, dvel_x_mps: float = 0.0, dpos_y_m: float = 0.0,
+                dvel_y_mps: float = 0.0) -> None:
+        """Predict with the UAV control input per axis (position m, velocity m/s parts)."""
+        self._est = plane_ekf_predict(self._est, float(dpos_x_m), float(dvel_x_mps),
+                                      float(dpos_y_m), float(dvel_y_mps), self._k)
+
+    def update(self, y, altitude_m: float | None = None, vz_mps: float = 0.0) -> None:
+        """Update with y = [elevation rad, azimuth rad, delay s, Doppler Hz] (NaN: missing).
+
+        ``altitude_m`` defaults to the parameters' ``altitude_m``.
+        """
+        y = np.asarray(y, dtype=float).reshape(4)
+        h = self._k.altitude_m if altitude_m is None else float(altitude_m)
+        self._est = plane_iekf_update(self._est, float(y[0]), float(y[1]), float(y[2]),
+                                      float(y[3]), h, float(vz_mps), self.iterations, self._k)
+
+
+__all__ = ["PlaneEstimate", "PlaneExtendedKalmanFilter", "plane_ekf_predict",
+           "plane_ekf_update", "plane_iekf_update", "plane_iekf_update_info"]
