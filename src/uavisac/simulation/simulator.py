@@ -9,69 +9,31 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavisac.design.policies import POLICIES, policy_code
+from uavisac.design.policies import POLICIES
 from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.closed_loop import (
-    F_ITERS,
-    F_NEES,
-    F_QOS_OK,
-    F_RATE,
     N_FIELDS,
     N_STATE,
-    TRACE_FIELDS,
     closed_loop_slot,
     init_trial,
 )
-from uavisac.simulation.random import run_key, trial_key
+from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
+from uavisac.simulation.schema import LINE_TRACE, trace_schema
+from uavisac.simulation.setup import (  # noqa: F401 (re-exported)
+    fixed_angle_target,
+    prepare_run,
+    process_noise_chol,
+    resolve_alpha,
+)
 
-#: Units of the trace columns (netCDF attributes).
-TRACE_UNITS = {
-    "slot": "1", "time_s": "s", "object_pos_m": "m", "object_vel_mps": "m/s",
-    "uav_pos_m": "m", "uav_vel_mps": "m/s", "rel_pos_m": "m", "rel_vel_mps": "m/s",
-    "elev_rad": "rad", "design_pos_m": "m", "pred_pos_m": "m", "pred_vel_mps": "m/s",
-    "meas_elev_rad": "rad", "meas_delay_s": "s", "meas_doppler_hz": "Hz",
-    "est_pos_m": "m", "est_vel_mps": "m/s", "cov_pos_pos": "m2", "cov_pos_vel": "m2/s",
-    "cov_vel_vel": "m2/s2", "trace_Mp": "mixed (m2 + m2/s2)", "trace_Mm_pred": "mixed",
-    "pcrb_pos_pred": "m2", "pcrb_vel_pred": "m2/s2", "pcrb_weighted_pred": "mixed",
-    "pcrb_pos_actual": "m2", "pcrb_vel_actual": "m2/s2", "pcrb_weighted_actual": "mixed",
-    "rate_bps_hz": "bps/Hz", "qos_ok": "bool", "design_iters": "1", "nees": "1",
-}
-
-
-def resolve_alpha(params: SystemParams, alpha: float | None) -> float:
-    """The weight α to use: ``alpha`` if given (validated) else ``params.alpha``."""
-    if alpha is None:
-        return params.alpha
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not (
-        0.0 <= alpha <= 1.0
-    ):
-        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
-    return float(alpha)
-
-
-def fixed_angle_target(params: SystemParams, alpha: float) -> float:
-    """x* of (SP1) for the ``fixed-angle`` policy (m, >= 0)."""
-    from uavisac.design.sp1 import optimal_state
-
-    return float(optimal_state(params, alpha).x_star_m)
-
-
-def process_noise_chol(params: SystemParams) -> tuple[float, float, float]:
-    """Cholesky factor (l11, l21, l22) of Q_s (zeros when q~ = 0)."""
-    from uavisac.model.motion import process_noise_cov
-
-    q = process_noise_cov(params.slot_s, params.process_noise)
-    if params.process_noise == 0:
-        return 0.0, 0.0, 0.0
-    low = np.linalg.cholesky(q)
-    return float(low[0, 0]), float(low[1, 0]), float(low[1, 1])
+#: Units of the trace columns (netCDF attributes), from the declared schema.
+TRACE_UNITS = LINE_TRACE.units
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,7 +42,8 @@ class SimulationResult:
 
     Attributes
     ----------
-    trace : ndarray, shape (slots + 1, len(TRACE_FIELDS))
+    trace : ndarray, shape (slots + 1, n_columns)
+        Columns of the geometry's declared trace schema (:attr:`schema`).
         One row per slot; row 0 holds the initial truth and the prior.
     params : SystemParams
     scenario : Scenario
@@ -100,7 +63,17 @@ class SimulationResult:
 
     def column(self, name: str) -> np.ndarray:
         """One trace column by name."""
-        return self.trace[:, TRACE_FIELDS.index(name)]
+        return self.trace[:, self.schema.index(name)]
+
+    @property
+    def geometry(self) -> str:
+        """``"line"`` or ``"plane"``."""
+        return self.scenario.geometry
+
+    @property
+    def schema(self):
+        """The trace schema (names and units of the columns) of the geometry."""
+        return trace_schema(self.scenario.geometry)
 
     def summary(self) -> dict[str, Any]:
         """Parameters used and summary metrics (RMSEs, mean PCRBs, QoS, iterations)."""
@@ -111,8 +84,8 @@ class SimulationResult:
         import xarray as xr
 
         data = {
-            name: ("slot", self.trace[:, i], {"units": TRACE_UNITS.get(name, "")})
-            for i, name in enumerate(TRACE_FIELDS)
+            name: ("slot", self.trace[:, i], {"units": unit})
+            for i, (name, unit) in enumerate(self.schema.columns)
             if name != "slot"
         }
         ds = xr.Dataset(data, coords={"slot": self.trace[:, 0].astype(np.int64)})
@@ -154,45 +127,48 @@ def simulate(
     -------
     SimulationResult
     """
-    params = params if params is not None else SystemParams()
-    scenario = scenario if scenario is not None else Scenario()
-    alpha = resolve_alpha(params, alpha)
-    code = policy_code(policy)
-    try:
-        key = run_key(seed)
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
     if isinstance(trial, bool) or not isinstance(trial, int) or trial < 0:
         raise ParameterError(f"trial={trial!r} is not allowed; allowed: an integer >= 0")
-    k = params.constants()
-    x_star = fixed_angle_target(params, alpha) if policy == "fixed-angle" else 0.0
-    lq11, lq21, lq22 = process_noise_chol(params)
-    traj = scenario.trajectory(params)
-    obj_pos, obj_vel = scenario.object_pos_m, scenario.object_vel_mps
-    if traj is not None:
-        obj_pos, obj_vel = float(traj[0][0]), float(traj[1][0])
-    p0 = scenario.prior_cov
-    n_slots = scenario.slots
+    run = prepare_run(params, scenario, policy, alpha, seed)
+    if run.geometry == "plane":
+        from uavisac.simulation.plane_loop import run_plane_trial
+
+        trace = run_plane_trial(run, trial)
+        return SimulationResult(trace, run.params, run.scenario, policy, run.alpha,
+                                int(seed), trial)
+    k = run.k
+    lq11, lq21, lq22 = run.lq
+    path = run.path
+    obj_pos, obj_vel, uav_pos, uav_vel = (float(v) for v in run.init)
+    n_slots = run.slots
     trace = np.empty((n_slots + 1, N_FIELDS))
     S = np.empty(N_STATE)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        tkey = trial_key(key, np.uint64(trial))
-        init_trial(S, trace[0], tkey, obj_pos, obj_vel, scenario.uav_pos_m,
-                   scenario.uav_vel_mps, p0[0, 0], p0[0, 1], p0[1, 1], k)
+        tkey = trial_key(run.key, np.uint64(trial))
+        init_trial(S, trace[0], tkey, obj_pos, obj_vel, uav_pos, uav_vel, *run.p0, k)
         for n in range(1, n_slots + 1):
-            tp, tv = (float(traj[0][n]), float(traj[1][n])) if traj is not None else (
-                math.nan, math.nan)
-            closed_loop_slot(S, trace[n], tkey, n, code, alpha, x_star, lq11, lq21, lq22, k,
-                             tp, tv)
-    return SimulationResult(trace, params, scenario, policy, alpha, int(seed), trial)
+            closed_loop_slot(S, trace[n], tkey, n, run.code, run.alpha, run.x_star, lq11,
+                             lq21, lq22, k, float(path[n, 0]), float(path[n, 1]))
+    return SimulationResult(trace, run.params, run.scenario, policy, run.alpha, int(seed),
+                            trial)
 
 
 def summarise(result: SimulationResult) -> dict[str, Any]:
     """Summary metrics of a trial over slots 1..N."""
     tr = result.trace[1:]
-    col = {name: tr[:, i] for i, name in enumerate(TRACE_FIELDS)}
-    err_p = col["est_pos_m"] - col["rel_pos_m"]
-    err_v = col["est_vel_mps"] - col["rel_vel_mps"]
+    col = {name: tr[:, i] for i, name in enumerate(result.schema.names)}
+    if result.geometry == "plane":  # errors as Euclidean norms
+        err_p = np.hypot(col["est_x_m"] - col["rel_x_m"], col["est_y_m"] - col["rel_y_m"])
+        err_v = np.hypot(col["est_vx_mps"] - col["rel_vx_mps"],
+                         col["est_vy_mps"] - col["rel_vy_mps"])
+        final = {"final_rel_x_m": float(col["rel_x_m"][-1]),
+                 "final_rel_y_m": float(col["rel_y_m"][-1]),
+                 "final_altitude_m": float(col["altitude_m"][-1])}
+    else:
+        err_p = col["est_pos_m"] - col["rel_pos_m"]
+        err_v = col["est_vel_mps"] - col["rel_vel_mps"]
+        final = {"final_rel_pos_m": float(col["rel_pos_m"][-1]),
+                 "final_rel_vel_mps": float(col["rel_vel_mps"][-1])}
     gamma = result.params.rate_threshold_bps_hz
 
     def mean(name):
@@ -207,17 +183,17 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
         "mean_pcrb_pos_actual": mean("pcrb_pos_actual"),
         "mean_pcrb_vel_actual": mean("pcrb_vel_actual"),
         "mean_pcrb_weighted_actual": mean("pcrb_weighted_actual"),
-        "mean_nees": float(np.mean(tr[:, F_NEES])),
-        "qos_infeasible_slots": int(np.sum(tr[:, F_QOS_OK] == 0)),
-        "rate_below_threshold_slots": int(np.sum(tr[:, F_RATE] < gamma)),
-        "mean_design_iters": float(np.mean(tr[:, F_ITERS])),
-        "max_design_iters": int(np.max(tr[:, F_ITERS])),
+        "mean_nees": float(np.mean(col["nees"])),
+        "qos_infeasible_slots": int(np.sum(col["qos_ok"] == 0)),
+        "rate_below_threshold_slots": int(np.sum(col["rate_bps_hz"] < gamma)),
+        "mean_design_iters": float(np.mean(col["design_iters"])),
+        "max_design_iters": int(np.max(col["design_iters"])),
         "final_elev_deg": float(np.degrees(col["elev_rad"][-1])),
-        "final_rel_pos_m": float(col["rel_pos_m"][-1]),
-        "final_rel_vel_mps": float(col["rel_vel_mps"][-1]),
+        **final,
     }
     return {
         "params": result.params.to_dict(),
+        "geometry": result.geometry,
         "scenario": dataclasses.asdict(result.scenario),
         "policy": result.policy,
         "alpha": result.alpha,
@@ -234,7 +210,7 @@ def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cols = {name: result.trace[:, i] for i, name in enumerate(TRACE_FIELDS)}
+    cols = {name: result.trace[:, i] for i, name in enumerate(result.schema.names)}
     cols["slot"] = cols["slot"].astype(np.int64)
     cols["qos_ok"] = np.where(np.isnan(cols["qos_ok"]), 1, cols["qos_ok"]).astype(bool)
     cols["design_iters"] = np.nan_to_num(cols["design_iters"]).astype(np.int64)
