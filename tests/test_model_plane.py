@@ -46,6 +46,7 @@ from uavisac.sym4 import (
     sym4_from_array,
     sym4_inverse,
     sym4_inverse_diag,
+    sym4_inverse_factor,
     sym4_matvec,
     sym4_quadform,
     sym4_to_array,
@@ -62,7 +63,10 @@ KSNR = P_A * 1e4 * 32 * 32 * BETA_R / SIG2  # K = P_A N_sym N_t N_r β_r / σ²
 A = {"a1": 1.0, "a2": 1.2e-7, "a3": 600.0, "a4": 1.0}
 EPS = np.finfo(float).eps
 
-coord = st.floats(-200.0, 200.0)
+# coordinates 0 or of size >= 1e-6 m: a tiny y makes ∂μ/∂v_y = −2 f_c y/(c d) so small
+# against μ that no difference quotient resolves it (the entry is checked relative to itself
+# in the Fisher test)
+coord = st.floats(-200.0, 200.0).filter(lambda v: v == 0.0 or abs(v) >= 1e-6)
 speed = st.floats(-40.0, 40.0)
 alt = st.floats(5.0, 300.0)
 vz_s = st.floats(-10.0, 10.0)
@@ -84,15 +88,16 @@ def _h_ref(s, H, vz, ref=None):
     return [mpmath.atan2(H, rho), az, 2 * d / C, -2 * FC * (x * vx + y * vy + H * vz) / (C * d)]
 
 
-def _fd_jacobian(s, H, vz, dps=30):
-    """Central differences of _h_ref in mpmath (step 1e-10 relative, error ~1e-20)."""
+def _fd_jacobian(s, H, vz, dps=50):
+    """Central differences of _h_ref in mpmath (step 1e-12 relative: truncation ~1e-24,
+    cancellation ~1e-38 relative to h)."""
     with mpmath.workdps(dps):
         out = np.zeros((4, 4))
         sm = [mpmath.mpf(float(a)) for a in s]
         Hm, vzm = mpmath.mpf(float(H)), mpmath.mpf(float(vz))
         ref = (sm[0], sm[1]) if sm[0] or sm[1] else None
         for j in range(4):
-            step = mpmath.mpf(10) ** -10 * max(1, abs(sm[j]))
+            step = mpmath.mpf(10) ** -12 * max(1, abs(sm[j]))
             sp, sn = list(sm), list(sm)
             sp[j] += step
             sn[j] -= step
@@ -327,6 +332,13 @@ def test_sym4_kernels_equal_numpy(seed, cond):
     Wm = np.array([[Wi.l00, 0, 0, 0], [Wi.l10, Wi.l11, 0, 0], [Wi.l20, Wi.l21, Wi.l22, 0],
                    [Wi.l30, Wi.l31, Wi.l32, Wi.l33]])
     assert np.max(np.abs(Wm @ Lm - np.eye(4))) <= 16 * EPS * math.sqrt(cond)
+    # the fused factor inverse: the same matrix up to rounding (~eps·cond relative: the
+    # factor's error, eps·sqrt(cond), amplified by cond(L) = sqrt(cond))
+    F = sym4_inverse_factor(a)
+    Fm = np.array([[F.l00, 0, 0, 0], [F.l10, F.l11, 0, 0], [F.l20, F.l21, F.l22, 0],
+                   [F.l30, F.l31, F.l32, F.l33]])
+    Wref = np.linalg.inv(Lref)
+    assert np.max(np.abs(Fm - Wref)) <= 16 * EPS * cond * np.max(np.abs(Wref))
     # inverse and its diagonal: relative to ‖a⁻¹‖, error ~ eps·cond
     inv = sym4_to_array(sym4_inverse(a))
     ref = np.linalg.inv(m)

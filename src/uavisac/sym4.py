@@ -95,13 +95,36 @@ def lower4_inverse(c):
 
 
 @jitable
-def sym4_inverse(a):
-    """Inverse of a symmetric positive definite matrix via its Cholesky factor.
+def sym4_inverse_factor(a):
+    """L⁻¹ for the Cholesky factor L of a symmetric positive definite ``a`` (a = L Lᵀ).
 
-    a⁻¹ = L⁻ᵀ L⁻¹ with L⁻¹ from :func:`lower4_inverse`; symmetric by construction and
-    positive definite whenever the factorisation succeeds.
+    The same numbers as ``lower4_inverse(sym4_cholesky(a))`` up to rounding, fused: the
+    reciprocal square roots of the pivots serve both the factorisation and the inverse, so
+    it takes 4 square roots and 4 divisions instead of 4 and 10. NaN entries appear when
+    ``a`` is not positive definite.
     """
-    w = lower4_inverse(sym4_cholesky(a))
+    r0 = 1.0 / np.sqrt(a.m00)
+    l10 = a.m01 * r0
+    l20 = a.m02 * r0
+    l30 = a.m03 * r0
+    r1 = 1.0 / np.sqrt(a.m11 - l10 * l10)
+    l21 = (a.m12 - l20 * l10) * r1
+    l31 = (a.m13 - l30 * l10) * r1
+    r2 = 1.0 / np.sqrt(a.m22 - l20 * l20 - l21 * l21)
+    l32 = (a.m23 - l30 * l20 - l31 * l21) * r2
+    r3 = 1.0 / np.sqrt(a.m33 - l30 * l30 - l31 * l31 - l32 * l32)
+    i10 = -l10 * r0 * r1
+    i21 = -l21 * r1 * r2
+    i20 = -(l20 * r0 + l21 * i10) * r2
+    i32 = -l32 * r2 * r3
+    i31 = -(l31 * r1 + l32 * i21) * r3
+    i30 = -(l30 * r0 + l31 * i10 + l32 * i20) * r3
+    return Lower4(r0, i10, r1, i20, i21, r2, i30, i31, i32, r3)
+
+
+@jitable
+def lower4_gram(w):
+    """wᵀ w for a lower-triangular w (a :class:`Sym4`; with w = L⁻¹ it is (L Lᵀ)⁻¹)."""
     return Sym4(
         w.l00 * w.l00 + w.l10 * w.l10 + w.l20 * w.l20 + w.l30 * w.l30,
         w.l11 * w.l10 + w.l21 * w.l20 + w.l31 * w.l30,
@@ -117,9 +140,33 @@ def sym4_inverse(a):
 
 
 @jitable
+def lower4_gram_matvec(w, v0, v1, v2, v3):
+    """wᵀ (w v) for a lower-triangular w: with w = L⁻¹ the solution of (L Lᵀ) x = v,
+    without forming the inverse."""
+    u0 = w.l00 * v0
+    u1 = w.l10 * v0 + w.l11 * v1
+    u2 = w.l20 * v0 + w.l21 * v1 + w.l22 * v2
+    u3 = w.l30 * v0 + w.l31 * v1 + w.l32 * v2 + w.l33 * v3
+    return (w.l00 * u0 + w.l10 * u1 + w.l20 * u2 + w.l30 * u3,
+            w.l11 * u1 + w.l21 * u2 + w.l31 * u3,
+            w.l22 * u2 + w.l32 * u3,
+            w.l33 * u3)
+
+
+@jitable
+def sym4_inverse(a):
+    """Inverse of a symmetric positive definite matrix via its Cholesky factor.
+
+    a⁻¹ = L⁻ᵀ L⁻¹ with L⁻¹ from :func:`sym4_inverse_factor`; symmetric by construction and
+    positive definite whenever the factorisation succeeds.
+    """
+    return lower4_gram(sym4_inverse_factor(a))
+
+
+@jitable
 def sym4_inverse_diag(a):
     """Diagonal of a⁻¹ (a symmetric positive definite) without forming the whole inverse."""
-    w = lower4_inverse(sym4_cholesky(a))
+    w = sym4_inverse_factor(a)
     return (w.l00 * w.l00 + w.l10 * w.l10 + w.l20 * w.l20 + w.l30 * w.l30,
             w.l11 * w.l11 + w.l21 * w.l21 + w.l31 * w.l31,
             w.l22 * w.l22 + w.l32 * w.l32,
@@ -155,6 +202,6 @@ def sym4_from_array(m) -> Sym4:
     return Sym4(*(float(m[i, j]) for i in range(4) for j in range(i, 4)))
 
 
-__all__ = ["Lower4", "Sym4", "lower4_inverse", "sym4_add", "sym4_cholesky", "sym4_diag",
-           "sym4_from_array", "sym4_inverse", "sym4_inverse_diag", "sym4_matvec",
-           "sym4_quadform", "sym4_to_array"]
+__all__ = ["Lower4", "Sym4", "lower4_gram", "lower4_gram_matvec", "lower4_inverse", "sym4_add",
+           "sym4_cholesky", "sym4_diag", "sym4_from_array", "sym4_inverse", "sym4_inverse_diag",
+           "sym4_inverse_factor", "sym4_matvec", "sym4_quadform", "sym4_to_array"]

@@ -25,10 +25,10 @@ the information form, which never forms the 4 × 4 innovation covariance (condit
 rows and residuals by √w_j: the products are the same up to rounding (double precision has
 the range) and four square roots per update are saved. The azimuth residual y_θ − θ(s_i) is
 wrapped to (−π, π]. A NaN (or infinite) component carries no information (weight and
-residual 0); all four NaN: prediction only. Y_i is inverted through its Cholesky factor
-(:func:`uavisac.sym4.sym4_inverse`), so M is symmetric by construction and positive
-definite whenever the factorisation succeeds (Y_i = M_p⁻¹ + J with J positive
-semidefinite).
+residual 0); all four NaN: prediction only. Y_i is inverted through its Cholesky factor, Y_i = L Lᵀ,
+W = L⁻¹ (:func:`uavisac.sym4.sym4_inverse_factor`): the step is Wᵀ(W g), and the last
+iteration's M = Wᵀ W is symmetric by construction and positive definite whenever the
+factorisation succeeds (Y_i = M_p⁻¹ + J with J positive semidefinite).
 
 All functions are kernels (:mod:`uavisac._jit`): floats and named tuples in and out, no
 arrays allocated, compiled unchanged into the Monte Carlo engine.
@@ -49,7 +49,17 @@ from uavisac.model.plane import (
     plane_measurement,
     wrap_angle_scalar,
 )
-from uavisac.sym4 import Sym4, sym4_add, sym4_from_array, sym4_inverse, sym4_matvec, sym4_to_array
+from uavisac.sym4 import (
+    Lower4,
+    Sym4,
+    lower4_gram,
+    lower4_gram_matvec,
+    sym4_add,
+    sym4_from_array,
+    sym4_inverse,
+    sym4_inverse_factor,
+    sym4_to_array,
+)
 
 
 class PlaneEstimate(NamedTuple):
@@ -156,7 +166,7 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
     yi = yp
     vxi = vxp
     vyi = vyp
-    cov = pred.cov
+    w = Lower4(1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     for _ in range(max(iterations, 1)):
         jt = plane_jacobian_terms(xi, yi, vxi, vyi, h_m, vz_mps, k)
         he, ha, hd, hm = plane_measurement(xi, yi, vxi, vyi, h_m, vz_mps, k)
@@ -175,14 +185,15 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
         g1 = jt.elev_y * re + jt.azim_y * ra + jt.delay_y * rd + jt.dopp_y * rm
         g2 = jt.dopp_vx * rm
         g3 = jt.dopp_vy * rm
-        cov = sym4_inverse(sym4_add(prior_info, plane_fisher_from_terms(jt, w_e, w_a, w_d,
-                                                                          w_m)))
-        d0, d1, d2, d3 = sym4_matvec(cov, g0, g1, g2, g3)
+        # Y_i = M_p⁻¹ + J_i = L Lᵀ; the step Y_i⁻¹ g = W ᵀ(W g) with W = L⁻¹
+        w = sym4_inverse_factor(sym4_add(prior_info, plane_fisher_from_terms(jt, w_e, w_a,
+                                                                               w_d, w_m)))
+        d0, d1, d2, d3 = lower4_gram_matvec(w, g0, g1, g2, g3)
         xi = xp + d0
         yi = yp + d1
         vxi = vxp + d2
         vyi = vyp + d3
-    return PlaneEstimate(xi, yi, vxi, vyi, cov)
+    return PlaneEstimate(xi, yi, vxi, vyi, lower4_gram(w))
 
 
 @jitable
