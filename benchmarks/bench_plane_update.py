@@ -6,9 +6,12 @@ truths, measurements with noise; inputs read from arrays, outputs summed, so not
 hoisted or folded):
 
 1. line ``iekf_update`` (2 linearisations, ``closed_loop.UPDATE_ITERATIONS``);
-2. plane ``plane_iekf_update_info`` (2 linearisations, M_p⁻¹ given: the closed loop's call);
-3. plane ``plane_iekf_update`` (2 linearisations, M_p⁻¹ computed inside);
-4. plane ``plane_ekf_predict``; line ``ekf_predict``.
+2. plane ``plane_iekf_update_info`` (2 linearisations and the plane loop's
+   ``PLANE_UPDATE_ITERATIONS``, M_p⁻¹ given: the closed loop's call);
+3. plane ``plane_iekf_update_tol`` (at most ``PLANE_UPDATE_ITERATIONS``, stopping at steps
+   below 1e-2 σ);
+4. plane ``plane_iekf_update`` (2 linearisations, M_p⁻¹ computed inside);
+5. plane ``plane_ekf_predict``; line ``ekf_predict``.
 
 Usage: ``.venv/bin/python benchmarks/bench_plane_update.py [--n 1000000] [--repeats 7]``.
 """
@@ -30,10 +33,12 @@ from uavisac.estimation.ekf_plane import (
     plane_ekf_predict,
     plane_iekf_update,
     plane_iekf_update_info,
+    plane_iekf_update_tol,
 )
 from uavisac.model.plane import plane_measurement, plane_noise_variances
 from uavisac.model.radar import measurement, noise_variances
 from uavisac.params import SystemParams
+from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS
 from uavisac.sym4 import Sym4, sym4_from_array, sym4_inverse
 
 ITER = 2
@@ -98,14 +103,26 @@ def _sum(e):
 
 
 @numba.njit(error_model="numpy")
-def bench_plane_update_info(inp, k):
+def bench_plane_update_info(inp, k, iterations=ITER):
     acc = 0.0
     h = k.altitude_m
     for i in range(inp.shape[0]):
         r = inp[i]
         info = Sym4(r[14], r[15], r[16], r[17], r[18], r[19], r[20], r[21], r[22], r[23])
         acc += _sum(plane_iekf_update_info(_pred(r), info, r[24], r[25], r[26], r[27], h, 0.0,
-                                           ITER, k))
+                                           iterations, k))
+    return acc
+
+
+@numba.njit(error_model="numpy")
+def bench_plane_update_tol(inp, k, max_iterations, step_tol):
+    acc = 0.0
+    h = k.altitude_m
+    for i in range(inp.shape[0]):
+        r = inp[i]
+        info = Sym4(r[14], r[15], r[16], r[17], r[18], r[19], r[20], r[21], r[22], r[23])
+        acc += _sum(plane_iekf_update_tol(_pred(r), info, r[24], r[25], r[26], r[27], h, 0.0,
+                                          max_iterations, step_tol, k))
     return acc
 
 
@@ -137,27 +154,32 @@ def main(argv=None):
     k = SystemParams().constants()
     line, plane = make_inputs(args.n, 0, k)
     lpred = np.ascontiguousarray(line[:, [0, 1, 2, 3, 4, 5, 6]])
+    n_loop = PLANE_UPDATE_ITERATIONS
     cases = [
-        ("line iekf_update (2 lin.)", bench_line_update, line),
-        ("plane plane_iekf_update_info (2 lin.)", bench_plane_update_info, plane),
-        ("plane plane_iekf_update (2 lin.)", bench_plane_update, plane),
-        ("line ekf_predict", bench_line_predict, lpred),
-        ("plane plane_ekf_predict", bench_plane_predict, plane),
+        ("line iekf_update (2 lin.)", bench_line_update, line, ()),
+        ("plane plane_iekf_update_info (2 lin.)", bench_plane_update_info, plane, (2,)),
+        (f"plane plane_iekf_update_info ({n_loop} lin.)", bench_plane_update_info, plane,
+         (n_loop,)),
+        (f"plane plane_iekf_update_tol (<= {n_loop} lin., 1e-2 σ)", bench_plane_update_tol,
+         plane, (n_loop, 1e-2)),
+        ("plane plane_iekf_update (2 lin.)", bench_plane_update, plane, ()),
+        ("line ekf_predict", bench_line_predict, lpred, ()),
+        ("plane plane_ekf_predict", bench_plane_predict, plane, ()),
     ]
-    for _, fn, inp in cases:  # compile and warm up
-        fn(inp[:10], k)
-    times = {name: [] for name, _, _ in cases}
+    for _, fn, inp, extra in cases:  # compile and warm up
+        fn(inp[:10], k, *extra)
+    times = {name: [] for name, _, _, _ in cases}
     for _ in range(args.repeats):  # interleaved, so that drifts of a shared VM hit all alike
-        for name, fn, inp in cases:
+        for name, fn, inp, extra in cases:
             t = time.perf_counter()
-            fn(inp, k)
+            fn(inp, k, *extra)
             times[name].append((time.perf_counter() - t) / inp.shape[0] * 1e9)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cpus, "
           f"numba {numba.__version__}, one thread, N = {args.n}, {args.repeats} repeats")
     base = statistics.median(times[cases[0][0]])
-    for name, _, _ in cases:
+    for name, _, _, _ in cases:
         med = statistics.median(times[name])
-        print(f"{name:40s} median {med:7.1f} ns  (min {min(times[name]):7.1f})  "
+        print(f"{name:48s} median {med:7.1f} ns  (min {min(times[name]):7.1f})  "
               f"x{med / base:5.2f} of the line update")
 
 

@@ -31,6 +31,7 @@ from uavisac.estimation.ekf_plane import (
     plane_ekf_update,
     plane_iekf_update,
     plane_iekf_update_info,
+    plane_iekf_update_tol,
 )
 from uavisac.model.motion import process_noise_cov, transition_matrix
 from uavisac.model.plane import (
@@ -280,6 +281,35 @@ def test_one_iteration_is_the_plain_ekf_and_info_form_is_the_same():
                 == plane_iekf_update(pred, *y, H, vz, ITER, K))
 
 
+@pytest.mark.parametrize("tol", [1e-1, 1e-2, 1e-4, 1e-8])
+def test_converged_update_stops_where_the_fixed_count_steps_say(tol):
+    """plane_iekf_update_tol == the fixed-count update with i linearisations, i the first
+    i >= 2 whose step from i − 1 is below tol posterior σ (NumPy: Δᵀ inv(M_i) Δ), or the
+    maximum."""
+    n_max = 6
+    counts = []
+    for seed in range(40):
+        s_pred, P, H, vz, y = _case(seed)
+        pred = _est(s_pred, P)
+        info = sym4_inverse(pred.cov)
+        fixed = [_split(plane_iekf_update_info(pred, info, *y, H, vz, i, K))
+                 for i in range(1, n_max + 1)]
+        stop = n_max
+        for i in range(2, n_max + 1):
+            d = fixed[i - 1][0] - fixed[i - 2][0]
+            if d @ np.linalg.solve(fixed[i - 1][1], d) <= tol * tol * (1 + 1e-9):
+                stop = i
+                break
+        got = plane_iekf_update_tol(pred, info, *y, H, vz, n_max, tol, K)
+        ref = plane_iekf_update_info(pred, info, *y, H, vz, stop, K)
+        assert got == ref, (seed, stop)
+        counts.append(stop)
+    # the wide random priors here need 2 to 6 (tol 0.1: 3 for most); the rule did stop early
+    assert min(counts) >= 2 and sum(c < n_max for c in counts) >= 30
+    assert plane_iekf_update_tol(pred, info, *y, H, vz, 3, 0.0, K) == \
+        plane_iekf_update_info(pred, info, *y, H, vz, 3, K)
+
+
 # ============================================================================ 2. azimuth wrap
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_azimuth_innovation_is_wrapped(sign):
@@ -450,7 +480,7 @@ def _ldl_nees(c, e0, e1, e2, e3, a, lo, dg, u):
 
 
 @numba.njit(error_model="numpy")
-def _long_run(kt, k, tkey, n_slots, n_batches, iterations, linearised):
+def _long_run(kt, k, tkey, n_slots, n_batches, iterations, linearised, step_tol=0.0):
     """The filter alone in a loop: CV truth with process noise on each axis, a control that
     steers the prediction towards (30, 10) m, an altitude profile H_n = 50 + 10 sin(2πn/500)
     m with v_z = (H_n − H_{n−1})/ΔT, measurements of the truth (true variances) or of the
@@ -520,7 +550,8 @@ def _long_run(kt, k, tkey, n_slots, n_batches, iterations, linearised):
         y2 = m2 + np.sqrt(s2) * standard_normal(tkey, n, 5)
         y3 = m3 + np.sqrt(s3) * standard_normal(tkey, n, 6)
         y4 = m4 + np.sqrt(s4) * standard_normal(tkey, n, 7)
-        est = plane_iekf_update(pred, y1, y2, y3, y4, h, vz, iterations, k)
+        est = plane_iekf_update_tol(pred, sym4_inverse(pred.cov), y1, y2, y3, y4, h, vz,
+                                    iterations, step_tol, k)
         piv_p, _ = _ldl_nees(pred.cov, 0.0, 0.0, 0.0, 0.0, a, lo, dg, u)
         piv, nees = _ldl_nees(est.cov, tx - est.x_m, ty - est.y_m, tvx - est.vx_mps,
                               tvy - est.vy_mps, a, lo, dg, u)
@@ -576,6 +607,15 @@ def test_million_slots_spd_on_the_paper_model_iterated():
     assert bad == 0
     assert min_ratio > 1e-4
     assert 1.0 < rho_lo and rho_hi < 100.0
+    assert 3.9 < nees_b.mean() < 4.2
+
+
+def test_million_slots_converged_update_on_the_paper_model():
+    """At most 4 linearisations, stopping at steps below 1e-2 σ: the NEES of the fixed
+    2-linearisation filter (measured 4.045 ± 0.003 both), SPD throughout."""
+    bad, min_ratio, nees_b, _, _, _ = _long_run(K, K, _key(20261214), N_LONG, 1000, 4, False,
+                                                1e-2)
+    assert bad == 0 and min_ratio > 1e-4
     assert 3.9 < nees_b.mean() < 4.2
 
 

@@ -58,6 +58,7 @@ from uavisac.sym4 import (
     sym4_from_array,
     sym4_inverse,
     sym4_inverse_factor,
+    sym4_quadform,
     sym4_to_array,
 )
 
@@ -121,7 +122,8 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
     """Iterated EKF update from the prior information M_p⁻¹ (see the module docstring).
 
     The form for callers that already hold M_p⁻¹ (the design needs it too): one 4 × 4
-    inversion fewer than :func:`plane_iekf_update`.
+    inversion fewer than :func:`plane_iekf_update`. Always ``iterations`` linearisations:
+    :func:`plane_iekf_update_tol` with ``step_tol = 0`` (bit for bit).
 
     Parameters
     ----------
@@ -136,8 +138,40 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
         UAV altitude (m, > 0) and vertical speed (m/s) of the slot.
     iterations : int
         Number of linearisations (>= 1; 1 is the plain EKF;
-        ``simulation.closed_loop.UPDATE_ITERATIONS`` in the closed loop).
+        ``simulation.plane_loop.PLANE_UPDATE_ITERATIONS`` in the closed loop).
     k : ModelConstants
+
+    Returns
+    -------
+    PlaneEstimate
+        Posterior ŝ and M.
+    """
+    return plane_iekf_update_tol(pred, prior_info, y_elev, y_azim, y_delay, y_doppler, h_m,
+                                 vz_mps, iterations, 0.0, k)
+
+
+@jitable
+def plane_iekf_update_tol(pred, prior_info, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps,
+                          max_iterations, step_tol, k):
+    """Iterated EKF update that stops when the Gauss-Newton step has converged.
+
+    As :func:`plane_iekf_update_info`, but after linearisation i >= 2 it stops when the step
+    Δ = s_i − s_{i−1} is shorter than ``step_tol`` posterior standard deviations,
+    Δᵀ Y_i Δ <= step_tol², returning s_i and M = Y_i⁻¹ (exactly what ``iterations = i``
+    returns); at most ``max_iterations`` linearisations. ``step_tol = 0`` never stops early
+    (a zero step would repeat the same linearisation). Gauss-Newton converges fast here:
+    in steady state (reference set-up, q̃ = 5) the estimate after 2 linearisations is within
+    2.5e-5 σ (median; 1.3e-3 σ at the 99th percentile) of the converged one, after 3
+    within 7e-9 σ, so a tolerance of 1e-2 typically stops after 3.
+
+    Parameters
+    ----------
+    pred, prior_info, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps, k
+        As in :func:`plane_iekf_update_info`.
+    max_iterations : int
+        Largest number of linearisations (>= 1).
+    step_tol : float
+        Convergence threshold of the step, in posterior standard deviations (>= 0).
 
     Returns
     -------
@@ -162,12 +196,13 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
     w_a = w_a if have_a else 0.0
     w_d = w_d if have_d else 0.0
     w_m = w_m if have_m else 0.0
+    tol2 = step_tol * step_tol
     xi = xp
     yi = yp
     vxi = vxp
     vyi = vyp
     w = Lower4(1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-    for _ in range(max(iterations, 1)):
+    for it in range(max(max_iterations, 1)):
         jt = plane_jacobian_terms(xi, yi, vxi, vyi, h_m, vz_mps, k)
         he, ha, hd, hm = plane_measurement(xi, yi, vxi, vyi, h_m, vz_mps, k)
         dx = xp - xi
@@ -185,14 +220,20 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
         g1 = jt.elev_y * re + jt.azim_y * ra + jt.delay_y * rd + jt.dopp_y * rm
         g2 = jt.dopp_vx * rm
         g3 = jt.dopp_vy * rm
-        # Y_i = M_p⁻¹ + J_i = L Lᵀ; the step Y_i⁻¹ g = W ᵀ(W g) with W = L⁻¹
-        w = sym4_inverse_factor(sym4_add(prior_info, plane_fisher_from_terms(jt, w_e, w_a,
-                                                                               w_d, w_m)))
+        # Y_i = M_p⁻¹ + J_i = L Lᵀ; the step Y_i⁻¹ g = Wᵀ(W g) with W = L⁻¹
+        yinfo = sym4_add(prior_info, plane_fisher_from_terms(jt, w_e, w_a, w_d, w_m))
+        w = sym4_inverse_factor(yinfo)
         d0, d1, d2, d3 = lower4_gram_matvec(w, g0, g1, g2, g3)
+        xo = xi
+        yo = yi
+        vxo = vxi
+        vyo = vyi
         xi = xp + d0
         yi = yp + d1
         vxi = vxp + d2
         vyi = vyp + d3
+        if it >= 1 and sym4_quadform(yinfo, xi - xo, yi - yo, vxi - vxo, vyi - vyo) <= tol2:
+            break
     return PlaneEstimate(xi, yi, vxi, vyi, lower4_gram(w))
 
 
@@ -284,4 +325,5 @@ class PlaneExtendedKalmanFilter:
 
 
 __all__ = ["PlaneEstimate", "PlaneExtendedKalmanFilter", "plane_ekf_predict",
-           "plane_ekf_update", "plane_iekf_update", "plane_iekf_update_info"]
+           "plane_ekf_update", "plane_iekf_update", "plane_iekf_update_info",
+           "plane_iekf_update_tol"]
