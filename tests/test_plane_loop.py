@@ -202,7 +202,7 @@ def test_plane_and_bounded_speed_examples_are_valid():
     from pathlib import Path
 
     from uavisac.simulation.paths import roundabout
-    from uavisac.simulation.scenario import load_scenario_file, load_path
+    from uavisac.simulation.scenario import load_path, load_scenario_file
 
     ex = Path(__file__).resolve().parent.parent / "examples"
     road = load_scenario_file(ex / "plane_road.toml")
