@@ -45,11 +45,13 @@ def sweep_command(
     quiet: bool = typer.Option(False, "--quiet", help="No progress display."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing store "
                                    "(also one made with another spec)."),
+    geometry: str | None = typer.Option(
+        None, "--geometry", help="line or plane (overrides the spec's geometry key)."),
 ) -> None:
     """Monte Carlo at every point of a parameter grid into a resumable Zarr store."""
     from uavisac.sweep import SweepRunError, SweepStoreError, load_spec, run_sweep
 
-    spec = load_spec(spec_file)
+    spec = load_spec(spec_file, geometry=geometry)
     show = not quiet and sys.stderr.isatty()
     try:
         if show:

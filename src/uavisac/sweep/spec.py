@@ -297,10 +297,14 @@ def _validate_points(spec: SweepSpec) -> None:
             raise ParameterError(f"grid point {where}: {exc}") from None
 
 
-def load_spec(path: Path) -> SweepSpec:
-    """Read and validate a sweep spec TOML file (see the module docstring)."""
+def load_spec(path: Path, geometry: str | None = None) -> SweepSpec:
+    """Read and validate a sweep spec TOML file (see the module docstring); ``geometry``
+    (``--geometry``) overrides its ``geometry`` key."""
     path = Path(path)
-    return parse_spec(read_toml(path, "sweep spec"), base_dir=path.parent)
+    data = read_toml(path, "sweep spec")
+    if geometry is not None:
+        data["geometry"] = geometry
+    return parse_spec(data, base_dir=path.parent)
 
 
 __all__ = ["GridPoint", "SweepSpec", "axis_names", "load_spec", "parse_spec"]
