@@ -9,6 +9,22 @@ demand and never stored twice.
 Numerical kernels (the model, the filter, the design, the Monte Carlo engine) do not take the
 dataclass: they take :class:`ModelConstants`, a flat named tuple of floats produced by
 :meth:`SystemParams.constants`, which works unchanged in NumPy code and in numba-compiled code.
+
+Adding a parameter
+------------------
+Every parameter is declared once, by its :data:`PARAM_SPECS` entry (paper symbol, unit,
+meaning, kind and the allowed range ``lo``..``hi``), plus the :class:`SystemParams` field
+of the same name that holds its default. Nothing else is needed: the validation of
+:meth:`SystemParams.__post_init__` (number, finite, integer for ``int`` kinds, inside
+``[lo, hi]``), the "allowed" column of ``uavisac params``, ``--param NAME=VALUE``, scenario
+files and sweep axes all derive from these two. An import-time check refuses a field
+without an entry (or an entry without a field). Only rules that couple several parameters
+(e.g. the QoS threshold must be achievable at the altitude) are written out in
+``__post_init__``.
+
+The bounds are physical: wide enough for every sensible study, narrow enough that no
+kernel over- or underflows (``1e300`` or ``1e-300`` are refused); each bound is tested
+with the other parameters at their defaults (``tests/test_hostile_params.py``).
 """
 
 from __future__ import annotations
@@ -65,34 +81,85 @@ def check_names(names, known, what: str, allowed: str | None = None) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class ParamSpec:
-    """Documentation of one parameter: its paper symbol, unit and meaning."""
+    """Declaration of one parameter: paper symbol, unit, meaning, kind and allowed range.
+
+    Attributes
+    ----------
+    symbol, unit, meaning : str
+        Documentation (``uavisac params``).
+    kind : type
+        ``float`` or ``int``.
+    lo, hi : float
+        Allowed closed range ``[lo, hi]`` (in ``unit``).
+    """
 
     symbol: str
     unit: str
     meaning: str
     kind: type = float
+    lo: float = -math.inf
+    hi: float = math.inf
+
+    def allowed(self) -> str:
+        """The allowed values as text, e.g. ``[1, 10000]`` or ``integer in [1, 1024]``."""
+        rng = f"[{self.lo:g}, {self.hi:g}]"
+        return f"integer in {rng}" if self.kind is int else rng
+
+    def check(self, name: str, value: Any) -> float | int:
+        """``value`` converted to the kind; :class:`ParameterError` if not allowed."""
+        what = "integer" if self.kind is int else "real number"
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ParameterError(f"parameter {name}={value!r} is not a number; allowed: a "
+                                 f"finite {what} in [{self.lo:g}, {self.hi:g}]")
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # an int beyond the float range
+            finite = False
+        if not finite:
+            raise ParameterError(f"parameter {name}={value!r} is not finite; allowed: finite, "
+                                 f"{self.allowed()}")
+        if self.kind is int and float(value) != int(value):
+            raise ParameterError(f"parameter {name}={value!r} is not an integer; allowed: "
+                                 f"{self.allowed()}")
+        if not self.lo <= value <= self.hi:
+            raise ParameterError(f"parameter {name}={value!r} out of range; allowed: "
+                                 f"{self.allowed()}" + (f" {self.unit}" if self.unit != "1"
+                                                        else ""))
+        return int(value) if self.kind is int else float(value)
 
 
-#: Paper symbol, unit and meaning for every field of :class:`SystemParams`.
+#: Declaration of every field of :class:`SystemParams` (see "Adding a parameter" above).
 PARAM_SPECS: dict[str, ParamSpec] = {
-    "tx_power_dbm": ParamSpec("P_A", "dBm", "UAV transmit power"),
-    "n_symbols": ParamSpec("N_sym", "1", "symbols received per time slot", int),
-    "slot_s": ParamSpec("ΔT", "s", "time-slot length"),
-    "carrier_hz": ParamSpec("f_c", "Hz", "carrier frequency (λ = c / f_c)"),
-    "radar_noise_dbm": ParamSpec("σ²", "dBm", "radar receiver noise power"),
-    "comm_noise_dbm": ParamSpec("σ_C²", "dBm", "communication receiver noise power"),
-    "rate_threshold_bps_hz": ParamSpec("γ_C", "bps/Hz", "communication QoS rate threshold"),
-    "process_noise": ParamSpec("q̃", "m²/s³", "process-noise intensity of the CV model"),
-    "rcs_m2": ParamSpec("ε", "m²", "radar cross section of the object"),
-    "n_tx": ParamSpec("N_t", "1", "number of transmit antennas (ULA)", int),
-    "n_rx": ParamSpec("N_r", "1", "number of receive antennas (ULA)", int),
-    "a1": ParamSpec("a_1", "rad", "elevation-measurement constant of eq. measuresigma"),
-    "a2": ParamSpec("a_2", "s", "delay-measurement constant of eq. measuresigma"),
-    "a3": ParamSpec("a_3", "Hz", "Doppler-measurement constant of eq. measuresigma"),
-    "altitude_m": ParamSpec("H", "m", "UAV flying altitude above the object's path"),
-    "alpha": ParamSpec("α", "1", "weight of the position bound (1 - α weighs velocity)"),
+    "tx_power_dbm": ParamSpec("P_A", "dBm", "UAV transmit power", lo=-30.0, hi=70.0),
+    "n_symbols": ParamSpec("N_sym", "1", "symbols received per time slot", int,
+                           lo=1, hi=1e8),
+    "slot_s": ParamSpec("ΔT", "s", "time-slot length", lo=1e-3, hi=10.0),
+    "carrier_hz": ParamSpec("f_c", "Hz", "carrier frequency (λ = c / f_c)",
+                            lo=1e8, hi=3e11),
+    "radar_noise_dbm": ParamSpec("σ²", "dBm", "radar receiver noise power",
+                                 lo=-150.0, hi=0.0),
+    "comm_noise_dbm": ParamSpec("σ_C²", "dBm", "communication receiver noise power",
+                                lo=-150.0, hi=0.0),
+    "rate_threshold_bps_hz": ParamSpec("γ_C", "bps/Hz", "communication QoS rate threshold",
+                                       lo=0.0, hi=100.0),
+    "process_noise": ParamSpec("q̃", "m²/s³", "process-noise intensity of the CV model",
+                               lo=0.0, hi=1e5),
+    "rcs_m2": ParamSpec("ε", "m²", "radar cross section of the object", lo=1e-4, hi=1e4),
+    "n_tx": ParamSpec("N_t", "1", "number of transmit antennas (ULA)", int, lo=1, hi=1024),
+    "n_rx": ParamSpec("N_r", "1", "number of receive antennas (ULA)", int, lo=1, hi=1024),
+    "a1": ParamSpec("a_1", "rad", "elevation-measurement constant of eq. measuresigma",
+                    lo=1e-3, hi=1e3),
+    "a2": ParamSpec("a_2", "s", "delay-measurement constant of eq. measuresigma",
+                    lo=1e-12, hi=1e-3),
+    "a3": ParamSpec("a_3", "Hz", "Doppler-measurement constant of eq. measuresigma",
+                    lo=1e-2, hi=1e6),
+    "altitude_m": ParamSpec("H", "m", "UAV flying altitude above the object's path",
+                            lo=1.0, hi=1e4),
+    "alpha": ParamSpec("α", "1", "weight of the position bound (1 - α weighs velocity)",
+                       lo=0.0, hi=1.0),
     "max_speed_mps": ParamSpec(
-        "v_A,max", "m/s", "maximum UAV speed (not in the paper; 30 m/s chosen, see docs)"
+        "v_A,max", "m/s", "maximum UAV speed (not in the paper; 30 m/s chosen, see docs)",
+        lo=0.1, hi=1000.0,
     ),
 }
 
@@ -207,46 +274,10 @@ class SystemParams:
     max_speed_mps: float = 30.0
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            kind = PARAM_SPECS[f.name].kind
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ParameterError(
-                    f"parameter {f.name}={value!r} is not a number; allowed: a finite "
-                    f"{'integer' if kind is int else 'real number'}"
-                )
-            if not math.isfinite(value):
-                raise ParameterError(f"parameter {f.name}={value!r} is not finite; allowed: finite")
-            if kind is int:
-                if float(value) != int(value):
-                    raise ParameterError(
-                        f"parameter {f.name}={value!r} is not an integer; allowed: integer >= 1"
-                    )
-                object.__setattr__(self, f.name, int(value))
-            else:
-                object.__setattr__(self, f.name, float(value))
-        for name in ("n_tx", "n_rx", "n_symbols"):
-            if getattr(self, name) < 1:
-                raise ParameterError(
-                    f"parameter {name}={getattr(self, name)!r} out of range; allowed: >= 1"
-                )
-        for name in ("altitude_m", "slot_s", "carrier_hz", "rcs_m2", "a1", "a2", "a3",
-                     "max_speed_mps"):
-            if getattr(self, name) <= 0:
-                raise ParameterError(
-                    f"parameter {name}={getattr(self, name)!r} out of range; allowed: > 0"
-                )
-        if not 0.0 <= self.alpha <= 1.0:
-            raise ParameterError(f"parameter alpha={self.alpha!r} out of range; allowed: [0, 1]")
-        if self.process_noise < 0:
-            raise ParameterError(
-                f"parameter process_noise={self.process_noise!r} out of range; allowed: >= 0"
-            )
-        if self.rate_threshold_bps_hz < 0:
-            raise ParameterError(
-                f"parameter rate_threshold_bps_hz={self.rate_threshold_bps_hz!r} out of range; "
-                "allowed: >= 0"
-            )
+        for f in dataclasses.fields(self):  # the declared checks (PARAM_SPECS)
+            object.__setattr__(self, f.name, PARAM_SPECS[f.name].check(f.name,
+                                                                       getattr(self, f.name)))
+        # rules coupling several parameters
         rmax = self.max_rate_bps_hz
         if self.rate_threshold_bps_hz > rmax:
             raise ParameterError(
@@ -362,6 +393,18 @@ class SystemParams:
         )
 
 
+def _check_declarations() -> None:
+    fields = SystemParams.names()
+    missing = [n for n in fields if n not in PARAM_SPECS]
+    extra = [n for n in PARAM_SPECS if n not in fields]
+    if missing or extra:  # pragma: no cover - a programming error, caught at import
+        raise RuntimeError(f"SystemParams fields without a PARAM_SPECS entry: {missing}; "
+                           f"PARAM_SPECS entries without a field: {extra}")
+
+
+_check_declarations()
+
+
 def parse_param_assignments(items: list[str] | tuple[str, ...]) -> dict[str, float]:
     """Parse ``NAME=VALUE`` strings (CLI ``--param``) into a dict, checking the names.
 
@@ -385,5 +428,21 @@ def parse_param_assignments(items: list[str] | tuple[str, ...]) -> dict[str, flo
             ) from None
         if PARAM_SPECS[name].kind is int and value.is_integer():
             value = int(value)
-        out[name] = value
+        set_once(out, name, value, "the command line")
     return out
+
+
+def set_once(values: dict[str, Any], name: str, value: Any, where: str) -> None:
+    """``values[name] = value``, refusing a second, different value for the same name.
+
+    ``where`` names the source in the message (e.g. ``"--param"``, ``"the command line"``).
+
+    Raises
+    ------
+    ParameterError
+        If ``name`` is already set to another value.
+    """
+    if name in values and values[name] != value:
+        raise ParameterError(f"parameter {name} is given twice on {where} with different "
+                             f"values ({values[name]!r} and {value!r}); give it once")
+    values[name] = value

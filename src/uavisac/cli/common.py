@@ -1,13 +1,19 @@
-"""Options and input resolution shared by the run commands (simulate, montecarlo, sweep)."""
+"""Options and input resolution shared by the run commands (simulate, montecarlo, sweep).
+
+Precedence: command-line flags (``--alpha``, ``--altitude``, ``--slots``, ``--seed``,
+``--policy``) and ``--param NAME=VALUE`` override the scenario file (``--config``), which
+overrides the defaults. A name given twice with different values on the command line
+(``--alpha 0.2 --param alpha=0.9``, or two ``--param`` items) is refused, as is a scenario
+file that sets a name both at the top level and in ``[params]``.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
 
-from uavisac.params import ParameterError, SystemParams, parse_param_assignments
+from uavisac.params import ParameterError, SystemParams, parse_param_assignments, set_once
 from uavisac.simulation.scenario import Scenario, load_scenario_file
-
 
 @dataclasses.dataclass(frozen=True)
 class RunInputs:
@@ -20,6 +26,29 @@ class RunInputs:
     seed: int
 
 
+def check_seed(seed) -> int:
+    """``seed`` as an int in 0..2**64 − 1 (``simulation.random.SEED_MAX``), else refused."""
+    from uavisac.simulation.random import run_key
+
+    try:
+        run_key(seed)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    return int(seed)
+
+
+def command_line_params(param: list[str] | None, **flags) -> dict:
+    """``--param`` items plus the parameter flags (``alpha=...``, ``altitude_m=...``).
+
+    A flag that is None is not given. A name set twice with different values is refused.
+    """
+    values = parse_param_assignments(param or [])
+    for name, value in flags.items():
+        if value is not None:
+            set_once(values, name, value, "the command line")
+    return values
+
+
 def resolve_run_inputs(
     config: Path | None,
     param: list[str] | None,
@@ -27,6 +56,7 @@ def resolve_run_inputs(
     alpha: float | None,
     slots: int | None,
     seed: int | None,
+    altitude: float | None = None,
 ) -> RunInputs:
     """Combine defaults < scenario file < flags into validated run inputs.
 
@@ -39,6 +69,7 @@ def resolve_run_inputs(
     """
     from uavisac.design.policies import policy_code
 
+    cli = command_line_params(param, alpha=alpha, altitude_m=altitude)
     scenario = Scenario()
     file_params: dict = {}
     run: dict = {}
@@ -46,17 +77,13 @@ def resolve_run_inputs(
         sf = load_scenario_file(config)
         scenario, file_params, run = sf.scenario, sf.params, sf.run
     values = dict(file_params)
-    values.update(parse_param_assignments(param or []))
+    if "alpha" in run:  # the file's top-level alpha (never also in its [params])
+        values["alpha"] = run["alpha"]
+    values.update(cli)
     params = SystemParams.from_mapping(values)
     if slots is not None:
         scenario = scenario.replace(slots=slots)
     policy = policy if policy is not None else run.get("policy", "proposed")
     policy_code(policy)
-    alpha = alpha if alpha is not None else run.get("alpha", params.alpha)
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not 0.0 <= alpha <= 1.0:
-        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
-    params = params.replace(alpha=float(alpha))
-    seed = seed if seed is not None else run.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ParameterError(f"seed={seed!r} is not allowed; allowed: an integer >= 0")
-    return RunInputs(params, scenario, policy, float(alpha), int(seed))
+    seed = check_seed(seed if seed is not None else run.get("seed", 0))
+    return RunInputs(params, scenario, policy, params.alpha, seed)

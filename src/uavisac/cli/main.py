@@ -1,12 +1,22 @@
 """Entry point of the ``uavisac`` command.
 
-Every command module registers itself on :data:`app`. :func:`main` runs the app so that bad
-input (a :class:`~uavisac.params.ParameterError`, a usage error, a missing file) ends with exit
-status 2 and one line on stderr, never a traceback.
+Every command module registers itself on :data:`app`. :func:`main` runs the app and is the
+one top-level guard of the command line; no input ends in a traceback:
+
+* exit 0: success;
+* exit 2: bad input (a :class:`~uavisac.params.ParameterError`, an :class:`InputError`, a
+  usage error, a missing file): one line ``uavisac: error: ...`` on stderr;
+* exit 130: interrupted (SIGINT, Ctrl-C): ``uavisac: interrupted; run the same command again
+  to resume`` for the commands that resume (``montecarlo``, ``sweep``), else
+  ``uavisac: interrupted``;
+* exit 1: any runtime failure (:class:`RunFailure`, a file system error such as a full disk
+  or a read-only directory, a memory error, a failed grid point, or an unexpected exception):
+  one line on stderr.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 
 import typer
@@ -52,10 +62,35 @@ class InputError(Exception):
     """Bad user input found by a command (exit status 2, one line)."""
 
 
-def fail(message: str) -> None:
-    """Print one error line and exit with status 2."""
-    print(f"uavisac: error: {message}", file=sys.stderr)
-    raise SystemExit(2)
+class RunFailure(Exception):
+    """A run failed for a reason other than bad input (exit status 1, one line)."""
+
+
+class Interrupted(BaseException):  # noqa: N818 - not an error, like KeyboardInterrupt
+    """SIGINT arrived (raised by the handler :func:`main` installs; exit status 130)."""
+
+
+#: Exit statuses.
+EXIT_INPUT = 2
+EXIT_FAILURE = 1
+EXIT_INTERRUPTED = 130
+
+_state = {"resumable": False}
+
+
+def resumable() -> None:
+    """Declare that the running command resumes when run again (said on SIGINT)."""
+    _state["resumable"] = True
+
+
+def fail(message: str, status: int = EXIT_INPUT) -> None:
+    """Print one error line and exit with ``status`` (2: bad input)."""
+    print(f"uavisac: error: {_one_line(message)}", file=sys.stderr)
+    raise SystemExit(status)
+
+
+def _one_line(message) -> str:
+    return " ".join(str(message).split()) or "(no message)"
 
 
 def _register() -> None:
@@ -70,22 +105,80 @@ def _register() -> None:
                 raise
 
 
+def _on_sigint(signum, frame):
+    raise Interrupted()
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Run the CLI; bad input exits 2 with one line on stderr."""
-    _register()
+    """Run the CLI: exit 0, 2 (bad input), 130 (SIGINT) or 1 (failure), one line on stderr."""
+    _state["resumable"] = False
+    old = None
     try:
-        app(args=argv, standalone_mode=False)
+        old = signal.signal(signal.SIGINT, _on_sigint)
+    except ValueError:  # pragma: no cover - not the main thread (e.g. an embedding test)
+        old = None
+    try:
+        _register()
+        status = _run(argv)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    if status:
+        raise SystemExit(status)
+
+
+def _run(argv) -> int:
+    try:
+        rc = app(args=argv, standalone_mode=False)
     except Exit as exc:
-        raise SystemExit(exc.exit_code) from None
+        return int(exc.exit_code or 0)
+    except SystemExit as exc:
+        if isinstance(exc.code, int) or exc.code is None:
+            return int(exc.code or 0)
+        print(f"uavisac: error: {_one_line(exc.code)}", file=sys.stderr)
+        return EXIT_FAILURE
     except NoArgsIsHelpError as exc:
         print(exc.format_message() if hasattr(exc, "format_message") else exc)
-        raise SystemExit(0) from None
-    except Abort:
-        fail("aborted")
+        return 0
+    except (Interrupted, KeyboardInterrupt, Abort):
+        tail = "; run the same command again to resume" if _state["resumable"] else ""
+        print(f"uavisac: interrupted{tail}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except ClickException as exc:
-        fail(exc.format_message().replace("\n", " "))
-    except (ParameterError, InputError, FileNotFoundError) as exc:
-        fail(str(exc).replace("\n", " "))
+        return _error(exc.format_message(), EXIT_INPUT)
+    except (ParameterError, InputError, FileNotFoundError, IsADirectoryError,
+            NotADirectoryError, UnicodeDecodeError) as exc:
+        return _error(_describe_input_error(exc), EXIT_INPUT)
+    except RunFailure as exc:
+        return _error(str(exc), EXIT_FAILURE)
+    except MemoryError as exc:
+        return _error(f"out of memory{': ' + str(exc) if str(exc) else ''}", EXIT_FAILURE)
+    except OSError as exc:
+        return _error(_describe_os_error(exc), EXIT_FAILURE)
+    except Exception as exc:  # noqa: BLE001 - the top-level guard: one line, never a traceback
+        return _error(f"internal error: {type(exc).__name__}: {exc} (please report this "
+                      "with the command line)", EXIT_FAILURE)
+    if isinstance(rc, int) and not isinstance(rc, bool) and rc:
+        return rc
+    return 0
+
+
+def _error(message: str, status: int) -> int:
+    print(f"uavisac: error: {_one_line(message)}", file=sys.stderr)
+    return status
+
+
+def _describe_input_error(exc: BaseException) -> str:
+    if isinstance(exc, UnicodeDecodeError):
+        return f"a file is not UTF-8 text ({exc.reason} at byte {exc.start})"
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return f"{exc.strerror or type(exc).__name__}: {str(exc.filename)!r}"
+    return str(exc)
+
+
+def _describe_os_error(exc: OSError) -> str:
+    where = f" ({str(exc.filename)!r})" if exc.filename is not None else ""
+    return f"{exc.strerror or exc}{where}"
 
 
 if __name__ == "__main__":  # pragma: no cover - use `python -m uavisac`

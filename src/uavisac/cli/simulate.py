@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import sys
 from pathlib import Path
 
 import typer
@@ -9,26 +11,62 @@ import typer
 from uavisac.cli.common import resolve_run_inputs
 from uavisac.cli.main import app
 
+#: Files a simulate run writes into its output directory.
+RESULT_FILES = ("trace.csv", "trace.nc", "summary.json")
+
 
 @app.command("simulate")
 def simulate_command(
-    out: Path = typer.Option(..., "--out", help="Output directory (trace.csv, trace.nc, "
-                             "summary.json)."),
+    out: str = typer.Option(..., "--out", help="Output directory (trace.csv, trace.nc, "
+                            "summary.json)."),
     config: Path | None = typer.Option(None, "--config", help="Scenario TOML file."),
     policy: str | None = typer.Option(
         None, "--policy", help="proposed, paper-sca, fixed-angle or right-above."),
-    alpha: float | None = typer.Option(None, "--alpha", help="Weight α in [0, 1]."),
+    alpha: float | None = typer.Option(None, "--alpha", help="Weight α in [0, 1] "
+                                       "(= --param alpha=...)."),
+    altitude: float | None = typer.Option(None, "--altitude", help="UAV altitude H, m "
+                                          "(= --param altitude_m=...)."),
     slots: int | None = typer.Option(None, "--slots", help="Number of slots N."),
-    seed: int | None = typer.Option(None, "--seed", help="Run seed (>= 0)."),
+    seed: int | None = typer.Option(None, "--seed", help="Run seed in [0, 2**64 - 1]."),
     param: list[str] | None = typer.Option(
         None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace the results of "
+                                   "another run in OUT instead of refusing."),
 ) -> None:
     """Simulate one trial of the closed loop: design, fly, measure, EKF (Sec. II-A, III-A)."""
+    from uavisac import checks
+    from uavisac.cli.main import RunFailure
+    from uavisac.experiments import output
     from uavisac.simulation.simulator import simulate, write_outputs
 
-    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed)
+    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, altitude)
+    n_slots = inputs.scenario.slots
+    checks.check_memory(checks.simulate_memory_bytes(n_slots), f"simulate with slots={n_slots}")
+    note = checks.duration_note(n_slots, 1.0 / checks.SIMULATE_S_PER_SLOT, "this trial",
+                                resumes=False)
+    out_dir = output.check_out_dir(out)
+    ident = output.run_identity("simulate", {
+        "params": inputs.params.to_dict(), "scenario": dataclasses.asdict(inputs.scenario),
+        "policy": inputs.policy, "alpha": inputs.alpha, "seed": inputs.seed})
+    output.claim_out_dir(out_dir, "simulate", ident, overwrite, RESULT_FILES)
+    if note:
+        print(f"uavisac: {note}", file=sys.stderr, flush=True)
+    if inputs.scenario.trajectory_csv is not None:
+        inputs.scenario.trajectory(inputs.params)  # a bad trajectory file fails up front
     result = simulate(inputs.params, inputs.scenario, inputs.policy, inputs.alpha, inputs.seed)
-    for p in write_outputs(result, out):
+    health = checks.assess_trace(result.trace)
+    paths = write_outputs(result, out_dir)
+    output.update_json(out_dir / "summary.json", {
+        "warnings": health.warnings, "nonfinite": health.nonfinite,
+        "status": "ok" if health.ok else "failed: results not finite"})
+    for w in health.warnings:
+        print(f"uavisac: warning: {w}", file=sys.stderr, flush=True)
+    if not health.ok:
+        output.finish_out_dir(out_dir, "failed")
+        raise RunFailure(f"the results are not finite ({health.nonfinite[0]}); results in "
+                         f"{str(out_dir)!r} are marked failed")
+    output.finish_out_dir(out_dir)
+    for p in paths:
         typer.echo(str(p))
     m = result.summary()["metrics"]
     typer.echo(

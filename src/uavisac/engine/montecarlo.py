@@ -538,8 +538,29 @@ def _run_identity(params, scenario, policy, alpha, trials, seed, trace_ids) -> s
     return hashlib.sha256(text.encode() + _cache.package_stamp()).hexdigest()
 
 
+run_identity = _run_identity
+
+
+class CheckpointError(ParameterError):
+    """A checkpoint that belongs to another run or is damaged (refused; names --overwrite)."""
+
+
+def _checkpoint_digest(run_id: str, next_trial: int, totals, traces) -> str:
+    """SHA-256 over everything a checkpoint restores (identity, position, sums, traces)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    h.update(run_id.encode())
+    h.update(np.int64(next_trial).tobytes())
+    for a in (totals, traces):
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def _save_checkpoint(path, run_id: str, next_trial: int, totals, traces) -> None:
-    """Atomically save the running sums after ``next_trial`` trials."""
+    """Atomically save the running sums after ``next_trial`` trials, with their checksum."""
     import io
     from pathlib import Path
 
@@ -547,31 +568,66 @@ def _save_checkpoint(path, run_id: str, next_trial: int, totals, traces) -> None
 
     buf = io.BytesIO()
     np.savez(buf, run_id=np.array(run_id), next_trial=np.int64(next_trial), totals=totals,
-             traces=traces)
+             traces=traces,
+             sha256=np.array(_checkpoint_digest(run_id, next_trial, totals, traces)))
     atomic_write_bytes(Path(path), buf.getvalue())
 
 
-def _load_checkpoint(path, run_id: str, totals, traces) -> int:
-    """Restore the sums of a checkpoint of this run into ``totals``/``traces``; next trial."""
+def _read_checkpoint(path, run_id: str, totals_shape=None, traces_shape=None):
+    """(next_trial, totals, traces) of a verified checkpoint of this run, or None if absent.
+
+    Loaded without pickle; the checksum, the run identity and the shapes are checked.
+
+    Raises
+    ------
+    CheckpointError
+        If the file belongs to another run or is damaged.
+    """
     from pathlib import Path
 
     path = Path(path)
     if not path.is_file():
-        return 0
+        return None
+    fix = "; run again with --overwrite to discard it and start afresh"
     try:
-        with np.load(path) as z:
+        with np.load(path, allow_pickle=False) as z:
             saved_id = str(z["run_id"])
-            if saved_id != run_id:
-                raise ParameterError(
-                    f"checkpoint {str(path)!r} belongs to a different run (other inputs or "
-                    "code); remove it or choose another output")
-            totals[...] = z["totals"]
-            traces[...] = z["traces"]
-            return int(z["next_trial"])
-    except (OSError, KeyError, ValueError) as exc:
-        if isinstance(exc, ParameterError):
-            raise
-        raise ParameterError(f"checkpoint {str(path)!r} is unreadable: {exc}") from None
+            next_trial = int(z["next_trial"])
+            totals = np.array(z["totals"], dtype=np.float64)
+            traces = np.array(z["traces"], dtype=np.float64)
+            digest = str(z["sha256"]) if "sha256" in z.files else None
+    except Exception as exc:  # noqa: BLE001 - any failure to read means a damaged file
+        why = " ".join(str(exc).split())[:120]
+        raise CheckpointError(f"checkpoint {str(path)!r} is damaged ({type(exc).__name__}: "
+                              f"{why}){fix}") from None
+    if digest is None or digest != _checkpoint_digest(saved_id, next_trial, totals, traces):
+        raise CheckpointError(f"checkpoint {str(path)!r} is damaged (checksum mismatch){fix}")
+    if saved_id != run_id:
+        raise CheckpointError(f"checkpoint {str(path)!r} belongs to a different run (other "
+                              f"inputs or code){fix}, or choose another output")
+    if ((totals_shape is not None and totals.shape != tuple(totals_shape))
+            or (traces_shape is not None and traces.shape != tuple(traces_shape))
+            or next_trial < 0):
+        raise CheckpointError(f"checkpoint {str(path)!r} is damaged (inconsistent "
+                              f"shapes){fix}")
+    return next_trial, totals, traces
+
+
+def checkpoint_next_trial(path, run_id: str) -> int:
+    """Trials already done according to the (verified) checkpoint at ``path``; 0 if none."""
+    got = _read_checkpoint(path, run_id)
+    return 0 if got is None else got[0]
+
+
+def _load_checkpoint(path, run_id: str, totals, traces) -> int:
+    """Restore the sums of a checkpoint of this run into ``totals``/``traces``; next trial."""
+    got = _read_checkpoint(path, run_id, totals.shape, traces.shape)
+    if got is None:
+        return 0
+    next_trial, t, tr = got
+    totals[...] = t
+    traces[...] = tr
+    return next_trial
 
 
 def write_outputs(result: MonteCarloResult, out_dir) -> list:

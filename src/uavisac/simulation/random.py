@@ -34,10 +34,16 @@ _S11 = np.uint64(11)
 _TWO53 = 1.0 / 9007199254740992.0
 
 
+#: Largest run seed (seeds are 0 .. 2**64 − 1, the documented range everywhere).
+SEED_MAX = 2**64 - 1
+
+
 def run_key(seed: int) -> np.uint64:
-    """64-bit key of a run seed (spread by :class:`numpy.random.SeedSequence`)."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed={seed!r} is not allowed; allowed: an integer >= 0")
+    """64-bit key of a run seed in 0..SEED_MAX (spread by :class:`numpy.random.SeedSequence`)."""
+    if (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
+            or not 0 <= seed <= SEED_MAX):
+        raise ValueError(f"seed={seed!r} is not allowed; allowed: an integer in "
+                         "[0, 2**64 - 1]")
     state = np.random.SeedSequence(int(seed)).generate_state(2, dtype=np.uint32)
     return np.uint64((int(state[0]) << 32) | int(state[1]))
 

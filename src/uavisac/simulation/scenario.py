@@ -124,6 +124,10 @@ def load_scenario_file(path: Path) -> ScenarioFile:
         raise ParameterError(f"scenario file {str(path)!r}: [params] must be a table")
     SystemParams.check_names(params)
     run = {key: data.pop(key) for key in RUN_KEYS if key in data}
+    for key in run:
+        if key in params:
+            raise ParameterError(f"scenario file {str(path)!r} sets {key} twice (top level "
+                                 f"{run[key]!r} and [params] {params[key]!r}); keep one")
     check_names(data, scenario_names() + RUN_KEYS + ("params",), "scenario key")
     if "trajectory_csv" in data and not Path(data["trajectory_csv"]).is_absolute():
         data["trajectory_csv"] = str(path.parent / data["trajectory_csv"])

@@ -1,0 +1,252 @@
+"""Run health and resource checks shared by ``simulate``, ``montecarlo`` and ``sweep``.
+
+* :func:`assess` — the one finiteness and filter-divergence check of a run's per-slot
+  results (a single trial or Monte Carlo statistics). Non-finite key statistics are a
+  failure; a filter that diverged is reported as warnings:
+
+  - **NEES far outside its χ² band**: the mean NEES over slots 1..N and T trials of a
+    consistent 2-dof filter lies in χ²_{2TN}.ppf([0.025, 0.975]) / (TN)
+    (:func:`uavisac.engine.montecarlo.nees_band`); "far" means above
+    :data:`NEES_FAR` × the upper edge (or below the lower edge / NEES_FAR);
+  - **error far beyond the claimed standard deviation**: at some slot the RMSE of the
+    position (velocity) estimate exceeds :data:`ERROR_FAR` × the filter's own σ
+    (√ mean P_11, √ mean P_22).
+
+  The thresholds are far from anything a consistent filter produces (the reference
+  scenario, every policy: mean NEES 1.96–2.07, max error/σ ≈ 4 over 100 slots), and far
+  below what a diverged filter shows (NEES 1e3–1e23, error/σ in the thousands).
+* :func:`check_memory` — an estimate of the memory a run needs, refused with the number
+  when it exceeds the memory available.
+* :func:`duration_note` — a line with the estimated duration of a job longer than a day.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+
+import numpy as np
+
+from uavisac.params import ParameterError
+
+#: Mean NEES above NEES_FAR × the upper edge of its 95 % band (or below lower / NEES_FAR).
+NEES_FAR = 5.0
+#: RMSE above ERROR_FAR × the filter's claimed standard deviation at some slot.
+ERROR_FAR = 10.0
+#: Bit flags of the warnings (stored per sweep point).
+FLAG_NEES = 1
+FLAG_ERROR = 2
+FLAG_DESCRIPTION = (f"bit 0 ({FLAG_NEES}): mean NEES far outside its chi-square band; "
+                    f"bit 1 ({FLAG_ERROR}): estimation error far beyond the filter's claimed "
+                    "standard deviation (uavisac.checks)")
+
+#: Declared throughput of the compiled engine per core (trial-steps/s, `proposed`, the
+#: README's benchmark: 5.3e6 on 2 cores), used to estimate durations before a run.
+ENGINE_STEPS_PER_S_PER_CORE = 2.5e6
+#: Declared cost of the single-trial NumPy simulator per slot, s (README: 78 µs).
+SIMULATE_S_PER_SLOT = 80e-6
+#: Durations above this are announced before the run starts, s.
+LONG_JOB_S = 86_400.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Health:
+    """Outcome of :func:`assess`.
+
+    Attributes
+    ----------
+    nonfinite : list of str
+        Descriptions of the non-finite key statistics (empty if all are finite).
+    warnings : list of str
+        One line per divergence symptom.
+    flags : int
+        Bit flags of the warnings (:data:`FLAG_NEES`, :data:`FLAG_ERROR`).
+    """
+
+    nonfinite: list[str]
+    warnings: list[str]
+    flags: int
+
+    @property
+    def ok(self) -> bool:
+        return not self.nonfinite
+
+
+def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: int,
+           extra: dict | None = None) -> Health:
+    """Finiteness and divergence of per-slot results over slots 1..N.
+
+    Parameters
+    ----------
+    rmse_pos_m, rmse_vel_mps : array_like, shape (N,)
+        RMSE (or, for one trial, the absolute error) of the relative position (m) and
+        velocity (m/s) estimates per slot.
+    var_pos_m2, var_vel_m2ps2 : array_like, shape (N,)
+        The filter's (mean) claimed variances P_11 (m²) and P_22 (m²/s²) per slot.
+    nees : array_like, shape (N,)
+        (Mean) NEES per slot.
+    trials : int
+        Trials averaged per slot (1 for a single trial).
+    extra : dict of str to array_like, optional
+        Further statistics that must be finite (name -> values).
+    """
+    from uavisac.engine.montecarlo import nees_band
+
+    series = {"rmse_pos_m": rmse_pos_m, "rmse_vel_mps": rmse_vel_mps,
+              "cov_pos_pos": var_pos_m2, "cov_vel_vel": var_vel_m2ps2, "nees": nees,
+              **(extra or {})}
+    arrays = {k: np.asarray(v, dtype=float) for k, v in series.items()}
+    nonfinite = []
+    for name, a in arrays.items():
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            nonfinite.append(f"{name} is {a[bad[0]]!r} at slot {int(bad[0]) + 1} "
+                             f"({bad.size} of {a.size} slots not finite)")
+    warnings: list[str] = []
+    flags = 0
+    n = arrays["nees"].size
+    with np.errstate(all="ignore"):
+        mean_nees = float(np.mean(arrays["nees"])) if n else math.nan
+        if n and math.isfinite(mean_nees):
+            lo, hi = nees_band(int(trials) * n)
+            if mean_nees > NEES_FAR * hi or mean_nees < lo / NEES_FAR:
+                flags |= FLAG_NEES
+                warnings.append(
+                    f"filter divergence: mean NEES {mean_nees:.4g} is far outside its 95 % "
+                    f"chi-square band [{lo:.4g}, {hi:.4g}]")
+        for q, unit, err, var in (("position", "m", arrays["rmse_pos_m"],
+                                   arrays["cov_pos_pos"]),
+                                  ("velocity", "m/s", arrays["rmse_vel_mps"],
+                                   arrays["cov_vel_vel"])):
+            ratio = err / np.sqrt(np.maximum(var, 0.0))
+            ratio = np.where(np.isfinite(ratio), ratio, 0.0)
+            if ratio.size and float(ratio.max()) > ERROR_FAR:
+                i = int(np.argmax(ratio))
+                flags |= FLAG_ERROR
+                warnings.append(
+                    f"filter divergence: {q} error {err[i]:.3g} {unit} at slot {i + 1} is "
+                    f"{ratio[i]:.3g} times the filter's claimed standard deviation "
+                    f"{math.sqrt(max(var[i], 0.0)):.3g} {unit}")
+    return Health(nonfinite, warnings, flags)
+
+
+def assess_montecarlo_stats(stats, trials: int) -> Health:
+    """:func:`assess` of Monte Carlo statistics (``MonteCarloResult.stats`` or a mapping)."""
+    def col(name):
+        return np.asarray(stats[name].values if hasattr(stats[name], "values")
+                          else stats[name], dtype=float)[1:]
+
+    extra = {name: col(name) for name in ("mean_pcrb_pos_actual", "mean_pcrb_vel_actual",
+                                          "mean_pcrb_weighted_actual")}
+    return assess(col("rmse_pos_m"), col("rmse_vel_mps"), col("mean_cov_pos_pos"),
+                  col("mean_cov_vel_vel"), col("nees_mean"), trials, extra)
+
+
+def assess_trace(trace: np.ndarray) -> Health:
+    """:func:`assess` of one trial's trace (rows of ``simulation.closed_loop.TRACE_FIELDS``)."""
+    from uavisac.simulation.closed_loop import (
+        F_COV11,
+        F_COV22,
+        F_EST_POS,
+        F_EST_VEL,
+        F_NEES,
+        F_PCRB_POS_ACT,
+        F_PCRB_VEL_ACT,
+        F_REL_POS,
+        F_REL_VEL,
+    )
+
+    tr = np.asarray(trace)[1:]
+    return assess(np.abs(tr[:, F_EST_POS] - tr[:, F_REL_POS]),
+                  np.abs(tr[:, F_EST_VEL] - tr[:, F_REL_VEL]), tr[:, F_COV11], tr[:, F_COV22],
+                  tr[:, F_NEES], 1, {"pcrb_pos_actual": tr[:, F_PCRB_POS_ACT],
+                                     "pcrb_vel_actual": tr[:, F_PCRB_VEL_ACT]})
+
+
+# ----------------------------------------------------------------------------- memory
+def available_memory_bytes() -> int | None:
+    """Memory available to a new allocation (``MemAvailable`` of /proc/meminfo), or None."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return None
+
+
+#: Bytes per slot of a run's statistics beyond the raw arrays (statistics Dataset, its
+#: copies while writing netCDF, and the CSV text), measured: ~3 kB per slot.
+_BYTES_PER_SLOT_OVERHEAD = 4096
+
+
+def montecarlo_memory_bytes(slots: int, traced: int) -> int:
+    """Estimated peak memory of a Monte Carlo run of ``slots`` slots with ``traced`` traces.
+
+    Running sums and block sums (``engine.montecarlo``), statistics, full traces and the
+    output files' in-memory copies; independent of the number of trials.
+    """
+    from uavisac.engine.montecarlo import CHUNK_BYTES, N_ACC
+    from uavisac.simulation.closed_loop import N_FIELDS
+
+    rows = int(slots) + 1
+    return int(rows * (8 * N_ACC * 4 + _BYTES_PER_SLOT_OVERHEAD)
+               + rows * int(traced) * (8 * N_FIELDS * 3 + _BYTES_PER_SLOT_OVERHEAD)
+               + CHUNK_BYTES)
+
+
+def simulate_memory_bytes(slots: int) -> int:
+    """Estimated peak memory of ``simulate`` over ``slots`` slots (trace and its outputs)."""
+    from uavisac.simulation.closed_loop import N_FIELDS
+
+    return int((int(slots) + 1) * (8 * N_FIELDS * 3 + 2 * _BYTES_PER_SLOT_OVERHEAD))
+
+
+def check_memory(needed_bytes: int, what: str) -> None:
+    """Refuse (ParameterError) a run whose estimated memory exceeds what is available."""
+    avail = available_memory_bytes()
+    if avail is not None and needed_bytes > avail:
+        raise ParameterError(
+            f"{what} needs about {_gb(needed_bytes)} of memory, more than the "
+            f"{_gb(avail)} available; use fewer slots or traced trials")
+
+
+def _gb(n: float) -> str:
+    return f"{n / 2**30:.3g} GiB" if n >= 2**27 else f"{n / 2**20:.3g} MiB"
+
+
+# ---------------------------------------------------------------------------- duration
+def duration_note(trial_steps: float, steps_per_s: float, what: str, resumes: bool = True
+                  ) -> str | None:
+    """A line announcing the estimated duration when it exceeds a day, else None."""
+    seconds = float(trial_steps) / steps_per_s
+    if seconds <= LONG_JOB_S:
+        return None
+    tail = " (interrupt with Ctrl-C; it resumes where it stopped)" if resumes else ""
+    return (f"note: {what} has {float(trial_steps):.3g} trial-steps; at about "
+            f"{steps_per_s:.2g} trial-steps/s it will take about {_duration(seconds)}{tail}")
+
+
+def _duration(seconds: float) -> str:
+    if seconds >= 2 * 365 * 86_400:
+        return f"{seconds / (365 * 86_400):.3g} years"
+    if seconds >= 2 * 86_400:
+        return f"{seconds / 86_400:.3g} days"
+    return f"{seconds / 3600:.3g} hours"
+
+
+def engine_is_compiled() -> bool | None:
+    """Whether numba's on-disk cache holds the Monte Carlo engine (None if unknown)."""
+    try:
+        from uavisac.engine.montecarlo import _run_chunk
+
+        impl = _run_chunk._cache._impl
+        index = _run_chunk._cache._cache_file._index_path
+        return bool(os.path.exists(index)) and impl is not None
+    except Exception:  # noqa: BLE001 - numba internals: say nothing when unsure
+        return None
