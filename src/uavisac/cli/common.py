@@ -15,6 +15,7 @@ from pathlib import Path
 from uavisac.params import ParameterError, SystemParams, parse_param_assignments, set_once
 from uavisac.simulation.scenario import Scenario, load_scenario_file
 
+
 @dataclasses.dataclass(frozen=True)
 class RunInputs:
     """Everything a run needs, resolved from a scenario file and flags (flags win)."""

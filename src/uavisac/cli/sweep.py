@@ -36,38 +36,67 @@ class _Progress:
 def sweep_command(
     spec_file: Path = typer.Argument(..., metavar="SPEC", help="Sweep spec (TOML): trials, "
                                      "slots, seed, optional scenario, [grid] of lists."),
-    out: Path = typer.Option(..., "--out", help="Results store (Zarr directory); an existing "
-                             "store of the same spec is resumed."),
+    out: str = typer.Option(..., "--out", help="Results store (Zarr directory); an existing "
+                            "store of the same spec is resumed."),
     workers: int | None = typer.Option(None, "--workers", help="Local worker processes "
-                                       "(default: the number of cores)."),
+                                       "(default and at most: the number of cores)."),
     scheduler: str | None = typer.Option(None, "--scheduler", help="Address of an existing "
                                          "Dask scheduler, e.g. tcp://host:8786."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress display."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress display or notes."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing store "
                                    "(also one made with another spec)."),
 ) -> None:
     """Monte Carlo at every point of a parameter grid into a resumable Zarr store."""
+    from uavisac import checks
+    from uavisac.cli.main import RunFailure, resumable
+    from uavisac.experiments.output import check_out_dir
     from uavisac.sweep import SweepRunError, SweepStoreError, load_spec, run_sweep
+    from uavisac.sweep.runner import default_workers
 
     spec = load_spec(spec_file)
+    store = _store_path(out, check_out_dir)
+    n_workers = workers if workers is not None else default_workers()
+    steps = spec.n_points * spec.trials * spec.slots
+    long_note = checks.duration_note(
+        steps, checks.ENGINE_STEPS_PER_S_PER_CORE * max(1, n_workers),
+        f"this sweep ({spec.n_points} points)")
     show = not quiet and sys.stderr.isatty()
+
+    def note(text: str) -> None:
+        if not quiet or not text.startswith("warning"):
+            print(f"uavisac: {text}", file=sys.stderr, flush=True)
+
+    resumable()
     try:
+        if long_note and not quiet:
+            note(long_note)
         if show:
             with _Progress(spec.n_points) as bar:
-                report = run_sweep(spec, out, workers=workers, scheduler=scheduler,
-                                   overwrite=overwrite, progress=bar)
+                report = run_sweep(spec, store, workers=workers, scheduler=scheduler,
+                                   overwrite=overwrite, progress=bar, notify=note)
         else:
-            report = run_sweep(spec, out, workers=workers, scheduler=scheduler,
-                               overwrite=overwrite)
+            report = run_sweep(spec, store, workers=workers, scheduler=scheduler,
+                               overwrite=overwrite, notify=note)
     except SweepStoreError as exc:
         raise InputError(str(exc)) from None
     except SweepRunError as exc:
-        print(f"uavisac: error: {exc}".replace("\n", " "), file=sys.stderr)
-        raise typer.Exit(1) from None
+        raise RunFailure(str(exc)) from None
     rate = report.trial_steps / report.compute_s if report.compute_s > 0 else 0.0
     typer.echo(f"{report.store}: {report.total} points ({report.computed} computed, "
                f"{report.already_done} already done) workers={report.workers} "
                f"trial_steps_per_s={rate:.4g} wall_s={report.wall_s:.3g}")
+
+
+def _store_path(text: str, check_out_dir) -> Path:
+    """The ``--out`` store path: not empty, not an existing file, in a writable directory."""
+    if not str(text).strip():
+        raise InputError("--out is empty; name the store directory, e.g. --out sweep.zarr")
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {str(path)!r} exists and is not a directory (a sweep store "
+                         "is a directory); choose another --out")
+    check_out_dir(path.parent if str(path.parent) else ".", option="--out's parent")
+    return path
 
 
 @app.command("plot")
@@ -98,5 +127,19 @@ def plot_command(
         typer.echo(f"note: {int((~done).sum())} of {done.size} grid points are not done yet "
                    "(shown as gaps)", err=True)
     out = out if out is not None else Path(f"{y}-vs-{x}.png")
-    for p in plot_view(view, x, hue, facet, out, title=str(store)):
+    for p in plot_view(view, x, hue, facet, out, title=plot_title(ds)):
         typer.echo(str(p))
+
+
+def plot_title(ds) -> str:
+    """Title of a sweep plot: the Monte Carlo size and the steady-state slots."""
+    import json
+
+    from uavisac.sweep.store import ATTR_SPEC
+    from uavisac.sweep.views import steady_slots
+
+    spec = json.loads(ds.attrs[ATTR_SPEC])
+    n = int(spec["slots"])
+    steady = steady_slots(n)
+    return (f"Monte Carlo sweep: {spec['trials']} trials × {n} slots per point, seed "
+            f"{spec['seed']};\nsteady state = mean over slots {steady.start}..{steady.stop - 1}")

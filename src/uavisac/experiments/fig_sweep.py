@@ -103,8 +103,8 @@ def make_figure(out_dir: Path, *, trials: int = 400, slots: int = 100,
         cols[f"phi_sim_deg_alpha_{a:g}"] = sim
         cols[f"phi_sp1_deg_alpha_{a:g}"] = sp1_grid[float(a)][0]
         fine_cols[f"phi_sp1_deg_alpha_{a:g}"] = sp1_fine[float(a)][0]
-    ax.set_xlabel("altitude H [m]")
-    ax.set_ylabel("elevation angle [deg]")
+    ax.set_xlabel("UAV altitude H (m)")
+    ax.set_ylabel("elevation angle (deg)")
     ax.set_title(f"Fig. 2b closed loop: steady angle (proposed, {spec.trials} trials × "
                  f"{spec.slots} slots) vs SP1", fontsize=9)
     ax.grid(True, alpha=0.3)

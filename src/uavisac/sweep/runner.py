@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import itertools
 import os
 import time
 import uuid
@@ -135,7 +136,8 @@ def _payload(spec: SweepSpec, index: int) -> dict:
 
 def run_sweep(spec: SweepSpec, store: Path, *, workers: int | None = None,
               scheduler: str | None = None, overwrite: bool = False,
-              progress: ProgressFn | None = None, client=None) -> SweepReport:
+              progress: ProgressFn | None = None, client=None,
+              notify: Callable[[str], None] | None = None) -> SweepReport:
     """Compute every grid point of ``spec`` that ``store`` lacks and write it there.
 
     Parameters
@@ -157,6 +159,9 @@ def run_sweep(spec: SweepSpec, store: Path, *, workers: int | None = None,
     client : distributed.Client, optional
         Use this client (and its cluster) instead of ``workers`` / ``scheduler``; it is
         left open.
+    notify : callable(str), optional
+        Receives one line per event worth telling: a damaged point found on resume (it is
+        recomputed), a point whose filter diverged (its warnings).
 
     Raises
     ------
@@ -174,28 +179,41 @@ def run_sweep(spec: SweepSpec, store: Path, *, workers: int | None = None,
         if scheduler is not None:
             raise ParameterError("--workers sets the size of the local cluster; with "
                                  "--scheduler the existing cluster's workers are used")
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ParameterError(f"workers={workers!r} is not allowed; allowed: an integer >= 1")
+        cores = default_workers()
+        if (isinstance(workers, bool) or not isinstance(workers, int)
+                or not 1 <= workers <= cores):
+            raise ParameterError(
+                f"workers={workers!r} is not allowed; allowed: an integer in [1, {cores}] "
+                f"(the cores available here; more workers than cores only slow the sweep "
+                "down — use --scheduler for a cluster)")
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
     import numpy as np
 
+    note = notify if notify is not None else (lambda text: None)
     total = spec.n_points
     action = check_store(store, spec, overwrite)  # refuse a bad store before connecting
-    if action == "resume" and bool(done_mask(store).all()):
-        if progress is not None:
-            progress(total, total, 0, 0.0)
-        return SweepReport(Path(store), total, total, 0, 0, time.perf_counter() - t_start,
-                           0.0, 0)
+    if action == "resume":
+        damaged = _repair(store, note)
+        if not damaged and bool(done_mask(store).all()):
+            if progress is not None:
+                progress(total, total, 0, 0.0)
+            return SweepReport(Path(store), total, total, 0, 0,
+                               time.perf_counter() - t_start, 0.0, 0)
     from distributed import Client, as_completed
 
     with contextlib.ExitStack() as stack:
         if client is None:
             stack.enter_context(_quiet_distributed())
             if scheduler is None:
-                cluster = stack.enter_context(local_cluster(workers or default_workers()))
+                with _sigint_ignored():  # the workers inherit it: Ctrl-C stops the client
+                    cluster = stack.enter_context(local_cluster(workers or default_workers()))
                 client = stack.enter_context(Client(cluster))
             else:
                 client = stack.enter_context(_connect(Client, scheduler))
         writer = stack.enter_context(open_writer(store, spec, overwrite=overwrite))
+        if not writer.created:
+            _repair(store, note, writer)
         done = writer.done_mask().reshape(-1)
         already = int(done.sum())
         pending = [int(i) for i in np.flatnonzero(~done)]
@@ -203,14 +221,14 @@ def run_sweep(spec: SweepSpec, store: Path, *, workers: int | None = None,
             progress(already, total, 0, 0.0)
         n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
         return _compute(spec, writer, client, as_completed, pending, already, total,
-                        progress, t_start, n_workers)
+                        progress, t_start, n_workers, note)
 
 
 def _connect(Client, scheduler: str):
     """A client of the scheduler at ``scheduler`` with at least one worker."""
     try:
         client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S:g}s")
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:
         raise SweepRunError(f"could not connect to the Dask scheduler at {scheduler!r}: "
                             f"{exc}".replace("\n", " ")) from None
     try:
@@ -223,17 +241,30 @@ def _connect(Client, scheduler: str):
 
 
 def _compute(spec, writer, client, as_completed, pending, already, total, progress, t_start,
-             n_workers) -> SweepReport:
+             n_workers, note) -> SweepReport:
+    from uavisac import checks
     from uavisac.sweep.worker import point_task
 
     token = uuid.uuid4().hex[:12]
     t0 = time.perf_counter()
-    futures = [client.submit(point_task, _payload(spec, i), key=f"uavisac-sweep-{token}-{i}",
-                             pure=False) for i in pending]
+    # A bounded window of submitted points (memory does not grow with the grid): a few per
+    # worker, so that no worker waits for the client.
+    window = max(4, 4 * max(1, n_workers))
+    todo = iter(pending)
+    futures: dict = {}
+
+    def submit(n):
+        for i in itertools.islice(todo, n):
+            f = client.submit(point_task, _payload(spec, i), key=f"uavisac-sweep-{token}-{i}",
+                              pure=False)
+            futures[f.key] = f
+            yield f
+
+    queue = as_completed(list(submit(window)))
     steps = 0
     n_done = 0
     try:
-        for fut in as_completed(futures):
+        for fut in queue:
             try:
                 res = fut.result()
             except Exception as exc:  # noqa: BLE001 - reported with the point
@@ -246,16 +277,78 @@ def _compute(spec, writer, client, as_completed, pending, already, total, progre
                     f"a worker runs other uavisac engine sources than this store was made "
                     f"with (grid point {point.label()}); restart the workers with the same "
                     "installation, or --overwrite")
-            writer.write_point(point.indices, res["names"], res["data"])
+            stats = dict(zip(res["names"], res["data"], strict=True))
+            health = checks.assess_montecarlo_stats(stats, spec.trials)
+            if not health.ok:
+                raise SweepRunError(f"grid point {point.label()}: the statistics are not "
+                                    f"finite ({health.nonfinite[0]}); the point is not marked "
+                                    "done")
+            for w in health.warnings:
+                note(f"warning: grid point {point.label()}: {w}")
+            writer.write_point(point.indices, res["names"], res["data"], health.flags)
             fut.release()
+            futures.pop(fut.key, None)
+            for f in submit(1):
+                queue.add(f)
             steps += int(res["trial_steps"])
             n_done += 1
             if progress is not None:
                 progress(already + n_done, total, steps, time.perf_counter() - t0)
     finally:
-        for f in futures:
+        for f in futures.values():
             if not f.done():
                 f.cancel()
     end = time.perf_counter()
     return SweepReport(writer.path, total, already, n_done, steps, end - t_start, end - t0,
                        n_workers)
+
+
+def _repair(store: Path, note, writer=None) -> list:
+    """Done points whose data fail their checksum.
+
+    Without ``writer`` each is told to ``note`` (before the cluster starts); with it (under
+    the store's lock) each is marked not done, to be recomputed.
+    """
+    from uavisac.sweep.store import damaged_points, point_label, read_attrs
+
+    bad = damaged_points(store)
+    if bad and writer is None:
+        attrs = read_attrs(store)
+        for ix in bad:
+            note(f"grid point {point_label(attrs, ix)}: stored data damaged (checksum "
+                 "mismatch); recomputing it")
+    elif writer is not None:
+        for ix in bad:
+            writer.unmark(ix)
+    return bad
+
+
+def check_scheduler_address(address: str) -> None:
+    """Refuse (ParameterError) a ``--scheduler`` that is not ``[protocol://]host:port``."""
+    import re
+
+    if not isinstance(address, str) or not re.fullmatch(
+            r"((tcp|tls|ws|wss|ucx|inproc)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):\d{1,5}",
+            address.strip()):
+        raise ParameterError(f"--scheduler {address!r} is not a scheduler address; allowed: "
+                             "[tcp://]host:port, e.g. tcp://10.0.0.5:8786")
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while the local worker processes start (they inherit it).
+
+    A Ctrl-C in a terminal goes to the whole process group; the workers then keep quiet
+    (no tracebacks) and the client alone stops, cancels the points and closes the cluster.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)

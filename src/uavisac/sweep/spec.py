@@ -14,7 +14,7 @@ A spec names the Monte Carlo settings and a grid whose Cartesian product is the 
     policy = ["proposed", "right-above"]
 
 The axes keep the order of the file: the first axis varies slowest (C order), point ``i`` of
-the sweep is ``numpy.unravel_index(i, shape)``.
+the sweep is ``numpy.unravel_index(i, shape)``. A grid has at most :data:`MAX_POINTS` points.
 
 Every grid point uses the same seed (common random numbers): trial ``t`` of every point
 draws the same normals, so differences between policies or parameter values are not blurred
@@ -44,6 +44,10 @@ from uavisac.simulation.scenario import Scenario, load_scenario_file
 SPEC_FORMAT = 1
 #: Keys allowed at the top level of a spec file.
 TOP_KEYS = ("trials", "slots", "seed", "scenario", "grid")
+#: Largest grid: the store has one chunk file per point and variable, and creating,
+#: validating and resuming a grid cost time and memory proportional to its points
+#: (10^5 points: ~2.6 million files, about a minute to create and validate).
+MAX_POINTS = 100_000
 #: Grid axis names besides the SystemParams names.
 EXTRA_AXES = ("policy",)
 
@@ -246,6 +250,12 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
                 "allowed: a SystemParams name — see `uavisac params` — or policy")
     axes = tuple((name, _normalise_axis(name, values)) for name, values in grid.items())
     spec = SweepSpec(trials, slots, seed, scenario, base, policy, alpha, axes)
+    if spec.n_points > MAX_POINTS:
+        shape = " x ".join(str(n) for n in spec.shape)
+        raise ParameterError(
+            f"the grid has {spec.n_points:,} points ({shape}); a store holds at most "
+            f"{MAX_POINTS:,} (one file per point and statistic: {spec.n_points * 26:,} "
+            "files); split the sweep into several specs")
     _validate_points(spec)
     return spec
 

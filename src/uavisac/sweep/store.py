@@ -40,9 +40,15 @@ from typing import Any
 
 import numpy as np
 
+from uavisac.checks import FLAG_DESCRIPTION
 from uavisac.sweep.spec import SweepSpec
 
 ATTR_SPEC = "uavisac_sweep_spec"
+ATTR_FORMAT = "uavisac_store_format"
+#: Layout version (2: per-point checksum and warning flags).
+STORE_FORMAT = 2
+CHECKSUM = "checksum"
+WARNINGS = "warnings"
 ATTR_VERSION = "uavisac_version"
 ATTR_ENGINE = "uavisac_engine_sources"
 DONE = "done"
@@ -90,15 +96,23 @@ def template(spec: SweepSpec):
     for name, values in spec.grid:
         coords[name] = np.array(values, dtype=object if name == "policy" else None)
     coords["slot"] = np.arange(n)
-    chunks = (1,) * len(axes) + (n,)
+    # One dask chunk per variable (never computed: creation writes metadata only, and a
+    # dask graph of one task per point would cost O(points) time and memory); the Zarr
+    # chunks, one per grid point, are set by the encoding (see store_encoding).
     data = {
-        name: (axes + ("slot",), da.full(shape + (n,), np.nan, chunks=chunks),
-               {"units": unit})
+        name: (axes + ("slot",), da.full(shape + (n,), np.nan, chunks=-1), {"units": unit})
         for name, unit in STATS_UNITS.items()
     }
-    data[DONE] = (axes, da.zeros(shape, dtype=np.uint8, chunks=(1,) * len(axes)),
+    data[CHECKSUM] = (axes, da.zeros(shape, dtype=np.uint64, chunks=-1),
+                      {"description": "first 8 bytes (big-endian) of the SHA-256 of the "
+                                      "point's statistics and warning flags "
+                                      "(uavisac.sweep.store.point_digest)"})
+    data[WARNINGS] = (axes, da.zeros(shape, dtype=np.uint8, chunks=-1),
+                      {"description": FLAG_DESCRIPTION})
+    data[DONE] = (axes, da.zeros(shape, dtype=np.uint8, chunks=-1),
                   {"description": "1 when the grid point's statistics are complete"})
     attrs = {
+        ATTR_FORMAT: STORE_FORMAT,
         ATTR_SPEC: spec.canonical_json(),
         ATTR_VERSION: _version(),
         ATTR_ENGINE: engine_stamp(),
@@ -107,6 +121,13 @@ def template(spec: SweepSpec):
         "seeds": "every grid point uses the spec seed (common random numbers)",
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def store_encoding(ds, spec: SweepSpec) -> dict:
+    """Zarr chunks of the store: one chunk per grid point (all slots) for every variable."""
+    point = (1,) * len(spec.axes)
+    return {name: {"chunks": point + ((spec.slots + 1,) if "slot" in ds[name].dims else ())}
+            for name in ds.data_vars}
 
 
 def read_attrs(path: Path) -> dict[str, Any]:
@@ -169,8 +190,9 @@ def _create(path: Path, spec: SweepSpec) -> Path:
     """Write the full store into a temporary sibling; return the temporary path."""
     tmp = path.parent / f".{path.name}.creating-{uuid.uuid4().hex}"
     try:
-        template(spec).to_zarr(str(tmp), mode="w-", compute=False, zarr_format=3,
-                               consolidated=False)
+        ds = template(spec)
+        ds.to_zarr(str(tmp), mode="w-", compute=False, zarr_format=3, consolidated=False,
+                   encoding=store_encoding(ds, spec), safe_chunks=False)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -211,27 +233,121 @@ class StoreWriter:
         """Boolean array over the grid: True where the point is complete."""
         return done_mask(self.path)
 
-    def write_point(self, indices: tuple[int, ...], names: list[str], data: np.ndarray
-                    ) -> None:
-        """Write one point's statistics (len(names), slots + 1), then its done marker.
+    def write_point(self, indices: tuple[int, ...], names: list[str], data: np.ndarray,
+                    flags: int = 0) -> None:
+        """Write one point's statistics (len(names), slots + 1), flags, checksum, marker.
 
         The chunks go straight through zarr's array API on arrays opened once (the
         Dataset's layout was fixed by xarray at creation): a quarter of the client CPU
         time of two ``Dataset.to_zarr(region=...)`` calls, which matters when the client
-        shares the cores with the workers.
+        shares the cores with the workers. The checksum (:func:`point_digest`) is written
+        after the data and the warning flags, the ``done`` marker last.
         """
         if self._arrays is None:
             import zarr
 
             group = zarr.open_group(str(self.path), mode="r+")
-            self._arrays = {name: group[name] for name in stat_names() + [DONE]}
+            self._arrays = {name: group[name] for name in stat_names() + POINT_VARS}
         if list(names) != stat_names():
             raise SweepStoreError("a worker returned statistics that do not match this "
                                   "version's store layout (mixed uavisac versions?)")
         idx = tuple(int(i) for i in indices)
+        data = np.asarray(data, dtype=np.float64)
         for j, name in enumerate(names):
-            self._arrays[name][idx + (slice(None),)] = np.asarray(data[j], dtype=np.float64)
+            self._arrays[name][idx + (slice(None),)] = data[j]
+        self._arrays[WARNINGS][idx] = np.uint8(flags)
+        self._arrays[CHECKSUM][idx] = point_digest(data, flags)
         self._arrays[DONE][idx] = 1  # only after every data chunk is in place
+
+    def unmark(self, indices: tuple[int, ...]) -> None:
+        """Mark a point not done (its data will be recomputed and rewritten)."""
+        import zarr
+
+        zarr.open_array(str(self.path / DONE), mode="r+")[tuple(int(i) for i in indices)] = 0
+
+
+#: Per-point variables besides the statistics, in the order they are written.
+POINT_VARS = [WARNINGS, CHECKSUM, DONE]
+
+
+def point_digest(data: np.ndarray, flags: int = 0) -> np.uint64:
+    """Checksum of one point: the first 8 bytes of SHA-256 over its statistics and flags.
+
+    ``data`` is (len(stat_names()), slots + 1) float64 in :func:`stat_names` order.
+    """
+    import hashlib
+
+    h = hashlib.sha256(np.ascontiguousarray(data, dtype="<f8").tobytes())
+    h.update(bytes([int(flags) & 0xFF]))
+    return np.uint64(int.from_bytes(h.digest()[:8], "big"))
+
+
+class StoreDamage(SweepStoreError):
+    """A store whose layout is damaged (a variable missing or unreadable)."""
+
+
+def _open_arrays(path: Path) -> dict[str, Any]:
+    """Every array of the store layout, opened; StoreDamage naming the first that fails."""
+    import zarr
+
+    out = {}
+    for name in stat_names() + POINT_VARS:
+        try:
+            out[name] = zarr.open_array(str(Path(path) / name), mode="r")
+        except Exception as exc:  # noqa: BLE001 - missing, truncated or altered metadata
+            why = " ".join(str(exc).split())[:100]
+            raise StoreDamage(
+                f"store {str(path)!r} is damaged: variable {name!r} cannot be opened "
+                f"({type(exc).__name__}: {why}); use --overwrite to start afresh") from None
+    return out
+
+
+def damaged_points(path: Path) -> list[tuple[int, ...]]:
+    """Grid indices of the done points whose data do not match their checksum.
+
+    A missing or altered chunk (read back as NaN, as other values or not decodable) is a
+    mismatch. Reads every done point once.
+
+    Raises
+    ------
+    StoreDamage
+        If a variable of the layout cannot be opened.
+    """
+    arrays = _open_arrays(path)
+    ndim = arrays[DONE].ndim
+    try:
+        done = np.asarray(arrays[DONE][...]) == 1
+    except Exception:  # noqa: BLE001 - an undecodable marker chunk: check per point
+        done = _read_per_point(arrays[DONE], ndim, 0) == 1
+    idx = [tuple(int(i) for i in ix) for ix in np.argwhere(done)]
+    if not idx:
+        return []
+    names = stat_names()
+    full = {}
+    for name in names + [WARNINGS, CHECKSUM]:
+        a = arrays[name]
+        try:
+            full[name] = np.asarray(a[...])
+        except Exception:  # noqa: BLE001 - some chunk undecodable: read point by point
+            full[name] = _read_per_point(a, ndim, np.nan if name in names else 0)
+    bad = []
+    for ix in idx:
+        data = np.stack([full[n][ix] for n in names])
+        flags = int(full[WARNINGS][ix])
+        if point_digest(data, flags) != np.uint64(full[CHECKSUM][ix]):
+            bad.append(ix)
+    return bad
+
+
+def _read_per_point(array, point_dims: int, fill) -> np.ndarray:
+    """``array`` read one grid point (chunk) at a time; undecodable chunks left at ``fill``."""
+    out = np.full(array.shape, fill, dtype=array.dtype)
+    for ix in np.ndindex(*array.shape[:point_dims]):
+        try:
+            out[ix] = array[ix]
+        except Exception:  # noqa: BLE001 - an undecodable chunk
+            pass
+    return out
 
 
 def check_store(path: Path, spec: SweepSpec, overwrite: bool = False) -> str:
@@ -252,13 +368,18 @@ def check_store(path: Path, spec: SweepSpec, overwrite: bool = False) -> str:
         raise SweepStoreError(f"{str(path)!r} exists and is not a uavisac sweep store; "
                               "choose another --out")
     attrs = read_attrs(path)
+    if overwrite:
+        return "replace"
+    if attrs.get(ATTR_FORMAT) != STORE_FORMAT:
+        raise SweepStoreError(
+            f"store {str(path)!r} has the layout of an older uavisac (no per-point "
+            "checksums); use --overwrite to start afresh or choose another --out")
     new_json = spec.canonical_json()
     same_spec = attrs[ATTR_SPEC] == new_json
     same_code = (attrs.get(ATTR_VERSION) == _version()
                  and attrs.get(ATTR_ENGINE) == engine_stamp())
-    if overwrite:
-        return "replace"
     if same_spec and same_code:
+        _open_arrays(path)  # a store with a damaged layout cannot be resumed
         return "resume"
     if same_spec and attrs.get(ATTR_VERSION) != _version():
         why = f"uavisac {attrs.get(ATTR_VERSION)} (this is {_version()})"
@@ -320,29 +441,62 @@ def done_mask(path: Path) -> np.ndarray:
     return np.asarray(zarr.open_array(str(Path(path) / DONE), mode="r")[...]) == 1
 
 
-def open_sweep(path: Path):
+def open_sweep(path: Path, verify: bool = True):
     """Open a sweep store for reading: statistics of points not done are NaN.
+
+    Parameters
+    ----------
+    path : Path
+    verify : bool
+        Check every done point against its checksum first (:func:`damaged_points`).
 
     Returns
     -------
     xarray.Dataset
-        Lazy (dask) dataset with the grid axes and ``slot``; ``done`` is a boolean variable;
+        Lazy (dask) dataset with the grid axes and ``slot``; ``done`` is a boolean variable,
+        ``warnings`` the per-point divergence flags (:data:`uavisac.checks.FLAG_DESCRIPTION`);
         ``attrs["uavisac_sweep_spec"]`` holds the canonical spec JSON.
+
+    Raises
+    ------
+    SweepStoreError
+        For a path that is not a sweep store, a damaged layout, or (``verify``) a done point
+        whose data do not match its checksum (the message names the point).
     """
     import xarray as xr
 
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"sweep store {str(path)!r} not found")
-    read_attrs(path)
-    ds = xr.open_zarr(str(path), consolidated=False)
+    attrs = read_attrs(path)
+    if verify:
+        bad = damaged_points(path)
+        if bad:
+            more = f" and {len(bad) - 1} more" if len(bad) > 1 else ""
+            raise SweepStoreError(
+                f"store {str(path)!r}: grid point {point_label(attrs, bad[0])}{more} is "
+                "damaged (data do not match the checksum); run the same `uavisac sweep` "
+                "again to recompute it")
+    try:
+        ds = xr.open_zarr(str(path), consolidated=False)
+    except Exception as exc:  # noqa: BLE001 - damaged metadata found by xarray
+        raise StoreDamage(f"store {str(path)!r} is damaged ({type(exc).__name__}: "
+                          f"{' '.join(str(exc).split())[:100]})") from None
     done = ds[DONE] == 1
-    names = [n for n in stat_names() if n in ds] + [n for n in ds.data_vars
-                                                     if n not in stat_names() and n != DONE]
+    names = [n for n in stat_names() if n in ds] + [
+        n for n in ds.data_vars if n not in stat_names() and n not in (DONE, CHECKSUM)]
     out = ds[names].where(done)
     out[DONE] = done
     out.attrs = dict(ds.attrs)
     return out
+
+
+def point_label(attrs: dict, indices: tuple[int, ...]) -> str:
+    """``name=value, ...`` of the grid point at ``indices`` (from the stored spec)."""
+    grid = json.loads(attrs[ATTR_SPEC])["grid"]
+    return ", ".join(f"{name}={values[i]:g}" if isinstance(values[i], float)
+                     else f"{name}={values[i]}" for (name, values), i in zip(grid, indices,
+                                                                            strict=True))
 
 
 def suggest(name: str, known: list[str]) -> str:

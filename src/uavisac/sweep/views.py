@@ -27,6 +27,49 @@ from uavisac.sweep.store import stat_names, suggest
 #: Metrics computed from a stored statistic: name -> (stored name, function, units).
 DERIVED = {"mean_elev_deg": ("mean_elev_rad", np.degrees, "deg")}
 
+#: Human names of the metrics (axis labels); units are added as "(unit)".
+METRIC_LABELS = {
+    "time_s": "time", "rmse_pos_m": "position RMSE", "rmse_vel_mps": "velocity RMSE",
+    "mean_err_pos_m": "mean position error", "mean_err_vel_mps": "mean velocity error",
+    "mean_abs_rel_pos_m": "mean |relative position|", "mean_elev_rad": "mean elevation angle",
+    "mean_elev_deg": "mean elevation angle",
+    "mean_pcrb_pos_pred": "predicted PCRB, position",
+    "mean_pcrb_vel_pred": "predicted PCRB, velocity",
+    "mean_pcrb_weighted_pred": "weighted predicted PCRB",
+    "mean_pcrb_pos_actual": "actual PCRB, position",
+    "mean_pcrb_vel_actual": "actual PCRB, velocity",
+    "mean_pcrb_weighted_actual": "weighted actual PCRB",
+    "mean_cov_pos_pos": "filter variance, position",
+    "mean_cov_vel_vel": "filter variance, velocity",
+    "mean_trace_Mp": "trace of the prediction MSE M_p", "nees_mean": "mean NEES",
+    "nees_lo95": "NEES band, lower edge", "nees_hi95": "NEES band, upper edge",
+    "mean_rate_bps_hz": "communication rate", "qos_violation_rate": "QoS violation rate",
+    "qos_infeasible_rate": "QoS-infeasible rate", "mean_design_iters": "design iterations",
+}
+_UNIT_TEXT = {"m2": "m²", "m2/s2": "m²/s²", "1": "", "mixed": "", "mixed (m2 + m2/s2)": ""}
+
+
+def unit_text(units: str) -> str:
+    """``" (unit)"`` for a unit string of the store (empty for dimensionless or mixed)."""
+    u = _UNIT_TEXT.get(units, units)
+    return f" ({u})" if u else ""
+
+
+def metric_label(name: str, units: str) -> str:
+    """Axis label of a metric: human name and unit, e.g. ``position RMSE (m)``."""
+    return METRIC_LABELS.get(name, name.replace("_", " ")) + unit_text(units)
+
+
+def axis_label(name: str) -> str:
+    """Axis label of a grid axis: meaning, symbol and unit, e.g. ``UAV ... H (m)``."""
+    from uavisac.params import PARAM_SPECS
+
+    spec = PARAM_SPECS.get(name)
+    if spec is None:
+        return name
+    meaning = spec.meaning.split(" (")[0]
+    return f"{meaning} {spec.symbol}{unit_text(spec.unit)}"
+
 
 def metric_names() -> list[str]:
     """Metrics a view can show: every stored statistic and the derived ones."""
@@ -152,7 +195,8 @@ def plot_view(view, x: str, hue: str | None, facet: str | None, out: Path,
             if hue:
                 sub = sub.sel({hue: hv})
             y = np.asarray(sub.values, dtype=float)
-            ax.plot(pos, y, marker="o", ms=4, label=f"{hue} = {_fmt(hv)}" if hue else None)
+            ax.plot(pos, y, marker="o", ms=4,
+                    label=f"{axis_label(hue).split(' (')[0]} = {_fmt(hv)}" if hue else None)
             for xv, yv in zip(xs, y, strict=True):
                 if facet:
                     rows[facet].append(fv)
@@ -162,15 +206,15 @@ def plot_view(view, x: str, hue: str | None, facet: str | None, out: Path,
                 rows[view.name].append(float(yv))
         if categorical:
             ax.set_xticks(pos, [str(v) for v in xs])
-        ax.set_xlabel(x)
+        ax.set_xlabel(axis_label(x))
         if facet:
-            ax.set_title(f"{facet} = {_fmt(fv)}")
+            ax.set_title(f"{axis_label(facet).split(' (')[0]} = {_fmt(fv)}")
         ax.grid(True, alpha=0.3)
         if hue:
             ax.legend(fontsize=8)
-    axs[0][0].set_ylabel(f"{view.name} [{units}] (steady state)" if units else view.name)
+    axs[0][0].set_ylabel(f"{metric_label(view.name, units)}, steady state")
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, fontsize=9)
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, bbox_inches="tight", **({"dpi": 150} if fmt == "png" else {}))
     atomic_write_bytes(out, buf.getvalue())
