@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import importlib
-from pathlib import Path
-
 import typer
 
 from uavisac.cli.main import InputError, app
@@ -24,19 +22,24 @@ def _figure_function(name: str):
 @app.command("figure")
 def figure(
     name: str = typer.Argument(..., help=f"Figure to make: {', '.join(sorted(FIGURES))}."),
-    out: Path = typer.Option(Path("results"), "--out", help="Output directory."),
+    out: str = typer.Option("results", "--out", help="Output directory."),
 ) -> None:
-    """Make one figure of the paper (PNG, PDF and the plotted data as CSV)."""
+    """Make one figure of the paper (figNAME.png, .pdf and the plotted data as .csv)."""
+    from uavisac.experiments.output import check_out_dir
+
     fn = _figure_function(name)
-    for p in fn(out):
+    for p in fn(check_out_dir(out)):
         typer.echo(str(p))
 
 
 @app.command("reproduce")
 def reproduce(
-    out: Path = typer.Option(Path("results"), "--out", help="Output directory."),
+    out: str = typer.Option("results", "--out", help="Output directory."),
 ) -> None:
-    """Make every figure that this version reproduces, with its data, into OUT."""
+    """Make every figure that this version reproduces, with its data, into OUT/figNAME/."""
+    from uavisac.experiments.output import check_out_dir
+
+    out = check_out_dir(out)
     for name in sorted(FIGURES):
         try:
             fn = _figure_function(name)

@@ -44,6 +44,8 @@ def simulate_command(
     checks.check_memory(checks.simulate_memory_bytes(n_slots), f"simulate with slots={n_slots}")
     note = checks.duration_note(n_slots, 1.0 / checks.SIMULATE_S_PER_SLOT, "this trial",
                                 resumes=False)
+    if inputs.scenario.trajectory_csv is not None:
+        inputs.scenario.trajectory(inputs.params)  # a bad trajectory file fails up front
     out_dir = output.check_out_dir(out)
     ident = output.run_identity("simulate", {
         "params": inputs.params.to_dict(), "scenario": dataclasses.asdict(inputs.scenario),
@@ -51,8 +53,6 @@ def simulate_command(
     output.claim_out_dir(out_dir, "simulate", ident, overwrite, RESULT_FILES)
     if note:
         print(f"uavisac: {note}", file=sys.stderr, flush=True)
-    if inputs.scenario.trajectory_csv is not None:
-        inputs.scenario.trajectory(inputs.params)  # a bad trajectory file fails up front
     result = simulate(inputs.params, inputs.scenario, inputs.policy, inputs.alpha, inputs.seed)
     health = checks.assess_trace(result.trace)
     paths = write_outputs(result, out_dir)

@@ -2,7 +2,8 @@
 
 :data:`FIGURES` maps a figure name (as in ``uavisac figure NAME``) to ``module:function``;
 each function takes ``out_dir`` (a :class:`pathlib.Path`) and keyword options and returns the
-list of files written.
+list of files written. ``uavisac figure NAME`` writes ``figNAME.png``, ``.pdf`` and ``.csv``
+(e.g. ``figmc.*``); ``uavisac reproduce`` puts each figure into ``figNAME/``.
 """
 
 FIGURES: dict[str, str] = {

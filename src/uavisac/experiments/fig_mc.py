@@ -22,7 +22,7 @@ POLICY_ORDER = ("proposed", "paper-sca", "fixed-angle", "right-above")
 
 def make_figure(out_dir: Path, *, trials: int = 2000, slots: int = 200, seed: int = 1,
                 alpha: float = 0.5) -> list[Path]:
-    """Write ``fig_mc.png``, ``fig_mc.pdf`` and ``fig_mc.csv`` into ``out_dir``.
+    """Write ``figmc.png``, ``figmc.pdf`` and ``figmc.csv`` into ``out_dir``.
 
     Parameters
     ----------
@@ -51,7 +51,7 @@ def make_figure(out_dir: Path, *, trials: int = 2000, slots: int = 200, seed: in
         data[f"rmse_vel_mps_{key}"] = s["rmse_vel_mps"].values
         data[f"sqrt_pcrb_vel_actual_mps_{key}"] = np.sqrt(s["mean_pcrb_vel_actual"].values)
         data[f"nees_mean_{key}"] = s["nees_mean"].values
-    paths = [write_csv(out_dir / "fig_mc.csv", data)]
+    paths = [write_csv(out_dir / "figmc.csv", data)]
 
     fig, axes = new_figure(1, 2, figsize=(11, 4.2))
     sl = slice(1, None)  # slot 0 is the prior
@@ -77,5 +77,5 @@ def make_figure(out_dir: Path, *, trials: int = 2000, slots: int = 200, seed: in
     fig.suptitle(f"Monte Carlo, {trials} trials per policy, seed {seed}, α = {alpha:g}",
                  fontsize=10)
     fig.tight_layout()
-    paths += save_figure(fig, out_dir, "fig_mc")
+    paths += save_figure(fig, out_dir, "figmc")
     return paths

@@ -138,10 +138,18 @@ def load_trajectory(path: Path, slots: int, slot_s: float) -> tuple[np.ndarray, 
     """Object positions and velocities at t = n ΔT, n = 0..slots, from a trajectory CSV."""
     if not path.is_file():
         raise FileNotFoundError(f"trajectory file {str(path)!r} not found")
+    import warnings
+
     try:
-        table = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
-    except ValueError as exc:
-        raise ParameterError(f"trajectory file {str(path)!r} could not be read: {exc}") from None
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # an empty file is a warning of genfromtxt
+            table = np.genfromtxt(path, delimiter=",", names=True, dtype=float,
+                                  encoding="utf-8")
+    except (ValueError, IndexError, UserWarning, UnicodeDecodeError) as exc:
+        why = " ".join(str(exc).split())
+        raise ParameterError(f"trajectory file {str(path)!r} could not be read: {why}; "
+                             "allowed: a CSV with a header time_s,position_m[,velocity_mps] "
+                             "and >= 2 rows") from None
     names = table.dtype.names or ()
     for col in ("time_s", "position_m"):
         if col not in names:
