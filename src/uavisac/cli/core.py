@@ -75,12 +75,12 @@ def optimal_state_command(
 
 @app.command("params")
 def params_command() -> None:
-    """List every parameter with its default, unit, paper symbol and meaning."""
+    """List every parameter: default, unit, allowed range, paper symbol and meaning."""
     defaults = SystemParams().to_dict()
-    rows = [(name, f"{defaults[name]:g}", spec.unit, spec.symbol, spec.meaning)
+    rows = [(name, f"{defaults[name]:g}", spec.unit, spec.allowed(), spec.symbol, spec.meaning)
             for name, spec in PARAM_SPECS.items()]
-    head = ("name", "default", "unit", "symbol", "meaning")
-    widths = [max(len(r[i]) for r in [*rows, head]) for i in range(4)]
+    head = ("name", "default", "unit", "allowed", "symbol", "meaning")
+    widths = [max(len(r[i]) for r in [*rows, head]) for i in range(5)]
     for r in [head, *rows]:
-        typer.echo("  ".join(c.ljust(w) for c, w in zip(r[:4], widths, strict=True))
-                   + "  " + r[4])
+        typer.echo("  ".join(c.ljust(w) for c, w in zip(r[:5], widths, strict=True))
+                   + "  " + r[5])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+
 import typer
 
 from uavisac.cli.main import InputError, app
