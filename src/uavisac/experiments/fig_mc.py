@@ -5,6 +5,10 @@ One Monte Carlo run per policy (``proposed``, ``paper-sca``, ``fixed-angle``,
 streams. Panels: the RMSE of the relative position estimate with √(mean actual PCRB_x), and
 the same for the velocity, against time. The RMSE of a consistent, efficient tracker sits on
 its √PCRB line; the gap shows the EKF's loss against the bound.
+
+The right-above position RMSE (and its √PCRB) dips at t = 1 s: the slot in which the UAV,
+still at full relative speed, passes over the object, where the Doppler is a pure position
+measurement (docs/errata.md, N1). Files: ``figmc.png``, ``figmc.pdf``, ``figmc.csv``.
 """
 
 from __future__ import annotations
