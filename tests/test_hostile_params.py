@@ -14,7 +14,7 @@ import warnings
 import numpy as np
 import pytest
 
-from uavisac.checks import assess_montecarlo_stats, assess_trace
+from uavisac.checks import assess_montecarlo_stats, assess_simulation
 from uavisac.cli.main import main
 from uavisac.params import PARAM_SPECS, ParameterError, ParamSpec, SystemParams
 
@@ -47,8 +47,8 @@ def test_each_bound_keeps_every_kernel_finite(name, end):
     for policy in POLICIES:
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # no overflow / invalid-value warnings either
-            tr = simulate(p, Scenario(slots=15), policy, None, seed=2).trace
-        assert assess_trace(tr).ok, (name, value, policy)
+            res = simulate(p, Scenario(slots=15), policy, None, seed=2)
+        assert assess_simulation(res).ok, (name, value, policy)
         mc = run_montecarlo(p, Scenario(slots=15), policy, None, trials=64, seed=2, threads=1)
         assert assess_montecarlo_stats(mc.stats, 64).ok, (name, value, policy)
     s = optimal_state(p.replace(rate_threshold_bps_hz=0.0))

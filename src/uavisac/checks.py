@@ -74,7 +74,7 @@ class Health:
 
 
 def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: int,
-           extra: dict | None = None) -> Health:
+           extra: dict | None = None, dof: int = 2) -> Health:
     """Finiteness and divergence of per-slot results over slots 1..N.
 
     Parameters
@@ -90,6 +90,8 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
         Trials averaged per slot (1 for a single trial).
     extra : dict of str to array_like, optional
         Further statistics that must be finite (name -> values).
+    dof : int
+        Degrees of freedom of the NEES (the state dimension: 2 line, 4 plane).
     """
     from uavisac.engine.montecarlo import nees_band
 
@@ -109,7 +111,7 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
     with np.errstate(all="ignore"):
         mean_nees = float(np.mean(arrays["nees"])) if n else math.nan
         if n and math.isfinite(mean_nees):
-            lo, hi = nees_band(int(trials) * n)
+            lo, hi = nees_band(int(trials) * n, dof=int(dof))
             if mean_nees > NEES_FAR * hi or mean_nees < lo / NEES_FAR:
                 flags |= FLAG_NEES
                 warnings.append(
@@ -131,7 +133,7 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
     return Health(nonfinite, warnings, flags)
 
 
-def assess_montecarlo_stats(stats, trials: int) -> Health:
+def assess_montecarlo_stats(stats, trials: int, dof: int = 2) -> Health:
     """:func:`assess` of Monte Carlo statistics (``MonteCarloResult.stats`` or a mapping)."""
     def col(name):
         return np.asarray(stats[name].values if hasattr(stats[name], "values")
@@ -140,28 +142,31 @@ def assess_montecarlo_stats(stats, trials: int) -> Health:
     extra = {name: col(name) for name in ("mean_pcrb_pos_actual", "mean_pcrb_vel_actual",
                                           "mean_pcrb_weighted_actual")}
     return assess(col("rmse_pos_m"), col("rmse_vel_mps"), col("mean_cov_pos_pos"),
-                  col("mean_cov_vel_vel"), col("nees_mean"), trials, extra)
+                  col("mean_cov_vel_vel"), col("nees_mean"), trials, extra, dof)
 
 
-def assess_trace(trace: np.ndarray) -> Health:
-    """:func:`assess` of one trial's trace (rows of ``simulation.closed_loop.TRACE_FIELDS``)."""
-    from uavisac.simulation.closed_loop import (
-        F_COV11,
-        F_COV22,
-        F_EST_POS,
-        F_EST_VEL,
-        F_NEES,
-        F_PCRB_POS_ACT,
-        F_PCRB_VEL_ACT,
-        F_REL_POS,
-        F_REL_VEL,
-    )
+def assess_simulation(result) -> Health:
+    """:func:`assess` of one trial (a :class:`uavisac.simulation.SimulationResult`).
 
-    tr = np.asarray(trace)[1:]
-    return assess(np.abs(tr[:, F_EST_POS] - tr[:, F_REL_POS]),
-                  np.abs(tr[:, F_EST_VEL] - tr[:, F_REL_VEL]), tr[:, F_COV11], tr[:, F_COV22],
-                  tr[:, F_NEES], 1, {"pcrb_pos_actual": tr[:, F_PCRB_POS_ACT],
-                                     "pcrb_vel_actual": tr[:, F_PCRB_VEL_ACT]})
+    Line geometry: errors and variances of (x, v); plane: Euclidean errors against the
+    traces of the position and velocity blocks of the covariance.
+    """
+    tr = np.asarray(result.trace)[1:]
+    col = {name: tr[:, i] for i, name in enumerate(result.schema.names)}
+    if "est_pos_m" in col:
+        err_p = np.abs(col["est_pos_m"] - col["rel_pos_m"])
+        err_v = np.abs(col["est_vel_mps"] - col["rel_vel_mps"])
+        var_p, var_v, dof = col["cov_pos_pos"], col["cov_vel_vel"], 2
+    else:
+        err_p = np.hypot(col["est_x_m"] - col["rel_x_m"], col["est_y_m"] - col["rel_y_m"])
+        err_v = np.hypot(col["est_vx_mps"] - col["rel_vx_mps"],
+                         col["est_vy_mps"] - col["rel_vy_mps"])
+        var_p = col["cov_x_x"] + col["cov_y_y"]
+        var_v = col["cov_vx_vx"] + col["cov_vy_vy"]
+        dof = 4
+    return assess(err_p, err_v, var_p, var_v, col["nees"], 1,
+                  {"pcrb_pos_actual": col["pcrb_pos_actual"],
+                   "pcrb_vel_actual": col["pcrb_vel_actual"]}, dof)
 
 
 # ----------------------------------------------------------------------------- memory
@@ -185,26 +190,28 @@ def available_memory_bytes() -> int | None:
 _BYTES_PER_SLOT_OVERHEAD = 4096
 
 
-def montecarlo_memory_bytes(slots: int, traced: int) -> int:
+def montecarlo_memory_bytes(slots: int, traced: int, geometry: str = "line") -> int:
     """Estimated peak memory of a Monte Carlo run of ``slots`` slots with ``traced`` traces.
 
     Running sums and block sums (``engine.montecarlo``), statistics, full traces and the
     output files' in-memory copies; independent of the number of trials.
     """
     from uavisac.engine.montecarlo import CHUNK_BYTES, N_ACC
-    from uavisac.simulation.closed_loop import N_FIELDS
+    from uavisac.simulation.schema import trace_schema
 
+    N_FIELDS = len(trace_schema(geometry))  # noqa: N806 - the engine's name
     rows = int(slots) + 1
     return int(rows * (8 * N_ACC * 4 + _BYTES_PER_SLOT_OVERHEAD)
                + rows * int(traced) * (8 * N_FIELDS * 3 + _BYTES_PER_SLOT_OVERHEAD)
                + CHUNK_BYTES)
 
 
-def simulate_memory_bytes(slots: int) -> int:
+def simulate_memory_bytes(slots: int, geometry: str = "line") -> int:
     """Estimated peak memory of ``simulate`` over ``slots`` slots (trace and its outputs)."""
-    from uavisac.simulation.closed_loop import N_FIELDS
+    from uavisac.simulation.schema import trace_schema
 
-    return int((int(slots) + 1) * (8 * N_FIELDS * 3 + 2 * _BYTES_PER_SLOT_OVERHEAD))
+    n_fields = len(trace_schema(geometry))
+    return int((int(slots) + 1) * (8 * n_fields * 3 + 2 * _BYTES_PER_SLOT_OVERHEAD))
 
 
 def check_memory(needed_bytes: int, what: str) -> None:

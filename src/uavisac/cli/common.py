@@ -57,6 +57,7 @@ def resolve_run_inputs(
     alpha: float | None,
     slots: int | None,
     seed: int | None,
+    geometry: str | None = None,
     altitude: float | None = None,
 ) -> RunInputs:
     """Combine defaults < scenario file < flags into validated run inputs.
@@ -82,6 +83,8 @@ def resolve_run_inputs(
         values["alpha"] = run["alpha"]
     values.update(cli)
     params = SystemParams.from_mapping(values)
+    if geometry is not None and geometry != scenario.geometry:
+        scenario = scenario.replace(geometry=geometry)
     if slots is not None:
         scenario = scenario.replace(slots=slots)
     policy = policy if policy is not None else run.get("policy", "proposed")

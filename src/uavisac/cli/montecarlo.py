@@ -56,6 +56,8 @@ def montecarlo_command(
     seed: int | None = typer.Option(None, "--seed", help="Run seed in [0, 2**64 - 1]."),
     param: list[str] | None = typer.Option(
         None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    geometry: str | None = typer.Option(
+        None, "--geometry", help="line (default) or plane (overrides the scenario file)."),
     trace_trial: list[int] | None = typer.Option(
         None, "--trace-trial", help="Keep the full trace of this trial (repeatable)."),
     threads: int | None = typer.Option(None, "--threads", help="numba threads (default: "
@@ -76,17 +78,15 @@ def montecarlo_command(
     t_start = time.perf_counter()
     if isinstance(trials, bool) or trials < 1:
         raise ParameterError(f"trials={trials!r} is not allowed; allowed: an integer >= 1")
-    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, altitude)
-    if inputs.scenario.trajectory_csv is not None:
-        raise ParameterError(
-            "montecarlo simulates the CV truth model only; the scenario's trajectory_csv is "
-            "not supported (use `uavisac simulate`)")
+    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry=geometry,
+                                altitude=altitude)
     traced = sorted(set(trace_trial or ()))
     if traced and (traced[0] < 0 or traced[-1] >= trials):
         raise ParameterError(f"--trace-trial {traced[-1] if traced[-1] >= trials else traced[0]}"
                              f" out of range; allowed: 0..{trials - 1}")
     n_slots = inputs.scenario.slots
-    checks.check_memory(checks.montecarlo_memory_bytes(n_slots, len(traced)),
+    checks.check_memory(checks.montecarlo_memory_bytes(n_slots, len(traced),
+                                                       inputs.scenario.geometry),
                         f"montecarlo with slots={n_slots} and {len(traced)} traced trials")
 
     from uavisac.engine.montecarlo import (
@@ -130,7 +130,7 @@ def montecarlo_command(
     else:
         result = run_montecarlo(**kwargs)
     result = _with_process_wall(result, time.perf_counter() - t_start)
-    health = checks.assess_montecarlo_stats(result.stats, result.trials)
+    health = checks.assess_montecarlo_stats(result.stats, result.trials, result.nees_dof)
     paths = write_outputs(result, out_dir)
     output.update_json(out_dir / "summary.json", {
         "warnings": health.warnings, "nonfinite": health.nonfinite,
@@ -147,6 +147,12 @@ def montecarlo_command(
     for p in paths:
         typer.echo(str(p))
     m = result.summary()["metrics"]
+    if m["max_outrun_rate"] > 0:
+        typer.echo(
+            f"uavisac: warning: the object is faster than the UAV (max_speed_mps="
+            f"{result.params.max_speed_mps:g}) in up to {100 * m['max_outrun_rate']:.3g} % of "
+            "the trials at some slot: the CV random walk's speed grows as sqrt(q~ t); set the "
+            "scenario's object_speed_tau_s for a bounded speed", err=True)
     typer.echo(
         f"trials={result.trials} slots={result.slots} "
         f"trial_steps_per_s={result.trial_steps_per_s:.4g} "

@@ -30,6 +30,8 @@ def simulate_command(
     seed: int | None = typer.Option(None, "--seed", help="Run seed in [0, 2**64 - 1]."),
     param: list[str] | None = typer.Option(
         None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    geometry: str | None = typer.Option(
+        None, "--geometry", help="line (default) or plane (overrides the scenario file)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace the results of "
                                    "another run in OUT instead of refusing."),
 ) -> None:
@@ -39,9 +41,11 @@ def simulate_command(
     from uavisac.experiments import output
     from uavisac.simulation.simulator import simulate, write_outputs
 
-    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, altitude)
+    inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry=geometry,
+                                altitude=altitude)
     n_slots = inputs.scenario.slots
-    checks.check_memory(checks.simulate_memory_bytes(n_slots), f"simulate with slots={n_slots}")
+    checks.check_memory(checks.simulate_memory_bytes(n_slots, inputs.scenario.geometry),
+                        f"simulate with slots={n_slots}")
     note = checks.duration_note(n_slots, 1.0 / checks.SIMULATE_S_PER_SLOT, "this trial",
                                 resumes=False)
     if inputs.scenario.trajectory_csv is not None:
@@ -54,7 +58,7 @@ def simulate_command(
     if note:
         print(f"uavisac: {note}", file=sys.stderr, flush=True)
     result = simulate(inputs.params, inputs.scenario, inputs.policy, inputs.alpha, inputs.seed)
-    health = checks.assess_trace(result.trace)
+    health = checks.assess_simulation(result)
     paths = write_outputs(result, out_dir)
     output.update_json(out_dir / "summary.json", {
         "warnings": health.warnings, "nonfinite": health.nonfinite,
@@ -69,6 +73,11 @@ def simulate_command(
     for p in paths:
         typer.echo(str(p))
     m = result.summary()["metrics"]
+    if m["outrun_slots"] > 0:
+        typer.echo(
+            f"uavisac: warning: the object is faster than the UAV (max_speed_mps="
+            f"{result.params.max_speed_mps:g}) in {m['outrun_slots']} slots; set the "
+            "scenario's object_speed_tau_s for a bounded speed", err=True)
     typer.echo(
         f"rmse_pos_m={m['rmse_pos_m']:.4g} rmse_vel_mps={m['rmse_vel_mps']:.4g} "
         f"mean_pcrb_weighted_actual={m['mean_pcrb_weighted_actual']:.4g} "

@@ -130,7 +130,7 @@ def _quiet_distributed():
 def _payload(spec: SweepSpec, index: int) -> dict:
     p = spec.point(index)
     return {"index": index, "params": p.params.to_dict(),
-            "scenario": dataclasses.asdict(spec.scenario), "policy": p.policy,
+            "scenario": dataclasses.asdict(p.scenario), "policy": p.policy,
             "alpha": p.alpha, "trials": spec.trials, "seed": spec.seed}
 
 
@@ -243,6 +243,7 @@ def _connect(Client, scheduler: str):
 def _compute(spec, writer, client, as_completed, pending, already, total, progress, t_start,
              n_workers, note) -> SweepReport:
     from uavisac import checks
+    from uavisac.engine.montecarlo import nees_dof
     from uavisac.sweep.worker import point_task
 
     token = uuid.uuid4().hex[:12]
@@ -278,7 +279,8 @@ def _compute(spec, writer, client, as_completed, pending, already, total, progre
                     f"with (grid point {point.label()}); restart the workers with the same "
                     "installation, or --overwrite")
             stats = dict(zip(res["names"], res["data"], strict=True))
-            health = checks.assess_montecarlo_stats(stats, spec.trials)
+            health = checks.assess_montecarlo_stats(stats, spec.trials,
+                                                    nees_dof(point.scenario.geometry))
             if not health.ok:
                 raise SweepRunError(f"grid point {point.label()}: the statistics are not "
                                     f"finite ({health.nonfinite[0]}); the point is not marked "

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from uavisac.checks import FLAG_DESCRIPTION
-from uavisac.sweep.spec import SweepSpec
+from uavisac.sweep.spec import EXTRA_AXES, SweepSpec
 
 ATTR_SPEC = "uavisac_sweep_spec"
 ATTR_FORMAT = "uavisac_store_format"
@@ -94,7 +94,7 @@ def template(spec: SweepSpec):
     n = spec.slots + 1
     coords: dict[str, Any] = {}
     for name, values in spec.grid:
-        coords[name] = np.array(values, dtype=object if name == "policy" else None)
+        coords[name] = np.array(values, dtype=object if name in EXTRA_AXES else None)
     coords["slot"] = np.arange(n)
     # One dask chunk per variable (never computed: creation writes metadata only, and a
     # dask graph of one task per point would cost O(points) time and memory); the Zarr
