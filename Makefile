@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 RESULTS ?= results
 
-.PHONY: venv test reproduce lint bench clean
+.PHONY: venv test reproduce lint bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -14,6 +14,10 @@ $(VENV)/.installed: $(BIN)/python pyproject.toml
 	touch $@
 
 venv: $(VENV)/.installed
+
+$(VENV)/.docs-installed: $(VENV)/.installed pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $@
 
 test: venv
 	$(BIN)/ruff check src tests benchmarks
@@ -30,5 +34,9 @@ bench: venv
 	$(BIN)/python benchmarks/bench_sweep.py
 	$(BIN)/python benchmarks/design_gaps.py
 
+# The documentation site into docs/_build/html, warnings as errors; executes the tutorials.
+docs: $(VENV)/.docs-installed
+	$(BIN)/sphinx-build -b html -W --keep-going -j 1 docs docs/_build/html
+
 clean:
-	rm -rf $(VENV) $(RESULTS) .pytest_cache
+	rm -rf $(VENV) $(RESULTS) .pytest_cache docs/_build docs/api docs/auto_tutorials

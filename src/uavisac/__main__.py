@@ -2,4 +2,5 @@
 
 from uavisac.cli.main import main
 
-main()
+if __name__ == "__main__":  # importing the module (e.g. to document it) runs nothing
+    main()

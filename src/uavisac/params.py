@@ -117,7 +117,7 @@ class ModelConstants(NamedTuple):
     snr_const_m2 : float
         Communication SNR = snr_const_m2 / d^2, m^2.
     qos_radius_m : float
-        Largest |x| meeting the rate threshold, x_c of (P1.k a), m (inf when unconstrained).
+        Largest ``|x|`` meeting the rate threshold, x_c of (P1.k a), m (inf when unconstrained).
     slot_s : float
         Slot length ΔT, s.
     process_noise : float
@@ -338,7 +338,7 @@ class SystemParams:
 
     @property
     def qos_radius_m(self) -> float:
-        """QoS radius x_c of (P1.k a): the largest |x| with rate >= γ_C, m (inf if γ_C = 0)."""
+        """QoS radius x_c of (P1.k a): the largest ``|x|`` with rate >= γ_C, m (inf if γ_C = 0)."""
         from uavisac.model.communication import qos_radius
 
         return qos_radius(self.snr_const_m2, self.altitude_m, self.rate_threshold_bps_hz)

@@ -22,7 +22,7 @@ The feasible set of (P1.k) (constraints ``opt-1k-cstrt-a``, ``opt-1k-cstrt-b``) 
 interval [max(−x_c, η − v_max ΔT), min(x_c, η + v_max ΔT)]. Three solvers:
 
 - :func:`solve_p1_sca`: the paper's SCA, iterating (P1.k) with the surrogate
-  |f''(x̃)| (x − x̃)²/2 + f'(x̃)(x − x̃) (eq. ``opt-obj-1k``). The surrogate is not a
+  ``|f''(x̃)|`` (x − x̃)²/2 + f'(x̃)(x − x̃) (eq. ``opt-obj-1k``). The surrogate is not a
   majoriser of f, so the iteration need not descend, may cycle and may stop at poor points
   (erratum E10).
 - :func:`solve_p1_safeguarded`: the same surrogate step with backtracking (halving) until f
@@ -51,7 +51,7 @@ import numpy as np
 
 from uavisac._jit import jitable
 
-#: Default step tolerance of the iterative solvers, m (stop when |x_k − x_{k−1}| <= tol).
+#: Default step tolerance of the iterative solvers, m (stop when ``|x_k − x_{k−1}|`` <= tol).
 DEFAULT_TOL_M = 1e-6
 #: Default iteration limit of the iterative solvers.
 DEFAULT_MAX_ITER = 50
@@ -213,8 +213,8 @@ def p1_objective(xb, xhat_prev, r11, r12, r22, alpha, k):
 def feasible_interval(eta, k):
     """Feasible set of (P1.k): [max(−x_c, η − v_max ΔT), min(x_c, η + v_max ΔT)].
 
-    Constraints ``opt-1k-cstrt-a`` |x̆| <= x_c (x_c = ``k.qos_radius_m``, possibly inf) and
-    ``opt-1k-cstrt-b`` |x̆ − η_{n−1}| <= v_max ΔT.
+    Constraints ``opt-1k-cstrt-a`` ``|x̆|`` <= x_c (x_c = ``k.qos_radius_m``, possibly inf) and
+    ``opt-1k-cstrt-b`` ``|x̆ − η_{n−1}|`` <= v_max ΔT.
 
     Parameters
     ----------
@@ -282,8 +282,8 @@ def solve_p1_sca(eta, xhat_prev, r11, r12, r22, alpha, x0, tol, max_iter, k):
     """The paper's SCA for (P1): iterate (P1.k) (eq. ``opt-obj-1k``) from x0.
 
     Each iteration minimises the convex quadratic surrogate
-    |f''(x̃)| (x − x̃)²/2 + f'(x̃)(x − x̃) over the feasible interval exactly: the projection
-    of the unconstrained minimiser x̃ − f'/|f''| (f'' = 0: the linear program's end point,
+    ``|f''(x̃)|`` (x − x̃)²/2 + f'(x̃)(x − x̃) over the feasible interval exactly: the projection
+    of the unconstrained minimiser x̃ − f'/``|f''|`` (f'' = 0: the linear program's end point,
     or stop if also f' = 0).
 
     Parameters
@@ -299,7 +299,7 @@ def solve_p1_sca(eta, xhat_prev, r11, r12, r22, alpha, x0, tol, max_iter, k):
         the projection of η_{n−1} (the UAV hovering, v_{A,n} = 0, is always speed-feasible).
         The policy layer passes the previous design.
     tol : float
-        Stop when |x̃_k − x̃_{k−1}| <= tol, m (:data:`DEFAULT_TOL_M` = 1e-6 m is sensible).
+        Stop when ``|x̃_k − x̃_{k−1}|`` <= tol, m (:data:`DEFAULT_TOL_M` = 1e-6 m is sensible).
     max_iter : int
         Iteration limit (:data:`DEFAULT_MAX_ITER` = 50).
     k : ModelConstants

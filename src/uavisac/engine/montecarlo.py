@@ -18,7 +18,7 @@ Memory is O(chunk × slots) for the block sums, O(slots) for the totals and
 O(traced trials × slots) for full traces: no array grows with trials × slots.
 
 Statistics per slot n over the T trials (``MonteCarloResult.stats``): RMSEs of the
-relative position and velocity estimates, mean errors, mean |x_n| and elevation, mean
+relative position and velocity estimates, mean errors, mean ``|x_n|`` and elevation, mean
 predicted and actual PCRBs, mean filter MSEs, mean NEES with its two-sided 95 % band
 (T·mean ~ χ²(2T) for a consistent 2-dof filter: band = χ²_{2T}.ppf([0.025, 0.975]) / T),
 the QoS-violation rate (rate_bps_hz < γ_C) and the QoS-infeasible rate (qos_ok = 0), the

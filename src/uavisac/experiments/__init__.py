@@ -5,6 +5,7 @@ each function takes ``out_dir`` (a :class:`pathlib.Path`) and keyword options an
 list of files written.
 """
 
+#: Figure name (``uavisac figure NAME``) -> ``"module:function"`` that makes it.
 FIGURES: dict[str, str] = {
     "2a": "uavisac.experiments.fig2a:make_figure",
     "2b": "uavisac.experiments.fig2b:make_figure",

@@ -1,7 +1,7 @@
 """Downlink communication link (paper Sec. II-B-3 and constraint ``opt-cstrt-a``).
 
 SNR_C = P_A N_t G_c / σ_C²,  G_c = λ² / (16 π² d²),  R = log2(1 + SNR_C),
-and the QoS region R >= γ_C is |x| <= x_c with
+and the QoS region R >= γ_C is ``|x|`` <= x_c with
 x_c = (P_A λ² N_t / (16 π² σ_C² (2^γ_C - 1)) - H²)^(1/2)   (below ``opt-obj-1k``).
 """
 
@@ -26,7 +26,7 @@ def rate_bps_hz(x, k):
 
 
 def qos_radius(snr_const_m2: float, altitude_m: float, rate_threshold_bps_hz: float) -> float:
-    """QoS radius x_c: the largest |x| with R(x) >= γ_C, m (inf for γ_C = 0, nan if none)."""
+    """QoS radius x_c: the largest ``|x|`` with R(x) >= γ_C, m (inf for γ_C = 0, nan if none)."""
     g = 2.0**rate_threshold_bps_hz - 1.0
     if g <= 0.0:
         return np.inf

@@ -69,7 +69,7 @@ def ndtri(p):
     """Inverse of the standard normal CDF, Wichura's algorithm AS241 (PPND16).
 
     Relative accuracy about 1e-16 on (0, 1) (tested against ``scipy.special.ndtri``). A
-    rational function of degree 7 for |p − 0.5| <= 0.425, and of √(−log min(p, 1 − p))
+    rational function of degree 7 for ``|p − 0.5|`` <= 0.425, and of √(−log min(p, 1 − p))
     in the tails.
     """
     q = p - 0.5

@@ -1,0 +1,80 @@
+"""Sphinx directive ``.. uavisac-cli::``: the CLI reference, generated at build time.
+
+For the root command and every command registered on the typer app (sub-commands of
+command groups too), the directive runs the real entry point, ``python -m uavisac CMD
+--help``, and inserts a section with that text. A new command appears in the reference
+without editing the page, and an option's help can never go stale.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from docutils import nodes
+from docutils.statemachine import StringList
+from sphinx.util.docutils import SphinxDirective
+from sphinx.util.nodes import nested_parse_with_titles
+
+#: Terminal width of the captured help text (columns).
+HELP_WIDTH = 90
+
+
+def command_paths() -> list[tuple[str, ...]]:
+    """Every command of the ``uavisac`` app as a tuple of words, root first: ``()``, ..."""
+    import typer
+
+    from uavisac.cli.main import _register, app
+
+    _register()
+    root = typer.main.get_command(app)
+    paths: list[tuple[str, ...]] = [()]
+
+    def walk(group, prefix: tuple[str, ...]) -> None:
+        for name in sorted(getattr(group, "commands", {})):
+            sub = group.commands[name]
+            if getattr(sub, "hidden", False):
+                continue
+            paths.append((*prefix, name))
+            walk(sub, (*prefix, name))
+
+    walk(root, ())
+    return paths
+
+
+def help_text(words: tuple[str, ...]) -> str:
+    """The output of ``python -m uavisac WORDS --help`` (fails the build if it fails)."""
+    env = dict(os.environ, COLUMNS=str(HELP_WIDTH), TERM="dumb", NO_COLOR="1")
+    env.pop("FORCE_COLOR", None)
+    proc = subprocess.run([sys.executable, "-m", "uavisac", *words, "--help"], env=env,
+                          capture_output=True, text=True, timeout=120, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"uavisac {' '.join(words)} --help exited {proc.returncode}: "
+                           f"{proc.stderr.strip()}")
+    return proc.stdout.rstrip()
+
+
+class UavisacCli(SphinxDirective):
+    """Insert one section per ``uavisac`` command with its ``--help`` text."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        lines: list[str] = []
+        for words in command_paths():
+            title = " ".join(("uavisac", *words))
+            label = "cli-" + ("-".join(words) if words else "root")
+            lines += [f".. _{label}:", "", title, "-" * len(title), "",
+                      ".. code-block:: text", ""]
+            lines += [f"   {line}" if line else "" for line in help_text(words).splitlines()]
+            lines.append("")
+        container = nodes.container()
+        nested_parse_with_titles(self.state, StringList(lines, source="uavisac-cli"),
+                                 container)
+        return container.children
+
+
+def setup(app):
+    app.add_directive("uavisac-cli", UavisacCli)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
