@@ -36,7 +36,8 @@ bench: venv
 
 # The documentation site into docs/_build/html, warnings as errors; executes the tutorials.
 docs: $(VENV)/.docs-installed
-	$(BIN)/sphinx-build -b html -W --keep-going -j 1 docs docs/_build/html
+	$(BIN)/sphinx-build -b html -W --keep-going docs docs/_build/html
+	$(BIN)/python docs/check_api.py
 
 clean:
 	rm -rf $(VENV) $(RESULTS) .pytest_cache docs/_build docs/api docs/auto_tutorials
