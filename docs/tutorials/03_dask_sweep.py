@@ -8,7 +8,7 @@ processes (``uavisac sweep spec.toml --workers 2``), an existing scheduler
 (``--scheduler tcp://host:8786``) or, from Python, a client you made yourself, as here. The
 results go to a Zarr store that a later run resumes where an interrupted one stopped.
 
-This tutorial starts a ``LocalCluster`` with two worker processes, runs a tiny grid
+This tutorial starts a Dask ``LocalCluster`` with two worker processes, runs a tiny grid
 (2 altitudes × 2 policies, 256 trials × 100 slots a point) and plots a steady-state view.
 """
 
@@ -24,9 +24,10 @@ import tempfile
 from pathlib import Path
 
 import matplotlib.pyplot as plt
-from distributed import Client, LocalCluster
+from distributed import Client
 
 from uavisac.sweep import open_sweep, parse_spec, run_sweep
+from uavisac.sweep.runner import local_cluster
 from uavisac.sweep.views import select_view
 
 spec = parse_spec({
@@ -37,19 +38,20 @@ spec = parse_spec({
 })
 print(spec.axes, spec.shape, f"{spec.n_points} points")
 for point in spec.points():
-    print(point.label)
+    print(point.label())
 
 # %%
 # The cluster and the run
 # -----------------------
-# Two worker processes with one thread each (each point runs the numba engine on one
-# thread). :func:`uavisac.sweep.runner.run_sweep` sends the missing points to the workers
-# and writes each result to the store as soon as it arrives.
+# :func:`uavisac.sweep.runner.local_cluster` is a ``distributed.LocalCluster`` of worker
+# processes with one thread each (each point runs the numba engine on one thread), tuned
+# to keep the scheduler's own CPU use low; any other cluster works the same way, e.g.
+# ``Client("tcp://scheduler:8786")``. :func:`uavisac.sweep.runner.run_sweep` sends the
+# missing points to the workers and writes each result to the store as soon as it arrives.
 
 store = Path(tempfile.mkdtemp(prefix="uavisac-sweep-")) / "sweep.zarr"
-with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                  dashboard_address=None) as cluster, Client(cluster) as client:
-    print(f"workers: {len(client.scheduler_info()['workers'])}")
+with local_cluster(2) as cluster, Client(cluster) as client:
+    print(type(cluster).__name__, f"with {len(client.scheduler_info()['workers'])} workers")
     report = run_sweep(spec, store, client=client)
 print(f"computed {report.computed} of {report.total} points, "
       f"{report.trial_steps:.3g} trial-steps in {report.compute_s:.1f} s on "
