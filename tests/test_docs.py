@@ -94,11 +94,11 @@ def printed_numbers(tex: str) -> list[tuple[str, str | None]]:
 
 
 def model_page_rows() -> list[tuple[str, str | None]]:
-    """(number, label) of the rows of the model page's table of numbered equations."""
+    """(number, label) of the entries of the model page's list of numbered equations."""
     text = (DOCS / "model.rst").read_text()
     table = text.split("Numbered equations", 1)[1].split("Formulas in the running text", 1)[0]
     rows = []
-    for m in re.finditer(r"\* - \((\w+)\)\n\s+- (``([^`]+)``|\(none)", table):
+    for m in re.finditer(r"^\\\((\w+)\) (``([^`]+)``|\(none)", table, re.M):
         rows.append((m.group(1), m.group(3)))
     return rows
 
