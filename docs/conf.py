@@ -66,6 +66,10 @@ napoleon_google_docstring = False
 napoleon_numpy_docstring = True
 napoleon_use_rtype = False
 napoleon_use_ivar = True
+# "Attributes" rendered like "Parameters": entries naming several attributes at once
+# ("uav_pos_m, uav_vel_mps : float") stay readable and create no duplicate object entries
+# beside the dataclass fields that autodoc lists.
+napoleon_custom_sections = [("Attributes", "params_style")]
 
 # Every cross-reference to a uavisac object must resolve (a typo in the model page or in a
 # docstring fails the build); references to other libraries' names are not checked (no
