@@ -30,7 +30,8 @@ out = Path(tempfile.mkdtemp(prefix="uavisac-fig2-"))
 
 
 def show(png: Path) -> None:
-    """Display a PNG written by a figure function."""
+    """Display a PNG written by a figure function (and nothing else)."""
+    plt.close("all")  # a figure function may leave its own figure open
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     ax.imshow(mpimg.imread(png))
     ax.set_axis_off()
