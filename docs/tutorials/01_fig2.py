@@ -23,6 +23,8 @@ import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 import numpy as np
 
+from uavisac import SystemParams
+from uavisac.design.sp1 import critical_altitude_m
 from uavisac.experiments import FIGURES, fig2a, fig2b, fig2c
 
 print(FIGURES)
@@ -69,9 +71,6 @@ print("final UAV-object distance, proposed: "
 
 fig2b.make_figure(out, n_points=200)
 show(out / "fig2b.png")
-
-from uavisac import SystemParams  # noqa: E402
-from uavisac.design.sp1 import critical_altitude_m  # noqa: E402
 
 print(f"H~ = {critical_altitude_m(SystemParams()):.3f} m")
 

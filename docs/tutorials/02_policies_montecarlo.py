@@ -28,6 +28,7 @@ import numpy as np
 
 from uavisac import SystemParams
 from uavisac.design.policies import POLICIES
+from uavisac.design.sp1 import optimal_state
 from uavisac.engine import run_montecarlo
 from uavisac.simulation import Scenario
 
@@ -83,8 +84,6 @@ fig.tight_layout()
 # -------------------
 # The mean elevation angle over the trials: the proposed and SCA designs settle near the
 # (SP1) angle φ* (dotted), right-above at 90°.
-
-from uavisac.design.sp1 import optimal_state  # noqa: E402
 
 phi_star = optimal_state(params, alpha=0.5).phi_star_deg
 fig, ax = plt.subplots(figsize=(6, 3.5))
