@@ -100,7 +100,6 @@ sphinx_gallery_conf = {
 
 # -- Markdown pages (README-style errata and architecture) -----------------------------------
 myst_heading_anchors = 3
-myst_enable_extensions = ["dollarmath"]
 
 # -- HTML ------------------------------------------------------------------------------------
 html_theme = "furo"
