@@ -33,6 +33,7 @@ extensions = [
     "sphinx_gallery.gen_gallery",
     "uavisac_cli",  # docs/_ext: the CLI reference from ``uavisac CMD --help``
     "uavisac_refs",  # docs/_ext: references to re-exported names resolve to their definition
+    "uavisac_docstrings",  # docs/_ext: plain-text |x| in docstrings is not RST substitution
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
@@ -77,7 +78,7 @@ napoleon_custom_sections = [("Attributes", "params_style")]
 nitpicky = True
 nitpick_ignore_regex = [
     (r"py:.*", r"(?!uavisac\.).*"),
-    (r"py:.*", r"uavisac\..*\._.*"),  # private helpers named in signatures
+    (r"py:.*", r"uavisac(\..*)?\._.*"),  # private modules and helpers (not documented)
 ]
 
 # -- Tutorials (sphinx-gallery) --------------------------------------------------------------

@@ -165,3 +165,35 @@ def test_cli_help_text_is_the_commands_help():
 
     text = help_text(("optimal-state",))
     assert "Usage:" in text and "--altitude" in text
+
+
+def test_docstring_bars_escaped_outside_literals():
+    from uavisac_docstrings import escape_bars
+
+    lines = ["QoS region |x| <= x_c, ``|x|`` literal,", "", "Block::", "",
+             "    |a| stays", "", "After |b|.", ">>> abs(-1) | 0", "1", "",
+             ":type x: float | None", "already \\|c\\|"]
+    assert escape_bars(lines) == [
+        "QoS region \\|x\\| <= x_c, ``|x|`` literal,", "", "Block::", "", "    |a| stays", "",
+        "After \\|b\\|.", ">>> abs(-1) | 0", "1", "", ":type x: float | None",
+        "already \\|c\\|"]
+
+
+def test_docstring_bars_render_as_written():
+    pytest.importorskip("docutils")  # with the docs extra (make docs installs it)
+    from docutils.core import publish_doctree
+    from uavisac_docstrings import escape_bars
+
+    text = "\n".join(escape_bars(["the disc |q − η| <= w and |q| <= r"]))
+    tree = publish_doctree(text, settings_overrides={"report_level": 5})
+    assert tree.astext() == "the disc |q − η| <= w and |q| <= r"
+    assert not list(tree.findall(lambda n: n.tagname in ("problematic", "system_message")))
+
+
+def test_reexported_data_resolves_to_the_documented_name():
+    from uavisac_refs import same_object
+
+    documented = ["uavisac.design.registry.POLICIES", "uavisac.sweep.spec.SPEC_FORMAT"]
+    assert same_object("uavisac.design.policies.POLICIES", documented) == \
+        "uavisac.design.registry.POLICIES"
+    assert same_object("uavisac.design.policies.nothing", documented) is None

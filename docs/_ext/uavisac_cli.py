@@ -15,11 +15,6 @@ import os
 import subprocess
 import sys
 
-from docutils import nodes
-from docutils.statemachine import StringList
-from sphinx.util.docutils import SphinxDirective
-from sphinx.util.nodes import nested_parse_with_titles
-
 #: Terminal width of the captured help text (columns).
 HELP_WIDTH = 90
 
@@ -68,40 +63,50 @@ def _literal(text: str) -> list[str]:
                                                for line in text.splitlines()] + [""]
 
 
-class UavisacCli(SphinxDirective):
-    """Insert one section per ``uavisac`` command with its ``--help`` text."""
+def _directives():
+    """The directive classes (Sphinx is imported only when the extension is set up, so the
+    helpers above can be used, and tested, without it)."""
+    from docutils import nodes
+    from docutils.statemachine import StringList
+    from sphinx.util.docutils import SphinxDirective
+    from sphinx.util.nodes import nested_parse_with_titles
 
-    has_content = False
+    class UavisacCli(SphinxDirective):
+        """Insert one section per ``uavisac`` command with its ``--help`` text."""
 
-    def run(self) -> list[nodes.Node]:
-        lines: list[str] = []
-        for words in command_paths():
-            title = " ".join(("uavisac", *words))
-            label = "cli-" + ("-".join(words) if words else "root")
-            lines += [f".. _{label}:", "", title, "~" * len(title)]
-            lines += _literal(help_text(words))
-        container = nodes.container()
-        nested_parse_with_titles(self.state, StringList(lines, source="uavisac-cli"),
-                                 container)
-        return container.children
+        has_content = False
 
+        def run(self) -> list[nodes.Node]:
+            lines: list[str] = []
+            for words in command_paths():
+                title = " ".join(("uavisac", *words))
+                label = "cli-" + ("-".join(words) if words else "root")
+                lines += [f".. _{label}:", "", title, "~" * len(title)]
+                lines += _literal(help_text(words))
+            container = nodes.container()
+            nested_parse_with_titles(self.state, StringList(lines, source="uavisac-cli"),
+                                     container)
+            return container.children
 
-class UavisacOutput(SphinxDirective):
-    """``.. uavisac-output:: params``: a literal block with the output of that command."""
+    class UavisacOutput(SphinxDirective):
+        """``.. uavisac-output:: params``: a literal block with the output of that command."""
 
-    required_arguments = 1
-    final_argument_whitespace = True
-    has_content = False
+        required_arguments = 1
+        final_argument_whitespace = True
+        has_content = False
 
-    def run(self) -> list[nodes.Node]:
-        container = nodes.container()
-        text = output_of(tuple(self.arguments[0].split()))
-        self.state.nested_parse(StringList(_literal(text), source="uavisac-output"), 0,
-                                container)
-        return container.children
+        def run(self) -> list[nodes.Node]:
+            container = nodes.container()
+            text = output_of(tuple(self.arguments[0].split()))
+            self.state.nested_parse(StringList(_literal(text), source="uavisac-output"), 0,
+                                    container)
+            return container.children
+
+    return UavisacCli, UavisacOutput
 
 
 def setup(app):
-    app.add_directive("uavisac-cli", UavisacCli)
-    app.add_directive("uavisac-output", UavisacOutput)
+    cli, output = _directives()
+    app.add_directive("uavisac-cli", cli)
+    app.add_directive("uavisac-output", output)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

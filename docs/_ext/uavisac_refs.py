@@ -5,12 +5,49 @@ The API reference documents each object once, in its defining module
 by the package that re-exports it (``uavisac.engine.run_montecarlo``). On a missing
 ``uavisac.*`` reference, this handler imports the name, finds the object's defining module
 and qualified name, and resolves the reference to that. Names that do not import stay
-missing (and fail the build, since the site is built nitpicky).
+missing (and fail the build, since the site is built nitpicky). Data without a defining
+module (a dict re-exported by another module) resolves to the documented name bound to the
+same object.
 """
 
 from __future__ import annotations
 
 import importlib
+
+
+def _lookup(target: str):
+    """The object named by the dotted ``target`` (imports its module), or raise LookupError."""
+    parts = target.split(".")
+    for i in range(len(parts) - 1, 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[i:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            raise LookupError(target) from None
+        return obj
+    raise LookupError(target)
+
+
+def same_object(target: str, candidates) -> str | None:
+    """The candidate name bound to the very object ``target`` names (data such as dicts,
+    which carry no ``__module__``), or None."""
+    try:
+        obj = _lookup(target)
+    except LookupError:
+        return None
+    last = target.rsplit(".", 1)[-1]
+    for name in candidates:
+        if name != target and name.rsplit(".", 1)[-1] == last:
+            try:
+                if _lookup(name) is obj:
+                    return name
+            except LookupError:
+                continue
+    return None
 
 
 def canonical_name(target: str) -> str | None:
@@ -43,10 +80,12 @@ def resolve(app, env, node, contnode):
     target = node.get("reftarget", "")
     if not target.startswith("uavisac."):
         return None
+    domain = env.get_domain("py")
     name = canonical_name(target)
     if name is None or name == target:
+        name = same_object(target, domain.objects)
+    if name is None or name == target:
         return None
-    domain = env.get_domain("py")
     return domain.resolve_xref(env, node.get("refdoc", ""), app.builder, node["reftype"], name,
                                node, contnode)
 
