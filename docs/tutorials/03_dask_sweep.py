@@ -20,6 +20,7 @@ This tutorial starts a Dask ``LocalCluster`` with two worker processes, runs a t
 # :func:`uavisac.sweep.spec.load_spec`). Every point uses the same seed: common random
 # numbers make differences between points sharper.
 
+import logging
 import tempfile
 from pathlib import Path
 
@@ -49,6 +50,7 @@ for point in spec.points():
 # ``Client("tcp://scheduler:8786")``. :func:`uavisac.sweep.runner.run_sweep` sends the
 # missing points to the workers and writes each result to the store as soon as it arrives.
 
+logging.getLogger("distributed").setLevel(logging.ERROR)  # quiet cluster start and close
 store = Path(tempfile.mkdtemp(prefix="uavisac-sweep-")) / "sweep.zarr"
 with local_cluster(2) as cluster, Client(cluster) as client:
     print(type(cluster).__name__, f"with {len(client.scheduler_info()['workers'])} workers")
