@@ -34,8 +34,11 @@ bench: venv
 	$(BIN)/python benchmarks/bench_sweep.py
 	$(BIN)/python benchmarks/design_gaps.py
 
-# The documentation site into docs/_build/html, warnings as errors; executes the tutorials.
+# The documentation site into docs/_build/html, warnings as errors; executes the tutorials
+# (again only when one changed). The API stubs are regenerated every time, so a removed
+# module leaves no stale page behind.
 docs: $(VENV)/.docs-installed
+	rm -rf docs/api
 	$(BIN)/sphinx-build -b html -W --keep-going docs docs/_build/html
 	$(BIN)/python docs/check_api.py
 
