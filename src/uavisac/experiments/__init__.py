@@ -6,6 +6,7 @@ list of files written. ``uavisac figure NAME`` writes ``figNAME.png``, ``.pdf`` 
 (e.g. ``figmc.*``); ``uavisac reproduce`` puts each figure into ``figNAME/``.
 """
 
+#: Figure name (``uavisac figure NAME``) -> ``"module:function"`` that makes it.
 FIGURES: dict[str, str] = {
     "2a": "uavisac.experiments.fig2a:make_figure",
     "2b": "uavisac.experiments.fig2b:make_figure",
