@@ -454,7 +454,7 @@ def open_sweep(path: Path, verify: bool = True):
     -------
     xarray.Dataset
         Lazy (dask) dataset with the grid axes and ``slot``; ``done`` is a boolean variable,
-        ``warnings`` the per-point divergence flags (:data:`uavisac.checks.FLAG_DESCRIPTION`);
+        ``warnings`` the per-point divergence flags (``uavisac.checks.FLAG_DESCRIPTION``);
         ``attrs["uavisac_sweep_spec"]`` holds the canonical spec JSON.
 
     Raises

@@ -50,7 +50,8 @@ _UNIT_TEXT = {"m2": "m²", "m2/s2": "m²/s²", "1": "", "mixed": "", "mixed (m2 
 
 
 def unit_text(units: str) -> str:
-    """``" (unit)"`` for a unit string of the store (empty for dimensionless or mixed)."""
+    """The unit suffix of a label, e.g. ``(m)`` with a leading space, for a unit string of
+    the store (empty for dimensionless or mixed units)."""
     u = _UNIT_TEXT.get(units, units)
     return f" ({u})" if u else ""
 
