@@ -91,8 +91,8 @@ def test_huge_integer_is_refused_not_overflowing():
 def test_declaration_is_checked_at_import(monkeypatch):
     from uavisac import params
 
-    monkeypatch.setitem(params.PARAM_SPECS, "a4", ParamSpec("a_4", "m", "new", lo=0, hi=1))
-    with pytest.raises(RuntimeError, match="entries without a field: \\['a4'\\]"):
+    monkeypatch.setitem(params.PARAM_SPECS, "a9", ParamSpec("a_9", "m", "new", lo=0, hi=1))
+    with pytest.raises(RuntimeError, match="entries without a field: \\['a9'\\]"):
         params._check_declarations()
 
 

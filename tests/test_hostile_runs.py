@@ -274,7 +274,7 @@ def test_nonfinite_montecarlo_statistics_fail(tmp_path, monkeypatch, capsys):
 
     real = mc.stats_from_sums
 
-    def with_nan(sums, trials, slot_s):
+    def with_nan(sums, trials, slot_s, **kw):
         ds = real(sums, trials, slot_s)
         ds["rmse_pos_m"].values[3] = np.nan
         return ds
@@ -350,7 +350,8 @@ def test_divergence_reported_by_simulate(tmp_path, capsys):
     out = tmp_path / "s"
     main(["simulate", "--slots", "20", "--param", "slot_s=10", "--out", str(out)])
     lines = capsys.readouterr().err.splitlines()
-    assert lines and all(ln.startswith("uavisac: warning: filter divergence") for ln in lines)
+    assert lines and all(ln.startswith("uavisac: warning: ") for ln in lines)
+    assert any(ln.startswith("uavisac: warning: filter divergence") for ln in lines)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["warnings"] and summary["status"] == "ok"
     assert summary["params"]["slot_s"] == 10.0
@@ -410,3 +411,20 @@ def test_param_overrides_the_scenario_file(tmp_path):
           "--out", str(out)])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["alpha"] == 0.9 and summary["params"]["alpha"] == 0.9
+
+
+def test_outrun_warning_and_flag(tmp_path, capsys):
+    """A long CV run in which the object's random-walk speed outgrows the UAV's is warned
+    about (and flagged); the same with a bounded speed is not."""
+    out = tmp_path / "mc"
+    main(["montecarlo", "--trials", "128", "--slots", "400", "--policy", "fixed-angle",
+          "--quiet", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert "warning: the object is faster than the UAV" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert any("faster than the UAV" in w for w in summary["warnings"])
+    cfg = tmp_path / "bounded.toml"
+    cfg.write_text("object_speed_tau_s = 5.0\n")
+    main(["montecarlo", "--trials", "128", "--slots", "400", "--policy", "fixed-angle",
+          "--quiet", "--config", str(cfg), "--out", str(tmp_path / "b")])
+    assert "faster than the UAV" not in capsys.readouterr().err

@@ -37,9 +37,16 @@ ERROR_FAR = 10.0
 #: Bit flags of the warnings (stored per sweep point).
 FLAG_NEES = 1
 FLAG_ERROR = 2
+FLAG_OUTRUN = 4
+#: Share of trials (montecarlo) or slots (simulate) with the object faster than the UAV can
+#: fly above which the commands warn (the paper's CV random walk reaches 30 m/s in ~3 % of
+#: the reference scenario's trials by its last slot: no warning there).
+OUTRUN_WARN = 0.1
+
 FLAG_DESCRIPTION = (f"bit 0 ({FLAG_NEES}): mean NEES far outside its chi-square band; "
                     f"bit 1 ({FLAG_ERROR}): estimation error far beyond the filter's claimed "
-                    "standard deviation (uavisac.checks)")
+                    f"standard deviation; bit 2 ({FLAG_OUTRUN}): the object outran the UAV "
+                    "(uavisac.checks)")
 
 #: Declared throughput of the compiled engine per core (trial-steps/s, `proposed`, the
 #: README's benchmark: 5.3e6 on 2 cores), used to estimate durations before a run.
@@ -74,7 +81,7 @@ class Health:
 
 
 def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: int,
-           extra: dict | None = None, dof: int = 2) -> Health:
+           extra: dict | None = None, dof: int = 2, outrun: tuple | None = None) -> Health:
     """Finiteness and divergence of per-slot results over slots 1..N.
 
     Parameters
@@ -92,6 +99,10 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
         Further statistics that must be finite (name -> values).
     dof : int
         Degrees of freedom of the NEES (the state dimension: 2 line, 4 plane).
+    outrun : (share, what, max_speed_mps), optional
+        The share of trials (at the worst slot) or of slots in which the object was faster
+        than the UAV can fly; above :data:`OUTRUN_WARN` it is a warning (the UAV cannot
+        keep its designed geometry; late slots then describe a chase).
     """
     from uavisac.engine.montecarlo import nees_band
 
@@ -130,19 +141,31 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
                     f"filter divergence: {q} error {err[i]:.3g} {unit} at slot {i + 1} is "
                     f"{ratio[i]:.3g} times the filter's claimed standard deviation "
                     f"{math.sqrt(max(var[i], 0.0)):.3g} {unit}")
+    if outrun is not None and outrun[0] > OUTRUN_WARN:
+        flags |= FLAG_OUTRUN
+        warnings.append(
+            f"the object is faster than the UAV (max_speed_mps={outrun[2]:g}) in "
+            f"{100 * outrun[0]:.3g} % of {outrun[1]}: the CV random walk's speed grows as "
+            "sqrt(q~ t); set the scenario's object_speed_tau_s for a bounded speed")
     return Health(nonfinite, warnings, flags)
 
 
-def assess_montecarlo_stats(stats, trials: int, dof: int = 2) -> Health:
-    """:func:`assess` of Monte Carlo statistics (``MonteCarloResult.stats`` or a mapping)."""
+def assess_montecarlo_stats(stats, trials: int, dof: int = 2,
+                            max_speed_mps: float | None = None) -> Health:
+    """:func:`assess` of Monte Carlo statistics (``MonteCarloResult.stats`` or a mapping);
+    with ``max_speed_mps`` also the ``outrun_rate`` statistic."""
     def col(name):
         return np.asarray(stats[name].values if hasattr(stats[name], "values")
                           else stats[name], dtype=float)[1:]
 
     extra = {name: col(name) for name in ("mean_pcrb_pos_actual", "mean_pcrb_vel_actual",
                                           "mean_pcrb_weighted_actual")}
+    outrun = None
+    if max_speed_mps is not None and "outrun_rate" in stats:
+        outrun = (float(np.max(col("outrun_rate"), initial=0.0)),
+                  "the trials at the worst slot", max_speed_mps)
     return assess(col("rmse_pos_m"), col("rmse_vel_mps"), col("mean_cov_pos_pos"),
-                  col("mean_cov_vel_vel"), col("nees_mean"), trials, extra, dof)
+                  col("mean_cov_vel_vel"), col("nees_mean"), trials, extra, dof, outrun)
 
 
 def assess_simulation(result) -> Health:
@@ -157,16 +180,20 @@ def assess_simulation(result) -> Health:
         err_p = np.abs(col["est_pos_m"] - col["rel_pos_m"])
         err_v = np.abs(col["est_vel_mps"] - col["rel_vel_mps"])
         var_p, var_v, dof = col["cov_pos_pos"], col["cov_vel_vel"], 2
+        speed = np.abs(col["object_vel_mps"])
     else:
+        speed = np.hypot(col["object_vx_mps"], col["object_vy_mps"])
         err_p = np.hypot(col["est_x_m"] - col["rel_x_m"], col["est_y_m"] - col["rel_y_m"])
         err_v = np.hypot(col["est_vx_mps"] - col["rel_vx_mps"],
                          col["est_vy_mps"] - col["rel_vy_mps"])
         var_p = col["cov_x_x"] + col["cov_y_y"]
         var_v = col["cov_vx_vx"] + col["cov_vy_vy"]
         dof = 4
+    vmax = result.params.max_speed_mps
+    outrun = (float(np.mean(speed > vmax)) if speed.size else 0.0, "the slots", vmax)
     return assess(err_p, err_v, var_p, var_v, col["nees"], 1,
                   {"pcrb_pos_actual": col["pcrb_pos_actual"],
-                   "pcrb_vel_actual": col["pcrb_vel_actual"]}, dof)
+                   "pcrb_vel_actual": col["pcrb_vel_actual"]}, dof, outrun)
 
 
 # ----------------------------------------------------------------------------- memory

@@ -318,11 +318,12 @@ class SystemParams:
         for f in dataclasses.fields(self):  # the declared checks (PARAM_SPECS)
             object.__setattr__(self, f.name, PARAM_SPECS[f.name].check(f.name,
                                                                        getattr(self, f.name)))
-        # rules coupling several parameters
-        if self.min_altitude_m > self.max_altitude_m:
+        # rules coupling several parameters (the altitude limits matter only when climbing)
+        if self.max_climb_mps > 0 and self.min_altitude_m > self.max_altitude_m:
             raise ParameterError(
                 f"parameter min_altitude_m={self.min_altitude_m!r} exceeds max_altitude_m="
-                f"{self.max_altitude_m!r}; allowed: min_altitude_m <= max_altitude_m"
+                f"{self.max_altitude_m!r} while climbing is allowed (max_climb_mps > 0); allowed: "
+                "min_altitude_m <= max_altitude_m"
             )
         if self.max_climb_mps > 0 and not (
             self.min_altitude_m <= self.altitude_m <= self.max_altitude_m

@@ -130,7 +130,8 @@ def montecarlo_command(
     else:
         result = run_montecarlo(**kwargs)
     result = _with_process_wall(result, time.perf_counter() - t_start)
-    health = checks.assess_montecarlo_stats(result.stats, result.trials, result.nees_dof)
+    health = checks.assess_montecarlo_stats(result.stats, result.trials, result.nees_dof,
+                                            result.params.max_speed_mps)
     paths = write_outputs(result, out_dir)
     output.update_json(out_dir / "summary.json", {
         "warnings": health.warnings, "nonfinite": health.nonfinite,
@@ -147,12 +148,6 @@ def montecarlo_command(
     for p in paths:
         typer.echo(str(p))
     m = result.summary()["metrics"]
-    if m["max_outrun_rate"] > 0:
-        typer.echo(
-            f"uavisac: warning: the object is faster than the UAV (max_speed_mps="
-            f"{result.params.max_speed_mps:g}) in up to {100 * m['max_outrun_rate']:.3g} % of "
-            "the trials at some slot: the CV random walk's speed grows as sqrt(q~ t); set the "
-            "scenario's object_speed_tau_s for a bounded speed", err=True)
     typer.echo(
         f"trials={result.trials} slots={result.slots} "
         f"trial_steps_per_s={result.trial_steps_per_s:.4g} "

@@ -73,11 +73,6 @@ def simulate_command(
     for p in paths:
         typer.echo(str(p))
     m = result.summary()["metrics"]
-    if m["outrun_slots"] > 0:
-        typer.echo(
-            f"uavisac: warning: the object is faster than the UAV (max_speed_mps="
-            f"{result.params.max_speed_mps:g}) in {m['outrun_slots']} slots; set the "
-            "scenario's object_speed_tau_s for a bounded speed", err=True)
     typer.echo(
         f"rmse_pos_m={m['rmse_pos_m']:.4g} rmse_vel_mps={m['rmse_vel_mps']:.4g} "
         f"mean_pcrb_weighted_actual={m['mean_pcrb_weighted_actual']:.4g} "
