@@ -217,3 +217,20 @@ def test_plane_and_bounded_speed_examples_are_valid():
         ts = np.arange(101) * 0.2
         np.testing.assert_allclose(got[:, 0], np.interp(ts, t, x), atol=1e-9)
         np.testing.assert_allclose(got[:, 3], np.interp(ts, t, vy), atol=1e-9)
+
+
+@pytest.mark.parametrize("command,example", [("simulate", "plane_road.toml"),
+                                             ("montecarlo", "plane_turn.toml"),
+                                             ("montecarlo", "plane_road.toml")])
+def test_cli_runs_the_plane_examples(tmp_path, command, example):
+    from pathlib import Path
+
+    ex = Path(__file__).resolve().parent.parent / "examples" / example
+    args = [sys.executable, "-m", "uavisac", command, "--config", str(ex), "--slots", "30",
+            "--out", str(tmp_path / "o")]
+    if command == "montecarlo":
+        args += ["--trials", "64", "--quiet"]
+    proc = subprocess.run(args, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["geometry"] == "plane"

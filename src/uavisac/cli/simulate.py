@@ -49,7 +49,7 @@ def simulate_command(
     note = checks.duration_note(n_slots, 1.0 / checks.SIMULATE_S_PER_SLOT, "this trial",
                                 resumes=False)
     if inputs.scenario.trajectory_csv is not None:
-        inputs.scenario.trajectory(inputs.params)  # a bad trajectory file fails up front
+        inputs.scenario.path(inputs.params)  # a bad trajectory file fails up front
     out_dir = output.check_out_dir(out)
     ident = output.run_identity("simulate", {
         "params": inputs.params.to_dict(), "scenario": dataclasses.asdict(inputs.scenario),
