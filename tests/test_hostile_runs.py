@@ -237,7 +237,7 @@ def test_files_follow_the_umask(tmp_path, mask, mode):
 
 
 def test_out_not_writable(tmp_path, monkeypatch, capsys):
-    from uavisac.experiments import output
+    from uavisac import io as output
 
     def refuse(*a, **k):
         raise PermissionError(errno.EROFS, "Read-only file system")
@@ -251,7 +251,7 @@ def test_out_not_writable(tmp_path, monkeypatch, capsys):
 
 
 def test_full_disk_is_one_line_exit_1(tmp_path, monkeypatch, capsys):
-    from uavisac.experiments import output
+    from uavisac import io as output
 
     real = output.os.fsync
 

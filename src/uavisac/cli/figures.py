@@ -26,7 +26,7 @@ def figure(
     out: str = typer.Option("results", "--out", help="Output directory."),
 ) -> None:
     """Make one figure of the paper (figNAME.png, .pdf and the plotted data as .csv)."""
-    from uavisac.experiments.output import check_out_dir
+    from uavisac.io import check_out_dir
 
     fn = _figure_function(name)
     for p in fn(check_out_dir(out)):
@@ -38,7 +38,7 @@ def reproduce(
     out: str = typer.Option("results", "--out", help="Output directory."),
 ) -> None:
     """Make every figure that this version reproduces, with its data, into OUT/figNAME/."""
-    from uavisac.experiments.output import check_out_dir
+    from uavisac.io import check_out_dir
 
     out = check_out_dir(out)
     for name in sorted(FIGURES):

@@ -72,8 +72,8 @@ def montecarlo_command(
     where it stopped when the same command is run again, with bit-identical results.
     """
     from uavisac import checks
+    from uavisac import io as output
     from uavisac.cli.main import RunFailure, resumable
-    from uavisac.experiments import output
 
     t_start = time.perf_counter()
     if isinstance(trials, bool) or trials < 1:

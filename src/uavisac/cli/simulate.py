@@ -37,8 +37,8 @@ def simulate_command(
 ) -> None:
     """Simulate one trial of the closed loop: design, fly, measure, EKF (Sec. II-A, III-A)."""
     from uavisac import checks
+    from uavisac import io as output
     from uavisac.cli.main import RunFailure
-    from uavisac.experiments import output
     from uavisac.simulation.simulator import simulate, write_outputs
 
     inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry=geometry,

@@ -51,7 +51,7 @@ def sweep_command(
     """Monte Carlo at every point of a parameter grid into a resumable Zarr store."""
     from uavisac import checks
     from uavisac.cli.main import RunFailure, resumable
-    from uavisac.experiments.output import check_out_dir
+    from uavisac.io import check_out_dir
     from uavisac.sweep import SweepRunError, SweepStoreError, load_spec, run_sweep
     from uavisac.sweep.runner import default_workers
 

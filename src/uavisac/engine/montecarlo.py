@@ -632,7 +632,7 @@ def _save_checkpoint(path, run_id: str, next_trial: int, totals, traces) -> None
     import io
     from pathlib import Path
 
-    from uavisac.experiments.output import atomic_write_bytes
+    from uavisac.io import atomic_write_bytes
 
     buf = io.BytesIO()
     np.savez(buf, run_id=np.array(run_id), next_trial=np.int64(next_trial), totals=totals,
@@ -702,7 +702,7 @@ def write_outputs(result: MonteCarloResult, out_dir) -> list:
     """Write ``stats.csv``, ``stats.nc``, ``summary.json`` (and ``traces.nc``) atomically."""
     from pathlib import Path
 
-    from uavisac.experiments.output import atomic_write_bytes, atomic_write_netcdf, write_csv
+    from uavisac.io import atomic_write_bytes, atomic_write_netcdf, write_csv
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

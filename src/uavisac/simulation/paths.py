@@ -59,7 +59,7 @@ def roundabout(speed_mps: float = 10.0, radius_m: float = 30.0, laps: int = 2,
 
 def write_path_csv(path: Path, cols) -> Path:
     """Write path columns (time_s, x_m, y_m, vx_mps, vy_mps) as a trajectory CSV."""
-    from uavisac.experiments.output import write_csv
+    from uavisac.io import write_csv
 
     return write_csv(Path(path), dict(zip(PATH_COLUMNS, cols, strict=True)))
 

@@ -210,7 +210,7 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
 
 def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
     """Write ``trace.csv``, ``trace.nc`` and ``summary.json`` atomically into ``out_dir``."""
-    from uavisac.experiments.output import atomic_write_bytes, atomic_write_netcdf, write_csv
+    from uavisac.io import atomic_write_bytes, atomic_write_netcdf, write_csv
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

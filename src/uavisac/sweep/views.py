@@ -172,7 +172,7 @@ def select_view(ds, x: str, y: str, hue: str | None = None, facet: str | None = 
 def plot_view(view, x: str, hue: str | None, facet: str | None, out: Path,
               title: str | None = None) -> list[Path]:
     """Plot a view (from :func:`select_view`) to ``out`` and its data to ``out``.csv."""
-    from uavisac.experiments.output import atomic_write_bytes, new_figure, write_csv
+    from uavisac.io import atomic_write_bytes, new_figure, write_csv
 
     out = Path(out)
     fmt = out.suffix.lstrip(".").lower() or "png"
