@@ -11,6 +11,10 @@ import numpy as np
 import pytest
 
 from uavisac.design.p1_plane import (
+    DEFAULT_MAX_ITER,
+    DEFAULT_N_DIR,
+    DEFAULT_N_RING,
+    DEFAULT_TOL_M,
     PlaneDesign,
     altitude_range,
     empty_set_fallback,
@@ -323,7 +327,8 @@ def test_global_solver_within_0p1_percent_of_brute_force(change, n_cases):
     for _ in range(n_cases):
         st = _state(rng, k, radius=min(100.0, k.qos_radius_m + 2 * W))
         fstar = _brute_min(st, k)
-        s = solve_p1_plane(*st[:6], st[6], 20.0, math.nan, math.nan, 8, 2, 1e-6, 30, k)
+        s = solve_p1_plane(*st[:6], st[6], 20.0, math.nan, math.nan, DEFAULT_N_DIR,
+                           DEFAULT_N_RING, DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
         if not math.isfinite(fstar):
             assert not s.qos_ok
             continue

@@ -71,8 +71,9 @@ from uavisac.params import ParameterError
 DEFAULT_N_DIR = 8
 #: Rings of the star grid (fractions 1/n, 2/n, …, 1 of the distance to the boundary).
 DEFAULT_N_RING = 2
-#: Iteration limit of the Newton refinement (derivative evaluations per start).
-DEFAULT_MAX_ITER = 30
+#: Batch limit of the Newton refinement per start (a narrow valley radial from ρ = 0, when
+#: the speed disc holds the origin, took 60 in the random cases of the tests; the median is 4).
+DEFAULT_MAX_ITER = 100
 #: Step tolerance of the Newton refinement, m.
 DEFAULT_TOL_M = 1e-6
 #: Altitudes of the outer grid over H̆ when climbing (end points included).
@@ -171,7 +172,7 @@ def plane_value_consts(h, xhat, yhat, h_prev, prior_info, alpha, k):
             t00, t01, t10, t11, z00, z01, z11, alpha)
 
 
-@jitable
+@jitable(inline="always")
 def plane_fast_value(x, y, c):
     """f(r̆) of (P1) in the plane with the slot constants ``c`` of :func:`plane_value_consts`:
     the value of :func:`plane_p1_value` (to rounding; tested) by 2 × 2 block algebra in
@@ -231,6 +232,31 @@ def plane_fast_value(x, y, c):
     beta_v = 1.0 - alpha
     num = alpha * (w00 + w11) + beta_v * (w11 * q00 - 2.0 * w01 * q01 + w00 * q11)
     return num / (w00 * w11 - w01 * w01) + beta_v * (s00 + s11 - bp * (sx * sx + sy * sy))
+
+
+@jitable
+def plane_fast_values(xs, ys, out, lo, n, c):
+    """out[i] = :func:`plane_fast_value` (xs[i], ys[i], c) for i in [lo, lo + n): one loop
+    over the points, which LLVM vectorises (SIMD across points; callers pad n to a multiple
+    of :data:`BATCH`, a batch of 7 points costs about twice a batch of 8)."""
+    for i in range(lo, lo + n):
+        out[i] = plane_fast_value(xs[i], ys[i], c)
+
+
+#: Batch granularity of :func:`plane_fast_values` calls in the solver (SIMD width × unroll
+#: of the compiled loop on AVX2/AVX-512 machines).
+BATCH = 8
+
+
+@jitable
+def _pad_batch(xs, ys, n):
+    """Round the batch size n up to a multiple of :data:`BATCH`, filling the new slots with
+    copies of point n − 1. Returns the padded size."""
+    m = ((n + BATCH - 1) // BATCH) * BATCH
+    for i in range(n, m):
+        xs[i] = xs[n - 1]
+        ys[i] = ys[n - 1]
+    return m
 
 
 # ---------------------------------------------------------------------------- feasible set
@@ -388,23 +414,38 @@ def _exit_distance(cx, cy, dx, dy, qx, qy, r):
 
 # -------------------------------------------------------------------------------- solver
 @jitable
-def _fd_newton_terms(x, y, f, c, step):
-    """Gradient and Hessian of f in (x̆, y̆) by central differences with spacing ``step``
-    (f = f(x, y); ``c`` from :func:`plane_value_consts`)."""
-    fxp = plane_fast_value(x + step, y, c)
-    fxm = plane_fast_value(x - step, y, c)
-    fyp = plane_fast_value(x, y + step, c)
-    fym = plane_fast_value(x, y - step, c)
-    fpp = plane_fast_value(x + step, y + step, c)
-    fmm = plane_fast_value(x - step, y - step, c)
+def _put_stencil(xs, ys, i, x, y, step):
+    """Write the 6 finite-difference points around (x, y) to xs, ys at i, …, i + 5:
+    (±step, 0), (0, ±step), ±(step, step)."""
+    xs[i] = x + step
+    ys[i] = y
+    xs[i + 1] = x - step
+    ys[i + 1] = y
+    xs[i + 2] = x
+    ys[i + 2] = y + step
+    xs[i + 3] = x
+    ys[i + 3] = y - step
+    xs[i + 4] = x + step
+    ys[i + 4] = y + step
+    xs[i + 5] = x - step
+    ys[i + 5] = y - step
+
+
+@jitable
+def _fd_terms(f, fs, i, step):
+    """Gradient and Hessian of f in (x̆, y̆) by central differences from the values of
+    :func:`_put_stencil` at fs[i], …, fs[i + 5] (f: the value at the centre)."""
+    fxp = fs[i]
+    fxm = fs[i + 1]
+    fyp = fs[i + 2]
+    fym = fs[i + 3]
+    fpp = fs[i + 4]
+    fmm = fs[i + 5]
     i2 = 0.5 / step
-    gx = (fxp - fxm) * i2
-    gy = (fyp - fym) * i2
     is2 = 1.0 / (step * step)
-    hxx = (fxp - 2.0 * f + fxm) * is2
-    hyy = (fyp - 2.0 * f + fym) * is2
-    hxy = 0.5 * (fpp + fmm - fxp - fxm - fyp - fym + 2.0 * f) * is2
-    return gx, gy, hxx, hxy, hyy
+    return ((fxp - fxm) * i2, (fyp - fym) * i2, (fxp - 2.0 * f + fxm) * is2,
+            0.5 * (fpp + fmm - fxp - fxm - fyp - fym + 2.0 * f) * is2,
+            (fyp - 2.0 * f + fym) * is2)
 
 
 #: Finite-difference spacing of the Newton refinement, m.
@@ -447,7 +488,7 @@ ON_BOUNDARY_REL = 1e-9
 
 
 @jitable
-def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
+def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter, xs, ys, fs):
     """Safeguarded projected Newton from (x, y) (f its value) with trust radius ``radius``.
 
     Interior (or the descent direction −∇f points inwards): the Newton step when the
@@ -458,24 +499,19 @@ def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
     search stops. A trial is accepted only if f decreases, else the radius is halved; the
     search stops when the accepted step predicts a decrease below
     :data:`NEWTON_REL_DECREASE` · f, the step is below ``tol`` or after ``max_iter``
-    derivative evaluations. Returns (x, y, f, iterations).
+    evaluations. Each trial is evaluated together with its finite-difference stencil in one
+    vectorised batch of 7 points (padded to 8; scratch arrays xs, ys, fs of length >= 8), so that an
+    accepted trial has its derivatives at once. Returns (x, y, f, iterations): iterations
+    counts the batches, the first (the stencil at the start) included.
     """
-    it = 0
-    have = False
-    gx = 0.0
-    gy = 0.0
-    hxx = 0.0
-    hxy = 0.0
-    hyy = 0.0
+    st = FD_STEP_M
+    _put_stencil(xs, ys, 0, x, y, st)
+    plane_fast_values(xs, ys, fs, 0, _pad_batch(xs, ys, 6), c)
+    gx, gy, hxx, hxy, hyy = _fd_terms(f, fs, 0, st)
+    it = 1
     w2 = w * w
     rq2 = rq * rq
-    while radius > tol:
-        if not have:
-            if it >= max_iter:
-                break
-            it += 1
-            gx, gy, hxx, hxy, hyy = _fd_newton_terms(x, y, f, c, FD_STEP_M)
-            have = True
+    while radius > tol and it < max_iter:
         d1x = x - eta_x
         d1y = y - eta_y
         out1 = d1x * d1x + d1y * d1y >= w2 * (1.0 - ON_BOUNDARY_REL) and d1x * gx + d1y * gy < 0.0
@@ -524,14 +560,19 @@ def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
         dn = np.sqrt(dx * dx + dy * dy)
         if dn <= tol:
             break
-        ft = plane_fast_value(tx, ty, c)
+        xs[0] = tx
+        ys[0] = ty
+        _put_stencil(xs, ys, 1, tx, ty, st)
+        plane_fast_values(xs, ys, fs, 0, _pad_batch(xs, ys, 7), c)
+        it += 1
+        ft = fs[0]
         if ft < f:
             x = tx
             y = ty
             f = ft
-            have = False
             if pred <= NEWTON_REL_DECREASE * f:
                 break
+            gx, gy, hxx, hxy, hyy = _fd_terms(f, fs, 1, st)
             if dn > 0.5 * radius:
                 radius = 2.0 * radius
         else:
@@ -539,12 +580,34 @@ def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
     return x, y, f, it
 
 
+#: The second start is refined only if its grid value is below (1 + SECOND_MARGIN) times the
+#: refined best.
+SECOND_MARGIN = 0.5
+#: Batches of the first, short refinement of the second start (:func:`_refine`).
+SECOND_PROBE_ITER = 3
+#: The second start's refinement continues after the probe only if its value is below
+#: (1 + SECOND_CONTINUE) times the refined best.
+SECOND_CONTINUE = 0.01
+
+
+@jitable
+def _keep_two(px, py, fv, bx, by, bf, b2x, b2y, b2f):
+    """Insert candidate p (value fv) into the best two (b, b2)."""
+    if fv < bf:
+        return px, py, fv, bx, by, bf
+    if fv < b2f:
+        return bx, by, bf, px, py, fv
+    return bx, by, bf, b2x, b2y, b2f
+
+
 @jitable
 def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star,
-                       prev_x, prev_y, n_dir, n_ring, tol, max_iter, k):
+                       prev_x, prev_y, n_dir, n_ring, tol, max_iter, k, xs, ys, fs):
     """Global minimisation of f(·, H̆ = h) over the (non-empty) feasible set at altitude h.
 
-    Returns (x, y, f, iterations).
+    xs, ys, fs: scratch arrays of length >= n_dir · n_ring + 5 and >= 8, rounded up to a
+    multiple of :data:`BATCH`. Returns
+    (x, y, f, iterations).
     """
     w = k.max_speed_mps * k.slot_s
     rq = plane_qos_radius(h, k)
@@ -561,69 +624,110 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
     tc = 0.5 * (t0 + t1)
     cx = tc * ex
     cy = tc * ey
+    # star grid: ring j (fraction (j + 1)/n_ring of the distance to the boundary) on n_dir
+    # rays, the rays of ring j turned by j π/n_dir (staggered), the first ray along e; then
+    # the centre and the special points: r̆ = r̂ (v̆ = 0), nearest to ρ = 0, x* along the
+    # bearing of η, the warm start (if given); all evaluated in one vectorised batch
+    nd = n_dir
+    ng = n_ring * nd
+    ca = np.cos(2.0 * np.pi / nd)
+    sa = np.sin(2.0 * np.pi / nd)
+    spacing = 0.0
+    for j in range(n_ring):
+        a0 = j * np.pi / nd
+        c0 = np.cos(a0)
+        s0 = np.sin(a0)
+        dx = c0 * ex - s0 * ey
+        dy = s0 * ex + c0 * ey
+        fr = (j + 1) / n_ring
+        for i in range(nd):
+            tm = _exit_distance(cx, cy, dx, dy, eta_x, eta_y, w)
+            if rq < np.inf:
+                t2 = _exit_distance(cx, cy, dx, dy, 0.0, 0.0, rq)
+                if t2 < tm:
+                    tm = t2
+            if tm > spacing:
+                spacing = tm
+            xs[j * nd + i] = cx + fr * tm * dx
+            ys[j * nd + i] = cy + fr * tm * dy
+            nx = ca * dx - sa * dy
+            dy = sa * dx + ca * dy
+            dx = nx
+    spacing = spacing / n_ring
+    xs[ng] = cx
+    ys[ng] = cy
+    xs[ng + 1], ys[ng + 1] = project_feasible(xhat, yhat, eta_x, eta_y, w, rq)
+    xs[ng + 2], ys[ng + 2] = project_feasible(0.0, 0.0, eta_x, eta_y, w, rq)
+    xs[ng + 3], ys[ng + 3] = project_feasible(x_star * ex, x_star * ey, eta_x, eta_y, w, rq)
+    n = ng + 4
+    if prev_x == prev_x and prev_y == prev_y:
+        xs[ng + 4], ys[ng + 4] = project_feasible(prev_x, prev_y, eta_x, eta_y, w, rq)
+        n = ng + 5
+    plane_fast_values(xs, ys, fs, 0, _pad_batch(xs, ys, n), c)
+    # candidates: the discrete local minima of the grid (neighbours: the same ring's adjacent
+    # rays, the inner ring's rays i, i + 1 or the centre, the outer ring's rays i − 1, i),
+    # the centre if no first-ring point is lower, and the special points
+    f_c = fs[ng]
     bx = cx
     by = cy
-    bf = plane_fast_value(cx, cy, c)
-    b2x = bx
-    b2y = by
+    bf = np.inf
+    b2x = cx
+    b2y = cy
     b2f = np.inf
-    # star grid: n_dir directions (the first along e), n_ring points on each
-    ca = np.cos(2.0 * np.pi / n_dir)
-    sa = np.sin(2.0 * np.pi / n_dir)
-    dx = ex
-    dy = ey
-    spacing = 0.0
-    for _ in range(n_dir):
-        tm = _exit_distance(cx, cy, dx, dy, eta_x, eta_y, w)
-        if rq < np.inf:
-            t2 = _exit_distance(cx, cy, dx, dy, 0.0, 0.0, rq)
-            if t2 < tm:
-                tm = t2
-        if tm > spacing:
-            spacing = tm
-        for j in range(1, n_ring + 1):
-            t = tm * j / n_ring
-            px = cx + t * dx
-            py = cy + t * dy
-            fv = plane_fast_value(px, py, c)
-            if fv < bf:
-                b2x, b2y, b2f = bx, by, bf
-                bx, by, bf = px, py, fv
-            elif fv < b2f:
-                b2x, b2y, b2f = px, py, fv
-        nx = ca * dx - sa * dy
-        dy = sa * dx + ca * dy
-        dx = nx
-    spacing = spacing / n_ring
-    # special points: v̆ = 0 (r̆ = r̂), nearest to ρ = 0, x* along the bearing of η, warm start
-    for s in range(4):
-        if s == 0:
-            px, py = project_feasible(xhat, yhat, eta_x, eta_y, w, rq)
-        elif s == 1:
-            px, py = project_feasible(0.0, 0.0, eta_x, eta_y, w, rq)
-        elif s == 2:
-            px, py = project_feasible(x_star * ex, x_star * ey, eta_x, eta_y, w, rq)
-        else:
-            if not (prev_x == prev_x and prev_y == prev_y):
+    centre_min = True
+    for i in range(nd):
+        if fs[i] < f_c:
+            centre_min = False
+    if centre_min:
+        bf = f_c
+    for j in range(n_ring):
+        for i in range(nd):
+            q = j * nd + i
+            v = fs[q]
+            ip = j * nd + (i + 1 if i + 1 < nd else 0)
+            im = j * nd + (i - 1 if i > 0 else nd - 1)
+            if v > fs[ip] or v > fs[im]:
                 continue
-            px, py = project_feasible(prev_x, prev_y, eta_x, eta_y, w, rq)
-        fv = plane_fast_value(px, py, c)
-        if fv < bf:
-            b2x, b2y, b2f = bx, by, bf
-            bx, by, bf = px, py, fv
-        elif fv < b2f:
-            b2x, b2y, b2f = px, py, fv
+            if j == 0:
+                if v > f_c:
+                    continue
+            elif v > fs[q - nd] or v > fs[ip - nd]:
+                continue
+            if j + 1 < n_ring and (v > fs[q + nd] or v > fs[im + nd]):
+                continue
+            bx, by, bf, b2x, b2y, b2f = _keep_two(xs[q], ys[q], v, bx, by, bf, b2x, b2y, b2f)
+    for q in range(ng + 1, n):
+        bx, by, bf, b2x, b2y, b2f = _keep_two(xs[q], ys[q], fs[q], bx, by, bf, b2x, b2y, b2f)
     radius = 0.5 * spacing
     if not radius > tol:
         radius = tol * 2.0
-    xa, ya, fa, ita = _refine(bx, by, bf, radius, c, eta_x, eta_y, w, rq, tol, max_iter)
+    xa, ya, fa, ita = _refine(bx, by, bf, radius, c, eta_x, eta_y, w, rq, tol, max_iter, xs,
+                              ys, fs)
     itb = 0
-    if b2f < np.inf:
+    if b2f < fa * (1.0 + SECOND_MARGIN):
+        # the second start: a short refinement first, continued only if it comes close
         xb, yb, fb, itb = _refine(b2x, b2y, b2f, radius, c, eta_x, eta_y, w, rq, tol,
-                                  max_iter)
+                                  SECOND_PROBE_ITER, xs, ys, fs)
+        if itb >= SECOND_PROBE_ITER and fb < fa * (1.0 + SECOND_CONTINUE):
+            xb, yb, fb, itc = _refine(xb, yb, fb, radius, c, eta_x, eta_y, w, rq, tol,
+                                      max_iter, xs, ys, fs)
+            itb += itc
         if fb < fa:
             xa, ya, fa = xb, yb, fb
     return xa, ya, fa, ita + itb
+
+
+@jitable
+def _refine_at_altitude(h, x0, y0, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha,
+                        radius, tol, max_iter, k, xs, ys, fs):
+    """Local refinement at altitude h from (x0, y0) projected onto the feasible set there
+    (the golden-section steps of the altitude search). Returns (x, y, f, iterations)."""
+    w = k.max_speed_mps * k.slot_s
+    rq = plane_qos_radius(h, k)
+    c = plane_value_consts(h, xhat, yhat, h_prev, prior_info, alpha, k)
+    x, y = project_feasible(x0, y0, eta_x, eta_y, w, rq)
+    return _refine(x, y, plane_fast_value(x, y, c), radius, c, eta_x, eta_y, w, rq, tol,
+                   max_iter, xs, ys, fs)
 
 
 @jitable
@@ -674,10 +778,17 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
         return PlaneP1Solution(px, py, hl, 0, False,
                                plane_p1_value(px, py, hl, xhat, yhat, h_prev, prior_info,
                                               alpha, k))
+    m = ((n_dir * n_ring + 5 + BATCH - 1) // BATCH) * BATCH
+    if m < BATCH:
+        m = BATCH
+    # three separate arrays: slices of one buffer may alias, which stops LLVM vectorising
+    xs = np.empty(m)
+    ys = np.empty(m)
+    fs = np.empty(m)
     if not hu > hl:
         x, y, f, it = _solve_at_altitude(hl, eta_x, eta_y, xhat, yhat, h_prev, prior_info,
                                          alpha, x_star, prev_x, prev_y, n_dir, n_ring, tol,
-                                         max_iter, k)
+                                         max_iter, k, xs, ys, fs)
         return PlaneP1Solution(x, y, hl, it, True, f)
     # outer search over the altitude
     its = 0
@@ -696,7 +807,7 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
                 continue
         x, y, f, it = _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info,
                                          alpha, x_star, prev_x, prev_y, n_dir, n_ring, tol,
-                                         max_iter, k)
+                                         max_iter, k, xs, ys, fs)
         its += it
         if f < best_f:
             best_h, best_x, best_y, best_f = h, x, y, f
@@ -708,6 +819,7 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
     if b > hu:
         b = hu
     g = 0.3819660112501051
+    radius = 0.25 * k.max_speed_mps * k.slot_s / n_ring
     for _ in range(12):
         if b - a <= 1e-3 * step:
             break
@@ -715,9 +827,9 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
             h = best_h - g * (best_h - a)
         else:
             h = best_h + g * (b - best_h)
-        x, y, f, it = _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info,
-                                         alpha, x_star, best_x, best_y, n_dir, n_ring, tol,
-                                         max_iter, k)
+        x, y, f, it = _refine_at_altitude(h, best_x, best_y, eta_x, eta_y, xhat, yhat, h_prev,
+                                          prior_info, alpha, radius, tol, max_iter, k, xs,
+                                          ys, fs)
         its += it
         if f < best_f:
             if h < best_h:
