@@ -144,13 +144,13 @@ def _run_policy(eta, xhat, r11, r12, r22, alpha, k):
     return s
 
 
-def _median_ns(fn, args, n, repeats):
+def _median_ns(fn, args, n, repeats, clock=time.perf_counter):
     fn(*args)
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn(*args)
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return np.median(times) / n * 1e9
 
 

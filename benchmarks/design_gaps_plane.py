@@ -11,8 +11,12 @@ on a Cartesian grid of the speed disc (and, with climbing, a grid of altitudes),
 infeasible points dropped by direct tests of the two constraints, then a compass search from
 the three best well-separated grid points. For the solver the table gives the fraction of
 cases within 0.1 % / 1 % / 10 % of the optimum, the worst relative gap, the median iteration
-count (derivative evaluations) and the time per call (numba loop over all cases, median of
-repeats; empty sets included, they cost almost nothing).
+count (vectorised evaluation batches of the refinement) and the CPU time per call (numba
+loop over all cases, median of repeats of the process time, which other load on a shared
+machine inflates less than the wall clock; empty sets included, they cost almost nothing).
+For the default parameters the CPU time of ``plane_design_step('proposed')`` on the feasible
+cases is printed beside the line geometry's ``design_step('proposed')`` on its own random
+cases (``benchmarks/design_gaps.py``), measured in the same run.
 
 Usage: ``.venv/bin/python benchmarks/design_gaps_plane.py [--cases 4000] [--seed 1]``.
 """
@@ -39,9 +43,16 @@ from uavisac.params import SystemParams
 from uavisac.sym4 import Sym4
 
 try:  # shared with the line geometry's benchmark when run as a script from the repo
-    from design_gaps import _median_ns
+    from design_gaps import _median_ns, random_cases
+    from design_gaps import _run_policy as _run_line_policy
 except ImportError:  # pragma: no cover - imported as benchmarks.design_gaps_plane
-    from benchmarks.design_gaps import _median_ns
+    from benchmarks.design_gaps import _median_ns, random_cases
+    from benchmarks.design_gaps import _run_policy as _run_line_policy
+
+
+def _cpu_ns(fn, args, n, repeats):
+    """Median CPU time per call, ns (process time: robust to other load on a shared VM)."""
+    return _median_ns(fn, args, n, repeats, clock=time.process_time)
 
 
 def random_plane_cases(n: int, seed: int, k, radius_m: float = 100.0) -> dict[str, np.ndarray]:
@@ -104,7 +115,7 @@ def _brute_case(ex, ey, xh, yh, hp, pinfo, alpha, n_side, n_alt, k):
         hu = min(k.max_altitude_m, hp + k.max_climb_mps * k.slot_s)
     na = n_alt if hu > hl else 1
     sp = 2.0 * w / (n_side - 1)
-    xs = np.empty(n_side * n_side * na)
+    xs = np.empty(n_side * n_side * na + na)
     ys = np.empty_like(xs)
     hs = np.empty_like(xs)
     fs = np.empty_like(xs)
@@ -125,6 +136,17 @@ def _brute_case(ex, ey, xh, yh, hp, pinfo, alpha, n_side, n_alt, k):
                     hs[m] = h
                     fs[m] = plane_p1_value(x, y, h, xh, yh, hp, pinfo, alpha, k)
                     m += 1
+    # the speed disc's point nearest to ρ = 0 (in a lens too thin for the grid), each altitude
+    en = np.sqrt(ex * ex + ey * ey)
+    sh = max(0.0, 1.0 - w / en) if en > 0.0 else 0.0
+    for a in range(na):
+        h = hl if na == 1 else hl + (hu - hl) * a / (na - 1)
+        if _feasible(ex * sh, ey * sh, h, ex, ey, w * (1.0 + 1e-12), k):
+            xs[m] = ex * sh
+            ys[m] = ey * sh
+            hs[m] = h
+            fs[m] = plane_p1_value(ex * sh, ey * sh, h, xh, yh, hp, pinfo, alpha, k)
+            m += 1
     if m == 0:
         return np.inf
     order = np.argsort(fs[:m])
@@ -223,7 +245,7 @@ def _arrays(c):
     return (c["eta_x"], c["eta_y"], c["xhat"], c["yhat"], c["h_prev"], c["info"], c["alpha"])
 
 
-GRIDS = ((DEFAULT_N_DIR, DEFAULT_N_RING), (6, 2), (8, 1), (12, 2), (8, 3))
+GRIDS = ((DEFAULT_N_DIR, DEFAULT_N_RING), (6, 2), (8, 1), (12, 1), (12, 2), (8, 3))
 
 
 def evaluate(cases, fstar, k, repeats: int = 5):
@@ -237,7 +259,7 @@ def evaluate(cases, fstar, k, repeats: int = 5):
         if mismatch:
             print(f"  {mismatch} cases where the solver's qos_ok differs from the brute force")
         gap = out[ok, 0] / fstar[ok] - 1.0
-        ns = _median_ns(_run, args, cases["xhat"].size, repeats)
+        ns = _cpu_ns(_run, args, cases["xhat"].size, repeats)
         rows.append((f"star {n_dir}x{n_ring}", np.mean(gap <= 1e-3), np.mean(gap <= 1e-2),
                      np.mean(gap <= 1e-1), gap.max(), float(np.median(out[ok, 1])), ns))
     return rows
@@ -276,8 +298,16 @@ def main() -> None:
         for name, a, b, cc, worst, it, ns in evaluate(cases, fstar, k):
             print(f"{name:<14} {a:7.2%} {b:7.2%} {cc:7.2%} {worst:10.3g} {it:7.1f} {ns:8.0f}")
         if not change:
-            ns = _median_ns(_run_policy, (*_arrays(cases), k), args.cases, 5)
-            print(f"plane_design_step('proposed'): {ns:.0f} ns per call")
+            feas = np.isfinite(fstar)
+            sub = {name: v[feas] for name, v in cases.items()}
+            line = random_cases(args.cases, args.seed, k)
+            line_args = (line["eta"], line["xhat"], line["r11"], line["r12"], line["r22"],
+                         line["alpha"], k)
+            for _ in range(2):  # side by side, twice
+                ns = _cpu_ns(_run_policy, (*_arrays(sub), k), int(feas.sum()), 7)
+                ns_line = _cpu_ns(_run_line_policy, line_args, args.cases, 7)
+                print(f"CPU ns per call, 'proposed': plane_design_step {ns:.0f} (feasible "
+                      f"cases), line design_step {ns_line:.0f}")
 
 
 if __name__ == "__main__":
