@@ -76,8 +76,9 @@ DEFAULT_N_RING = 2
 DEFAULT_MAX_ITER = 100
 #: Step tolerance of the Newton refinement, m.
 DEFAULT_TOL_M = 1e-6
-#: Altitudes of the outer grid over H̆ when climbing (end points included).
-DEFAULT_N_ALT = 5
+#: Altitudes of the outer grid over H̆ when climbing (end points included; H_{n−1} is added):
+#: 3 and 5 both gave 100 % within 0.1 % on 1000 random climbing cases, 7.5 vs 10.3 µs.
+DEFAULT_N_ALT = 3
 
 
 class PlaneDesign(NamedTuple):
