@@ -1,7 +1,7 @@
 """Downlink communication link (paper Sec. II-B-3 and constraint ``opt-cstrt-a``).
 
 SNR_C = P_A N_t G_c / σ_C²,  G_c = λ² / (16 π² d²),  R = log2(1 + SNR_C),
-and the QoS region R >= γ_C is |x| <= x_c with
+and the QoS region R >= γ_C is ``|x|`` <= x_c with
 x_c = (P_A λ² N_t / (16 π² σ_C² (2^γ_C - 1)) - H²)^(1/2)   (below ``opt-obj-1k``).
 """
 
@@ -38,7 +38,16 @@ def qos_radius_from_gain(snr_const_m2, qos_gain, altitude_m):
     return np.sqrt(r2)
 
 
+@jitable
+def rate_from_distance(d2, k):
+    """Achievable rate log2(1 + snr_const_m2 / d²), bps/Hz, at squared distance d² (m²).
+
+    The form of the plane geometry, whose altitude varies per slot.
+    """
+    return np.log2(1.0 + k.snr_const_m2 / d2)
+
+
 def qos_radius(snr_const_m2: float, altitude_m: float, rate_threshold_bps_hz: float) -> float:
-    """QoS radius x_c: the largest |x| with R(x) >= γ_C, m (inf for γ_C = 0, nan if none)."""
+    """QoS radius x_c: the largest ``|x|`` with R(x) >= γ_C, m (inf for γ_C = 0, nan if none)."""
     return float(qos_radius_from_gain(snr_const_m2, 2.0**rate_threshold_bps_hz - 1.0,
                                       altitude_m))
