@@ -32,9 +32,23 @@ with ``policy`` a code of :data:`uavisac.design.policies.POLICIES` (``paper-sca`
 defined in the plane: :func:`plane_policy_code` refuses it, the kernel returns NaN), η, r̂
 in m, ``h_prev`` = H_{n−1} in m, ``prior_info`` = M_p⁻¹ as a :class:`uavisac.sym4.Sym4`, α in
 [0, 1], ``x_star`` the line geometry's x* of (SP1) in m
-(``uavisac.design.sp1.optimal_state(params, alpha).x_m``, used by ``fixed-angle`` only), ``k``
-the :class:`uavisac.params.ModelConstants`, and (optional, NaN = none) the previous design
-(m) as a warm start of ``proposed``.
+(``uavisac.design.sp1.optimal_state(params, alpha).x_star_m``; the target of ``fixed-angle``, a
+special point of ``proposed``), ``k`` the :class:`uavisac.params.ModelConstants`, and
+(optional, NaN = none) the previous design (m) as a warm start of ``proposed``. The result's
+fields are in m; ``iterations`` counts the refinement's evaluation batches (0 for the closed
+forms and the empty-set fallback).
+
+Measured (``benchmarks/design_gaps_plane.py``, 4000 random prior states per setting: H = 30,
+50, 80 m, γ_C = 0, 11, 12 bps/Hz, a4 = 3; 1000 with climbing at 5 m/s; brute force: a dense
+grid and a compass search): ``proposed`` within 0.1 % of the brute-force optimum in 100 % of
+the cases, worst gap ~1e-11. CPU time per call on this project's 2-core VM: ~1.8 µs at a
+fixed altitude (the line geometry's ``proposed``: ~0.13 µs in the same run), ~7.5 µs with
+climbing.
+
+The objective is evaluated in the solver by :func:`plane_fast_value` (2 × 2 block algebra,
+no square roots; tested equal to the reference :func:`plane_p1_value` on
+:mod:`uavisac.bounds.plane`), in vectorised batches of 8 points (:func:`plane_fast_values`):
+the grid, and each Newton trial together with its finite-difference stencil.
 
 Policies (codes as in the line geometry):
 
