@@ -38,12 +38,12 @@ special point of ``proposed``), ``k`` the :class:`uavisac.params.ModelConstants`
 fields are in m; ``iterations`` counts the refinement's evaluation batches (0 for the closed
 forms and the empty-set fallback).
 
-Measured (``benchmarks/design_gaps_plane.py``, 4000 random prior states per setting: H = 30,
-50, 80 m, γ_C = 0, 11, 12 bps/Hz, a4 = 3; 1000 with climbing at 5 m/s; brute force: a dense
-grid and a compass search): ``proposed`` within 0.1 % of the brute-force optimum in 100 % of
-the cases, worst gap ~1e-11. CPU time per call on this project's 2-core VM: ~1.8 µs at a
-fixed altitude (the line geometry's ``proposed``: ~0.13 µs in the same run), ~7.5 µs with
-climbing.
+Measured (``benchmarks/design_gaps_plane.py``, 4000 random prior states in each of 7
+settings: H = 30, 50, 80 m, γ_C = 0, 11, 12 bps/Hz, a4 = 3, climbing at 5 m/s; brute force: a
+dense grid and a compass search): ``proposed`` within 0.1 % of the brute-force optimum in
+100 % of the cases, worst gap ~1e-11. CPU time per call on this project's 2-core VM (under
+heavy load from other jobs): ~1.9 µs at a fixed altitude (the line geometry's ``proposed``:
+~0.23 µs in the same run, ~0.14 µs on a quiet machine), ~7 µs with climbing.
 
 The objective is evaluated in the solver by :func:`plane_fast_value` (2 × 2 block algebra,
 no square roots; tested equal to the reference :func:`plane_p1_value` on
