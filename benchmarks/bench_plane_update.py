@@ -84,7 +84,8 @@ def bench_line_predict(inp, k):
     acc = 0.0
     for i in range(inp.shape[0]):
         r = inp[i]
-        x, v, m11, m12, m22 = ekf_predict(r[0], r[1], r[2], r[3], r[4], r[5], r[6], k)
+        dv = 0.1 * r[1]
+        x, v, m11, m12, m22 = ekf_predict(r[0], r[1], r[2], r[3], r[4], dv * k.slot_s, dv, k)
         acc += x + v + m11 + m12 + m22
     return acc
 
@@ -103,26 +104,20 @@ def _sum(e):
 
 
 @numba.njit(error_model="numpy")
-def bench_plane_update_info(inp, k, iterations=ITER):
+def bench_plane_update_info(inp, k, iterations, step_tol):
+    """plane_iekf_update_info (step_tol < 0) or plane_iekf_update_tol, M_p⁻¹ given."""
     acc = 0.0
     h = k.altitude_m
     for i in range(inp.shape[0]):
         r = inp[i]
         info = Sym4(r[14], r[15], r[16], r[17], r[18], r[19], r[20], r[21], r[22], r[23])
-        acc += _sum(plane_iekf_update_info(_pred(r), info, r[24], r[25], r[26], r[27], h, 0.0,
-                                           iterations, k))
-    return acc
-
-
-@numba.njit(error_model="numpy")
-def bench_plane_update_tol(inp, k, max_iterations, step_tol):
-    acc = 0.0
-    h = k.altitude_m
-    for i in range(inp.shape[0]):
-        r = inp[i]
-        info = Sym4(r[14], r[15], r[16], r[17], r[18], r[19], r[20], r[21], r[22], r[23])
-        acc += _sum(plane_iekf_update_tol(_pred(r), info, r[24], r[25], r[26], r[27], h, 0.0,
-                                          max_iterations, step_tol, k))
+        if step_tol < 0.0:
+            e = plane_iekf_update_info(_pred(r), info, r[24], r[25], r[26], r[27], h, 0.0,
+                                       iterations, k)
+        else:
+            e = plane_iekf_update_tol(_pred(r), info, r[24], r[25], r[26], r[27], h, 0.0,
+                                      iterations, step_tol, k)
+        acc += _sum(e)
     return acc
 
 
@@ -141,7 +136,9 @@ def bench_plane_predict(inp, k):
     acc = 0.0
     for i in range(inp.shape[0]):
         r = inp[i]
-        acc += _sum(plane_ekf_predict(_pred(r), r[24], r[25], r[26], r[27], k))
+        dvx = 0.1 * r[2]
+        dvy = 0.1 * r[3]
+        acc += _sum(plane_ekf_predict(_pred(r), dvx * k.slot_s, dvx, dvy * k.slot_s, dvy, k))
     return acc
 
 
@@ -153,17 +150,16 @@ def main(argv=None):
     numba.set_num_threads(1)
     k = SystemParams().constants()
     line, plane = make_inputs(args.n, 0, k)
-    lpred = np.ascontiguousarray(line[:, [0, 1, 2, 3, 4, 5, 6]])
     n_loop = PLANE_UPDATE_ITERATIONS
     cases = [
         ("line iekf_update (2 lin.)", bench_line_update, line, ()),
-        ("plane plane_iekf_update_info (2 lin.)", bench_plane_update_info, plane, (2,)),
+        ("plane plane_iekf_update_info (2 lin.)", bench_plane_update_info, plane, (2, -1.0)),
         (f"plane plane_iekf_update_info ({n_loop} lin.)", bench_plane_update_info, plane,
-         (n_loop,)),
-        (f"plane plane_iekf_update_tol (<= {n_loop} lin., 1e-2 σ)", bench_plane_update_tol,
+         (n_loop, -1.0)),
+        (f"plane plane_iekf_update_tol (<= {n_loop} lin., 1e-2 σ)", bench_plane_update_info,
          plane, (n_loop, 1e-2)),
         ("plane plane_iekf_update (2 lin.)", bench_plane_update, plane, ()),
-        ("line ekf_predict", bench_line_predict, lpred, ()),
+        ("line ekf_predict", bench_line_predict, line, ()),
         ("plane plane_ekf_predict", bench_plane_predict, plane, ()),
     ]
     for _, fn, inp, extra in cases:  # compile and warm up

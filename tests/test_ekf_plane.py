@@ -23,6 +23,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from plane_reference import mp_plane_model
 from uavisac.estimation.ekf import ekf_predict, iekf_update
 from uavisac.estimation.ekf_plane import (
     PlaneEstimate,
@@ -106,47 +107,6 @@ def _random_spd(rng, log_sd_lo=-2.0, log_sd_hi=1.5, cond_corr=1e3):
 
 
 # --------------------------------------------------------------- mpmath reference (60 digits)
-def _mp_model(params):
-    """h(s; H, v_z) and σ²(s; H) of the plane in mpmath from the raw parameters.
-
-    σ_φ² = a1² / (K' G_r sin²φ), σ_θ² = a4² / (K' G_r cos²φ), σ_τ,μ² = a_i² / (K' G_r),
-    G_r = β_r / d⁴, K' = P_A N_sym N_t N_r / σ² (eq. measuresigma with the planar array).
-    """
-    mpf = mpmath.mpf
-    c = mpf(300000000)
-    fc = mpf(params.carrier_hz)
-
-    def dbm_w(p):
-        return mpf(10) ** ((mpf(p) - 30) / 10)
-
-    lam = c / fc
-    beta_r = lam**2 * mpf(params.rcs_m2) / (64 * mpmath.pi**3)
-    k0 = (dbm_w(params.tx_power_dbm) * params.n_symbols * params.n_tx * params.n_rx
-          / dbm_w(params.radar_noise_dbm))
-    a1, a2, a3, a4 = (mpf(params.a1), mpf(params.a2), mpf(params.a3), mpf(params.a4))
-
-    def h(s, H, vz, ref=None):
-        """Measurement; the azimuth is taken continuous around the direction ``ref``."""
-        x, y, vx, vy = s
-        rho = mpmath.sqrt(x * x + y * y)
-        d = mpmath.sqrt(x * x + y * y + H * H)
-        if ref is None:
-            az = mpmath.atan2(y, x)
-        else:
-            xr, yr = ref
-            az = mpmath.atan2(yr, xr) + mpmath.atan2(xr * y - yr * x, xr * x + yr * y)
-        return [mpmath.atan2(H, rho), az, 2 * d / c, -2 * fc * (x * vx + y * vy + H * vz) / (c * d)]
-
-    def var(s, H):
-        x, y = s[0], s[1]
-        d2 = x * x + y * y + H * H
-        gr = beta_r / d2**2
-        return [a1**2 / (k0 * gr * (H * H / d2)), a4**2 / (k0 * gr * ((x * x + y * y) / d2)),
-                a2**2 / (k0 * gr), a3**2 / (k0 * gr)]
-
-    return h, var
-
-
 def _mp_wrap(a):
     two_pi = 2 * mpmath.pi
     b = a - two_pi * mpmath.floor((a + mpmath.pi) / two_pi)
@@ -163,7 +123,7 @@ def mp_iekf(s_pred, P, y, H, vz, iterations, params=PARAMS, dps=MP_DPS):
     if not keep:
         return np.array(s_pred, float), np.array(P, float)
     with mpmath.workdps(dps):
-        h, var = _mp_model(params)
+        h, var = mp_plane_model(params)
         Hm_ = mpmath.mpf(H)
         vzm = mpmath.mpf(vz)
         sp = [mpmath.mpf(float(a)) for a in s_pred]
@@ -396,7 +356,11 @@ def test_prediction_reduces_to_the_line_bit_for_bit_and_equals_numpy():
 def test_class_equals_kernels_and_rejects_bad_prior():
     P0 = np.diag([1.0, 2.0, 0.25, 0.5])
     P0[0, 1] = P0[1, 0] = 0.3
-    f = PlaneExtendedKalmanFilter(PARAMS, [30.0, -5.0, 1.0, 2.0], P0)
+    from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS
+
+    assert PlaneExtendedKalmanFilter(PARAMS, np.zeros(4), P0).iterations == \
+        PLANE_UPDATE_ITERATIONS
+    f = PlaneExtendedKalmanFilter(PARAMS, [30.0, -5.0, 1.0, 2.0], P0, iterations=ITER)
     e = _est([30.0, -5.0, 1.0, 2.0], P0)
     rng = np.random.default_rng(2)
     for n in range(20):

@@ -18,6 +18,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from plane_reference import mp_plane_model
 from uavisac.bounds.pcrb import fisher_information
 from uavisac.bounds.plane import (
     plane_fisher_from_terms,
@@ -73,19 +74,12 @@ vz_s = st.floats(-10.0, 10.0)
 
 
 # --------------------------------------------------------------------------- references
+_H_MP, _ = mp_plane_model(PARAMS)
+
+
 def _h_ref(s, H, vz, ref=None):
-    """The plane measurement written from issue 8 (mpmath). With ``ref`` = (x0, y0) the
-    azimuth is the continuous branch θ(x0, y0) + atan2(x0 y − y0 x, x0 x + y0 y) (for
-    differences across the cut of atan2 on the negative x-axis)."""
-    x, y, vx, vy = s
-    rho = mpmath.sqrt(x * x + y * y)
-    d = mpmath.sqrt(rho * rho + H * H)
-    if ref is None:
-        az = mpmath.atan2(y, x)
-    else:
-        x0, y0 = ref
-        az = mpmath.atan2(y0, x0) + mpmath.atan2(x0 * y - y0 * x, x0 * x + y0 * y)
-    return [mpmath.atan2(H, rho), az, 2 * d / C, -2 * FC * (x * vx + y * vy + H * vz) / (C * d)]
+    """The plane measurement written from issue 8 (mpmath; tests/plane_reference.py)."""
+    return _H_MP(s, H, vz, ref)
 
 
 def _fd_jacobian(s, H, vz, dps=50):

@@ -171,6 +171,19 @@ def iekf_update(xp, vp, p11, p12, p22, y_elev, y_delay, y_doppler, iterations, k
     return xi, vi, m11, m12, m22
 
 
+def checked_prior_cov(P0, n: int) -> np.ndarray:
+    """The n × n prior MSE matrix the filter kernels use, or ValueError.
+
+    The kernels read the upper triangle: P0 must be finite, symmetric (to ``allclose``) and
+    its upper triangle positive definite; that symmetric matrix is returned.
+    """
+    P0 = np.asarray(P0, dtype=float).reshape(n, n)
+    if (not np.all(np.isfinite(P0)) or not np.allclose(P0, P0.T)
+            or np.any(np.linalg.eigvalsh(P0, UPLO="U") <= 0)):
+        raise ValueError(f"P0={P0.tolist()!r} is not symmetric positive definite")
+    return np.triu(P0) + np.triu(P0, 1).T
+
+
 class ExtendedKalmanFilter:
     """A thin stateful EKF for one UAV (Sec. II-A); the equations live in the kernels.
 
@@ -194,12 +207,7 @@ class ExtendedKalmanFilter:
     def __init__(self, params, x0, P0):
         self._k = params.constants()
         self.x = np.asarray(x0, dtype=float).reshape(2).copy()
-        P0 = np.asarray(P0, dtype=float).reshape(2, 2)
-        # The kernels read the upper triangle (P[0, 1]): check and keep exactly that matrix.
-        if (not np.all(np.isfinite(P0)) or not np.allclose(P0, P0.T)
-                or np.any(np.linalg.eigvalsh(P0, UPLO="U") <= 0)):
-            raise ValueError(f"P0={P0.tolist()!r} is not symmetric positive definite")
-        self.P = np.triu(P0) + np.triu(P0, 1).T
+        self.P = checked_prior_cov(P0, 2)
 
     def predict(self, dpos_m: float = 0.0, dvel_mps: float = 0.0) -> None:
         """Predict with the UAV control input u_A = (dpos_m, dvel_mps)."""

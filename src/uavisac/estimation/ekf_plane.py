@@ -42,7 +42,7 @@ import numpy as np
 
 from uavisac._jit import jitable
 from uavisac.bounds.plane import plane_fisher_from_terms
-from uavisac.estimation.ekf import ekf_predict
+from uavisac.estimation.ekf import checked_prior_cov, ekf_predict
 from uavisac.model.plane import (
     plane_information_weights,
     plane_jacobian_terms,
@@ -267,7 +267,8 @@ class PlaneExtendedKalmanFilter:
     P0 : array_like, shape (4, 4)
         Prior MSE matrix (symmetric positive definite).
     iterations : int, optional
-        Linearisations per update (default ``simulation.closed_loop.UPDATE_ITERATIONS``).
+        Linearisations per update (default ``simulation.plane_loop.PLANE_UPDATE_ITERATIONS``,
+        the closed loop's).
 
     Attributes
     ----------
@@ -278,20 +279,15 @@ class PlaneExtendedKalmanFilter:
     """
 
     def __init__(self, params, s0, P0, iterations: int | None = None):
-        from uavisac.simulation.closed_loop import UPDATE_ITERATIONS
+        from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS
 
         self._k = params.constants()
-        self.iterations = UPDATE_ITERATIONS if iterations is None else int(iterations)
+        self.iterations = PLANE_UPDATE_ITERATIONS if iterations is None else int(iterations)
         if self.iterations < 1:
             raise ValueError(f"iterations={iterations!r} out of range; allowed: >= 1")
         s0 = np.asarray(s0, dtype=float).reshape(4)
-        P0 = np.asarray(P0, dtype=float).reshape(4, 4)
-        # The kernels read the upper triangle: check and keep exactly that matrix.
-        sym = np.triu(P0) + np.triu(P0, 1).T
-        if (not np.all(np.isfinite(P0)) or not np.allclose(P0, P0.T)
-                or np.any(np.linalg.eigvalsh(sym) <= 0)):
-            raise ValueError(f"P0={P0.tolist()!r} is not symmetric positive definite")
-        self._est = PlaneEstimate(*(float(a) for a in s0), sym4_from_array(sym))
+        self._est = PlaneEstimate(*(float(a) for a in s0),
+                                  sym4_from_array(checked_prior_cov(P0, 4)))
 
     @property
     def estimate(self) -> PlaneEstimate:

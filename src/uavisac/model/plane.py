@@ -83,6 +83,8 @@ def wrap_angle(a):
 @jitable
 def wrap_angle_scalar(a):
     """Scalar :func:`wrap_angle` (the form compiled into the filter): (−π, π], rad."""
+    if -np.pi < a <= np.pi:  # already wrapped (the formula below returns a itself)
+        return a
     b = a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
     if b <= -np.pi:
         b += 2.0 * np.pi
