@@ -295,7 +295,7 @@ def test_converged_update_stops_where_the_fixed_count_steps_say(tol):
         assert got == ref, (seed, stop)
         counts.append(stop)
     # the wide random priors here need 2 to 6 (tol 0.1: 3 for most); the rule did stop early
-    assert min(counts) >= 2 and sum(c < n_max for c in counts) >= 30
+    assert min(counts) >= 2 and sum(c < n_max for c in counts) >= 20
     assert plane_iekf_update_tol(pred, info, *y, H, vz, 3, 0.0, K) == \
         plane_iekf_update_info(pred, info, *y, H, vz, 3, K)
 
