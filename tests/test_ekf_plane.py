@@ -474,12 +474,13 @@ def _ldl_nees(c, e0, e1, e2, e3, a, lo, dg, u):
 
 
 @numba.njit(error_model="numpy")
-def _long_run(kt, k, tkey, n_slots, n_batches, iterations, linearised, step_tol=0.0):
+def _long_run(kt, k, tkey, n_slots, n_batches, iterations, linearised, step_tol):
     """The filter alone in a loop: CV truth with process noise on each axis, a control that
     steers the prediction towards (30, 10) m, an altitude profile H_n = 50 + 10 sin(2πn/500)
     m with v_z = (H_n − H_{n−1})/ΔT, measurements of the truth (true variances) or of the
     linearised model at the prediction, y = h(s̆) + H(s̆)(s − s̆) + σ(s̆) z (the model the
-    one-step EKF linearises to: it is then exactly Bayesian and NEES ~ χ²(4)).
+    one-step EKF linearises to: it is then exactly Bayesian and NEES ~ χ²(4)); the update
+    plane_iekf_update_tol(iterations, step_tol) (step_tol = 0: fixed count).
 
     Returns the count of covariances (M_p and M) that are not positive definite, the
     smallest ratio of the smallest to the largest LDLᵀ pivot of M (the pivots lie in
@@ -581,7 +582,7 @@ def _nees_in_band(nees_b, dof=4):
 def test_million_slots_spd_and_consistent_on_the_linearised_model():
     """Measured: NEES 3.9998 ± 0.0029, largest 29.6, pivot ratio ≥ 7e-4, ρ in [30.7, 32.6]."""
     bad, min_ratio, nees_b, nees_max, rho_lo, rho_hi = _long_run(
-        K, K, _key(20261213), N_LONG, 1000, 1, True)
+        K, K, _key(20261213), N_LONG, 1000, 1, True, 0.0)
     assert bad == 0
     assert min_ratio > 1e-4
     assert 1.0 < rho_lo and rho_hi < 100.0  # the geometry stays meaningful (near (30, 10))
@@ -597,7 +598,7 @@ def test_million_slots_spd_on_the_paper_model_iterated():
     linearisation (the plain EKF) 26.6 ± 0.07: the poorly observed tangential velocity
     (σ ≈ 1 m/s) times the position error makes the bilinear Doppler term large."""
     bad, min_ratio, nees_b, _, rho_lo, rho_hi = _long_run(
-        K, K, _key(20261214), N_LONG, 1000, ITER, False)
+        K, K, _key(20261214), N_LONG, 1000, ITER, False, 0.0)
     assert bad == 0
     assert min_ratio > 1e-4
     assert 1.0 < rho_lo and rho_hi < 100.0
@@ -617,6 +618,66 @@ def test_million_slots_converged_update_on_the_paper_model():
 def test_nees_check_is_sensitive(field):
     """A truth with 2× the process or measurement noise the filter assumes fails the band."""
     k_truth = K._replace(**{field: 2 * getattr(K, field)})
-    nees_b = _long_run(k_truth, K, _key(7), 100_000, 100, 1, True)[2]
+    nees_b = _long_run(k_truth, K, _key(7), 100_000, 100, 1, True, 0.0)[2]
     se = nees_b.std(ddof=1) / math.sqrt(len(nees_b))
     assert nees_b.mean() - 4.0 > 6.0 * se  # the band above allows 4 se
+
+
+@numba.njit(error_model="numpy")
+def _first_slot_nees(k, rkey, n_trials, x0, sd, max_iterations, step_tol):
+    """NEES after the first update of trials started from the reference prior (truth =
+    (x0, 0, 0, 0) + sd·z, P_0 = sd² I, CV truth with process noise, zero control)."""
+    dt = k.slot_s
+    q = k.process_noise
+    l11 = np.sqrt(q * dt**3 / 3.0)
+    l21 = q * dt**2 / 2.0 / l11
+    l22 = np.sqrt(q * dt - l21 * l21)
+    h = k.altitude_m
+    out = np.zeros(n_trials)
+    a = np.zeros((4, 4))
+    lo = np.zeros((4, 4))
+    dg = np.zeros(4)
+    u = np.zeros(4)
+    for tr in range(n_trials):
+        tkey = trial_key(rkey, tr)
+        for j in range(4):
+            u[j] = standard_normal(tkey, 0, j)
+        vx0 = sd * u[2]
+        vy0 = sd * u[3]
+        w0 = standard_normal(tkey, 1, 0)
+        w2 = standard_normal(tkey, 1, 2)
+        tx = x0 + sd * u[0] + dt * vx0 + l11 * w0
+        tvx = vx0 + l21 * w0 + l22 * standard_normal(tkey, 1, 1)
+        ty = sd * u[1] + dt * vy0 + l11 * w2
+        tvy = vy0 + l21 * w2 + l22 * standard_normal(tkey, 1, 3)
+        s2 = sd * sd
+        est = PlaneEstimate(x0, 0.0, 0.0, 0.0, Sym4(s2, 0.0, 0.0, 0.0, s2, 0.0, 0.0, s2, 0.0, s2))
+        pred = plane_ekf_predict(est, 0.0, 0.0, 0.0, 0.0, k)
+        m1, m2, m3, m4 = plane_measurement(tx, ty, tvx, tvy, h, 0.0, k)
+        v1, v2, v3, v4 = plane_noise_variances(tx, ty, h, k)
+        e = plane_iekf_update_tol(pred, sym4_inverse(pred.cov),
+                                  m1 + np.sqrt(v1) * standard_normal(tkey, 1, 4),
+                                  m2 + np.sqrt(v2) * standard_normal(tkey, 1, 5),
+                                  m3 + np.sqrt(v3) * standard_normal(tkey, 1, 6),
+                                  m4 + np.sqrt(v4) * standard_normal(tkey, 1, 7), h, 0.0,
+                                  max_iterations, step_tol, k)
+        out[tr] = _ldl_nees(e.cov, tx - e.x_m, ty - e.y_m, tvx - e.vx_mps, tvy - e.vy_mps,
+                            a, lo, dg, u)[1]
+    return out
+
+
+def test_first_slot_needs_more_linearisations_and_the_converged_update_gives_them():
+    """From the reference prior (σ = 1 m, 1 m/s per axis, 20 m ahead) the first update is
+    overconfident with 2 linearisations (measured NEES 5.44 ± 0.04) and consistent to its
+    linearisation with 3 or more (4.19 ± 0.02, the same for 3, 4 and 8); the converged
+    update (at most 4, steps below 1e-2 σ) gives the 4-linearisation NEES (the reason for
+    ``plane_loop.PLANE_UPDATE_ITERATIONS = 4``)."""
+    rkey = _key(5)
+    n = 20_000
+    two = _first_slot_nees(K, rkey, n, 20.0, 1.0, 2, 0.0)
+    four = _first_slot_nees(K, rkey, n, 20.0, 1.0, 4, 0.0)
+    conv = _first_slot_nees(K, rkey, n, 20.0, 1.0, 4, 1e-2)
+    se = four.std() / math.sqrt(n)
+    assert two.mean() > four.mean() + 20 * se
+    assert abs(conv.mean() - four.mean()) < 0.1 * se
+    assert 3.9 < four.mean() < 4.4
