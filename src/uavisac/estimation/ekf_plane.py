@@ -24,12 +24,13 @@ the information form, which never forms the 4 × 4 innovation covariance (condit
 ~1e24 in SI units). The weights w_j multiply the residuals directly rather than whitening
 rows and residuals by √w_j: the products are the same up to rounding (double precision has
 the range) and four square roots per update are saved. The azimuth residual y_θ − θ(s_i) is
-wrapped to (−π, π]. A NaN (or infinite) component carries no information (weight and
-residual 0); all four NaN: prediction only. Y_i is inverted through its Cholesky factor,
-Y_i = L Lᵀ, W = L⁻¹ (:func:`uavisac.sym4.sym4_inverse_factor`): the step is Wᵀ(W g), and
-the last iteration's M = Wᵀ W is symmetric by construction and positive definite whenever
-the factorisation succeeds (Y_i = M_p⁻¹ + J with J positive semidefinite). Near the nadir
-the angle pair enters as direction cosines (errata E22, ``NADIR_SIGMAS``).
+wrapped to (−π, π]. Near the nadir (the prediction within ``NADIR_SIGMAS`` = 3 standard
+deviations of ρ = 0), where (φ, θ) is singular, the angle pair is used as direction cosines
+(x, y)/d instead (errata E22). A NaN (or infinite) component carries no information (weight and
+residual 0); all four NaN: prediction only. Y_i is inverted through its Cholesky factor, Y_i = L Lᵀ,
+W = L⁻¹ (:func:`uavisac.sym4.sym4_inverse_factor`): the step is Wᵀ(W g), and the last
+iteration's M = Wᵀ W is symmetric by construction and positive definite whenever the
+factorisation succeeds (Y_i = M_p⁻¹ + J with J positive semidefinite).
 
 All functions are kernels (:mod:`uavisac._jit`): floats and named tuples in and out, no
 arrays allocated, compiled unchanged into the Monte Carlo engine.
@@ -229,6 +230,7 @@ def plane_iekf_update_tol(pred, prior_info, y_elev, y_azim, y_delay, y_doppler, 
     w_a = w_a if have_a else 0.0
     w_d = w_d if have_d else 0.0
     w_m = w_m if have_m else 0.0
+    tol2 = step_tol * step_tol
     # Near the nadir (the prediction within 3σ of ρ = 0, NADIR_SIGMAS) with both angles
     # measured, the update uses the direction cosines (a, b) = cos φ (cos θ, sin θ) =
     # (x, y)/d, smooth where (φ, θ) is singular, projected on the radial and tangential unit
@@ -256,7 +258,6 @@ def plane_iekf_update_tol(pred, prior_info, y_elev, y_azim, y_delay, y_doppler, 
         bm = cphi * np.sin(y_azim)
         pu = ux * am + uy * bm
         pt = -uy * am + ux * bm
-    tol2 = step_tol * step_tol
     xi = xp
     yi = yp
     vxi = vxp

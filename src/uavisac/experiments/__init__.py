@@ -2,9 +2,11 @@
 
 :data:`FIGURES` maps a figure name (as in ``uavisac figure NAME``) to ``module:function``;
 each function takes ``out_dir`` (a :class:`pathlib.Path`) and keyword options and returns the
-list of files written.
+list of files written. ``uavisac figure NAME`` writes ``figNAME.png``, ``.pdf`` and ``.csv``
+(e.g. ``figmc.*``); ``uavisac reproduce`` puts each figure into ``figNAME/``.
 """
 
+#: Figure name (``uavisac figure NAME``) -> ``"module:function"`` that makes it.
 FIGURES: dict[str, str] = {
     "2a": "uavisac.experiments.fig2a:make_figure",
     "2b": "uavisac.experiments.fig2b:make_figure",
