@@ -37,8 +37,8 @@ def simulate_command(
 ) -> None:
     """Simulate one trial of the closed loop: design, fly, measure, EKF (Sec. II-A, III-A)."""
     from uavisac import checks
+    from uavisac import io as output
     from uavisac.cli.main import RunFailure
-    from uavisac.experiments import output
     from uavisac.simulation.simulator import simulate, write_outputs
 
     inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry=geometry,
@@ -49,7 +49,7 @@ def simulate_command(
     note = checks.duration_note(n_slots, 1.0 / checks.SIMULATE_S_PER_SLOT, "this trial",
                                 resumes=False)
     if inputs.scenario.trajectory_csv is not None:
-        inputs.scenario.trajectory(inputs.params)  # a bad trajectory file fails up front
+        inputs.scenario.path(inputs.params)  # a bad trajectory file fails up front
     out_dir = output.check_out_dir(out)
     ident = output.run_identity("simulate", {
         "params": inputs.params.to_dict(), "scenario": dataclasses.asdict(inputs.scenario),
@@ -73,11 +73,6 @@ def simulate_command(
     for p in paths:
         typer.echo(str(p))
     m = result.summary()["metrics"]
-    if m["outrun_slots"] > 0:
-        typer.echo(
-            f"uavisac: warning: the object is faster than the UAV (max_speed_mps="
-            f"{result.params.max_speed_mps:g}) in {m['outrun_slots']} slots; set the "
-            "scenario's object_speed_tau_s for a bounded speed", err=True)
     typer.echo(
         f"rmse_pos_m={m['rmse_pos_m']:.4g} rmse_vel_mps={m['rmse_vel_mps']:.4g} "
         f"mean_pcrb_weighted_actual={m['mean_pcrb_weighted_actual']:.4g} "
