@@ -21,14 +21,20 @@ from uavisac.params import PARAM_SPECS, ParameterError, ParamSpec, SystemParams
 POLICIES = ("proposed", "paper-sca", "fixed-angle", "right-above")
 
 
-def _at(name, value):
-    """Parameters with ``name`` = ``value``; γ_C = 0 where the QoS cannot be met there."""
+#: Companions that a coupling rule needs at some bounds (min <= max altitude).
+COMPANIONS = {("min_altitude_m", "hi"): {"max_altitude_m": PARAM_SPECS["max_altitude_m"].hi},
+              ("max_altitude_m", "lo"): {"min_altitude_m": PARAM_SPECS["min_altitude_m"].lo}}
+
+
+def _at(name, end):
+    """Parameters with ``name`` at its ``end`` bound; γ_C = 0 where the QoS cannot be met."""
+    kw = {name: getattr(PARAM_SPECS[name], end), **COMPANIONS.get((name, end), {})}
     try:
-        return SystemParams(**{name: value})
+        return SystemParams(**kw)
     except ParameterError as exc:
         if "cannot be met" not in str(exc) or name == "rate_threshold_bps_hz":
             raise
-        return SystemParams(**{name: value, "rate_threshold_bps_hz": 0.0})
+        return SystemParams(**kw, rate_threshold_bps_hz=0.0)
 
 
 BOUNDS = [(name, end) for name in PARAM_SPECS for end in ("lo", "hi")
@@ -42,7 +48,7 @@ def test_each_bound_keeps_every_kernel_finite(name, end):
     from uavisac.simulation import Scenario, simulate
 
     value = getattr(PARAM_SPECS[name], end)
-    p = _at(name, value)
+    p = _at(name, end)
     assert getattr(p, name) == value
     for policy in POLICIES:
         with warnings.catch_warnings():
@@ -91,8 +97,8 @@ def test_huge_integer_is_refused_not_overflowing():
 def test_declaration_is_checked_at_import(monkeypatch):
     from uavisac import params
 
-    monkeypatch.setitem(params.PARAM_SPECS, "a4", ParamSpec("a_4", "m", "new", lo=0, hi=1))
-    with pytest.raises(RuntimeError, match="entries without a field: \\['a4'\\]"):
+    monkeypatch.setitem(params.PARAM_SPECS, "a9", ParamSpec("a_9", "m", "new", lo=0, hi=1))
+    with pytest.raises(RuntimeError, match="entries without a field: \\['a9'\\]"):
         params._check_declarations()
 
 

@@ -165,7 +165,7 @@ PARAM_SPECS: dict[str, ParamSpec] = {
         lo=0.1, hi=1000.0,
     ),
     "a4": ParamSpec("a_4", "rad", "azimuth-measurement constant (plane geometry, UPA)",
-                    lo=1e-3, hi=1e3),
+                    lo=1e-3, hi=1e12),  # up to "no azimuth information" (plane -> line)
     "min_altitude_m": ParamSpec("H_min", "m", "lowest UAV altitude when climbing is allowed",
                                 lo=1.0, hi=1e4),
     "max_altitude_m": ParamSpec("H_max", "m", "highest UAV altitude when climbing is allowed",

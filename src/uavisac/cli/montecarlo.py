@@ -91,7 +91,6 @@ def montecarlo_command(
 
     from uavisac.engine.montecarlo import (
         checkpoint_next_trial,
-        run_identity,
         run_montecarlo,
         write_outputs,
     )
@@ -110,9 +109,7 @@ def montecarlo_command(
     if overwrite and ckpt.exists():
         ckpt.unlink()
     resumable()
-    run_id = run_identity(inputs.params, inputs.scenario, inputs.policy, inputs.alpha,
-                          trials, inputs.seed, traced)
-    start = checkpoint_next_trial(ckpt, run_id)
+    start = checkpoint_next_trial(ckpt)  # the engine checks that it is this run's
     if state == "same" and start:
         _note(f"resuming at trial {start} of {trials}")
     if note and not quiet:

@@ -602,8 +602,6 @@ def _run_identity(params, scenario, policy, alpha, trials, seed, trace_ids, path
     return hashlib.sha256(text.encode() + _cache.package_stamp()).hexdigest()
 
 
-run_identity = _run_identity
-
 
 class CheckpointError(ParameterError):
     """A checkpoint that belongs to another run or is damaged (refused; names --overwrite)."""
@@ -637,10 +635,11 @@ def _save_checkpoint(path, run_id: str, next_trial: int, totals, traces) -> None
     atomic_write_bytes(Path(path), buf.getvalue())
 
 
-def _read_checkpoint(path, run_id: str, totals_shape=None, traces_shape=None):
+def _read_checkpoint(path, run_id: str | None, totals_shape=None, traces_shape=None):
     """(next_trial, totals, traces) of a verified checkpoint of this run, or None if absent.
 
-    Loaded without pickle; the checksum, the run identity and the shapes are checked.
+    Loaded without pickle; the checksum, the run identity (unless ``run_id`` is None) and
+    the shapes are checked.
 
     Raises
     ------
@@ -666,7 +665,7 @@ def _read_checkpoint(path, run_id: str, totals_shape=None, traces_shape=None):
                               f"{why}){fix}") from None
     if digest is None or digest != _checkpoint_digest(saved_id, next_trial, totals, traces):
         raise CheckpointError(f"checkpoint {str(path)!r} is damaged (checksum mismatch){fix}")
-    if saved_id != run_id:
+    if run_id is not None and saved_id != run_id:
         raise CheckpointError(f"checkpoint {str(path)!r} belongs to a different run (other "
                               f"inputs or code){fix}, or choose another output")
     if ((totals_shape is not None and totals.shape != tuple(totals_shape))
@@ -677,8 +676,9 @@ def _read_checkpoint(path, run_id: str, totals_shape=None, traces_shape=None):
     return next_trial, totals, traces
 
 
-def checkpoint_next_trial(path, run_id: str) -> int:
-    """Trials already done according to the (verified) checkpoint at ``path``; 0 if none."""
+def checkpoint_next_trial(path, run_id: str | None = None) -> int:
+    """Trials already done according to the checkpoint at ``path`` (checksum verified; the
+    run identity too if ``run_id`` is given); 0 if there is none."""
     got = _read_checkpoint(path, run_id)
     return 0 if got is None else got[0]
 
