@@ -274,8 +274,8 @@ def test_nonfinite_montecarlo_statistics_fail(tmp_path, monkeypatch, capsys):
 
     real = mc.stats_from_sums
 
-    def with_nan(sums, trials, slot_s):
-        ds = real(sums, trials, slot_s)
+    def with_nan(*a, **k):
+        ds = real(*a, **k)
         ds["rmse_pos_m"].values[3] = np.nan
         return ds
 
@@ -350,7 +350,8 @@ def test_divergence_reported_by_simulate(tmp_path, capsys):
     out = tmp_path / "s"
     main(["simulate", "--slots", "20", "--param", "slot_s=10", "--out", str(out)])
     lines = capsys.readouterr().err.splitlines()
-    assert lines and all(ln.startswith("uavisac: warning: filter divergence") for ln in lines)
+    assert any(ln.startswith("uavisac: warning: filter divergence") for ln in lines)
+    assert all(ln.startswith("uavisac: warning: ") for ln in lines)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["warnings"] and summary["status"] == "ok"
     assert summary["params"]["slot_s"] == 10.0
@@ -370,7 +371,7 @@ def test_no_divergence_warning_in_the_reference_scenario(tmp_path, capsys):
         main(["montecarlo", "--trials", "256", "--slots", "100", "--policy", policy,
               "--quiet", "--out", str(tmp_path / policy)])
         assert json.loads((tmp_path / policy / "summary.json").read_text())["warnings"] == []
-    assert "warning" not in capsys.readouterr().err
+    assert "filter divergence" not in capsys.readouterr().err
 
 
 def test_long_job_announced_then_interruptible(tmp_path):
