@@ -164,8 +164,9 @@ PARAM_SPECS: dict[str, ParamSpec] = {
         "v_A,max", "m/s", "maximum UAV speed (not in the paper; 30 m/s chosen, see docs)",
         lo=0.1, hi=1000.0,
     ),
-    "a4": ParamSpec("a_4", "rad", "azimuth-measurement constant (plane geometry, UPA)",
-                    lo=1e-3, hi=1e12),  # up to "no azimuth information" (plane -> line)
+    "a4": ParamSpec("a_4", "rad", "azimuth-measurement constant (plane geometry, UPA; "
+                    "1e12: practically no azimuth, the line geometry's array)",
+                    lo=1e-3, hi=1e12),
     "min_altitude_m": ParamSpec("H_min", "m", "lowest UAV altitude when climbing is allowed",
                                 lo=1.0, hi=1e4),
     "max_altitude_m": ParamSpec("H_max", "m", "highest UAV altitude when climbing is allowed",
@@ -197,7 +198,7 @@ class ModelConstants(NamedTuple):
     snr_const_m2 : float
         Communication SNR = snr_const_m2 / d^2, m^2.
     qos_radius_m : float
-        Largest |x| meeting the rate threshold, x_c of (P1.k a), m (inf when unconstrained).
+        Largest ``|x|`` meeting the rate threshold, x_c of (P1.k a), m (inf when unconstrained).
     slot_s : float
         Slot length ΔT, s.
     process_noise : float
@@ -422,7 +423,7 @@ class SystemParams:
 
     @property
     def qos_radius_m(self) -> float:
-        """QoS radius x_c of (P1.k a): the largest |x| with rate >= γ_C, m (inf if γ_C = 0)."""
+        """QoS radius x_c of (P1.k a): the largest ``|x|`` with rate >= γ_C, m (inf if γ_C = 0)."""
         from uavisac.model.communication import qos_radius
 
         return qos_radius(self.snr_const_m2, self.altitude_m, self.rate_threshold_bps_hz)

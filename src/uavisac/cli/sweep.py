@@ -45,6 +45,8 @@ def sweep_command(
     quiet: bool = typer.Option(False, "--quiet", help="No progress display or notes."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing store "
                                    "(also one made with another spec)."),
+    geometry: str | None = typer.Option(
+        None, "--geometry", help="line or plane (overrides the spec's geometry key)."),
 ) -> None:
     """Monte Carlo at every point of a parameter grid into a resumable Zarr store."""
     from uavisac import checks
@@ -53,7 +55,7 @@ def sweep_command(
     from uavisac.sweep import SweepRunError, SweepStoreError, load_spec, run_sweep
     from uavisac.sweep.runner import default_workers
 
-    spec = load_spec(spec_file)
+    spec = load_spec(spec_file, geometry=geometry)
     store = _store_path(out, check_out_dir)
     n_workers = workers if workers is not None else default_workers()
     steps = spec.n_points * spec.trials * spec.slots

@@ -24,11 +24,13 @@ the information form, which never forms the 4 × 4 innovation covariance (condit
 ~1e24 in SI units). The weights w_j multiply the residuals directly rather than whitening
 rows and residuals by √w_j: the products are the same up to rounding (double precision has
 the range) and four square roots per update are saved. The azimuth residual y_θ − θ(s_i) is
-wrapped to (−π, π]. A NaN (or infinite) component carries no information (weight and
-residual 0); all four NaN: prediction only. Y_i is inverted through its Cholesky factor
-(:func:`uavisac.sym4.sym4_inverse`), so M is symmetric by construction and positive
-definite whenever the factorisation succeeds (Y_i = M_p⁻¹ + J with J positive
-semidefinite).
+wrapped to (−π, π]. Near the nadir (the prediction within ``NADIR_SIGMAS`` = 3 standard
+deviations of ρ = 0), where (φ, θ) is singular, the angle pair is used as direction cosines
+(x, y)/d instead (errata E22). A NaN (or infinite) component carries no information (weight and
+residual 0); all four NaN: prediction only. Y_i is inverted through its Cholesky factor, Y_i = L Lᵀ,
+W = L⁻¹ (:func:`uavisac.sym4.sym4_inverse_factor`): the step is Wᵀ(W g), and the last
+iteration's M = Wᵀ W is symmetric by construction and positive definite whenever the
+factorisation succeeds (Y_i = M_p⁻¹ + J with J positive semidefinite).
 
 All functions are kernels (:mod:`uavisac._jit`): floats and named tuples in and out, no
 arrays allocated, compiled unchanged into the Monte Carlo engine.
@@ -50,7 +52,18 @@ from uavisac.model.plane import (
     plane_measurement,
     wrap_angle_scalar,
 )
-from uavisac.sym4 import Sym4, sym4_add, sym4_from_array, sym4_inverse, sym4_matvec, sym4_to_array
+from uavisac.sym4 import (
+    Lower4,
+    Sym4,
+    lower4_gram,
+    lower4_gram_matvec,
+    sym4_add,
+    sym4_from_array,
+    sym4_inverse,
+    sym4_inverse_factor,
+    sym4_quadform,
+    sym4_to_array,
+)
 
 
 class PlaneEstimate(NamedTuple):
@@ -143,7 +156,8 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
     """Iterated EKF update from the prior information M_p⁻¹ (see the module docstring).
 
     The form for callers that already hold M_p⁻¹ (the design needs it too): one 4 × 4
-    inversion fewer than :func:`plane_iekf_update`.
+    inversion fewer than :func:`plane_iekf_update`. Always ``iterations`` linearisations:
+    :func:`plane_iekf_update_tol` with ``step_tol = 0`` (bit for bit).
 
     Parameters
     ----------
@@ -158,8 +172,40 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
         UAV altitude (m, > 0) and vertical speed (m/s) of the slot.
     iterations : int
         Number of linearisations (>= 1; 1 is the plain EKF;
-        ``simulation.closed_loop.UPDATE_ITERATIONS`` in the closed loop).
+        ``simulation.plane_loop.PLANE_UPDATE_ITERATIONS`` in the closed loop).
     k : ModelConstants
+
+    Returns
+    -------
+    PlaneEstimate
+        Posterior ŝ and M.
+    """
+    return plane_iekf_update_tol(pred, prior_info, y_elev, y_azim, y_delay, y_doppler, h_m,
+                                 vz_mps, iterations, 0.0, k)
+
+
+@jitable
+def plane_iekf_update_tol(pred, prior_info, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps,
+                          max_iterations, step_tol, k):
+    """Iterated EKF update that stops when the Gauss-Newton step has converged.
+
+    As :func:`plane_iekf_update_info`, but after linearisation i >= 2 it stops when the step
+    Δ = s_i − s_{i−1} is shorter than ``step_tol`` posterior standard deviations,
+    Δᵀ Y_i Δ <= step_tol², returning s_i and M = Y_i⁻¹ (exactly what ``iterations = i``
+    returns); at most ``max_iterations`` linearisations. ``step_tol = 0`` never stops early
+    (a zero step would repeat the same linearisation). Gauss-Newton converges fast here:
+    in steady state (reference set-up, q̃ = 5) the estimate after 2 linearisations is within
+    2.5e-5 σ (median; 1.3e-3 σ at the 99th percentile) of the converged one, after 3
+    within 7e-9 σ, so a tolerance of 1e-2 typically stops after 3.
+
+    Parameters
+    ----------
+    pred, prior_info, y_elev, y_azim, y_delay, y_doppler, h_m, vz_mps, k
+        As in :func:`plane_iekf_update_info`.
+    max_iterations : int
+        Largest number of linearisations (>= 1).
+    step_tol : float
+        Convergence threshold of the step, in posterior standard deviations (>= 0).
 
     Returns
     -------
@@ -184,6 +230,7 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
     w_a = w_a if have_a else 0.0
     w_d = w_d if have_d else 0.0
     w_m = w_m if have_m else 0.0
+    tol2 = step_tol * step_tol
     # Near the nadir (the prediction within 3σ of ρ = 0, NADIR_SIGMAS) with both angles
     # measured, the update uses the direction cosines (a, b) = cos φ (cos θ, sin θ) =
     # (x, y)/d, smooth where (φ, θ) is singular, projected on the radial and tangential unit
@@ -215,8 +262,8 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
     yi = yp
     vxi = vxp
     vyi = vyp
-    cov = pred.cov
-    for _ in range(max(iterations, 1)):
+    w = Lower4(1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    for it in range(max(max_iterations, 1)):
         jt = plane_jacobian_terms(xi, yi, vxi, vyi, h_m, vz_mps, k)
         he, ha, hd, hm = plane_measurement(xi, yi, vxi, vyi, h_m, vz_mps, k)
         dx = xp - xi
@@ -238,14 +285,21 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
         g1 = jt.elev_y * re + jt.azim_y * ra + jt.delay_y * rd + jt.dopp_y * rm
         g2 = jt.dopp_vx * rm
         g3 = jt.dopp_vy * rm
-        cov = sym4_inverse(sym4_add(prior_info, plane_fisher_from_terms(jt, w_e, w_a, w_d,
-                                                                          w_m)))
-        d0, d1, d2, d3 = sym4_matvec(cov, g0, g1, g2, g3)
+        # Y_i = M_p⁻¹ + J_i = L Lᵀ; the step Y_i⁻¹ g = Wᵀ(W g) with W = L⁻¹
+        yinfo = sym4_add(prior_info, plane_fisher_from_terms(jt, w_e, w_a, w_d, w_m))
+        w = sym4_inverse_factor(yinfo)
+        d0, d1, d2, d3 = lower4_gram_matvec(w, g0, g1, g2, g3)
+        xo = xi
+        yo = yi
+        vxo = vxi
+        vyo = vyi
         xi = xp + d0
         yi = yp + d1
         vxi = vxp + d2
         vyi = vyp + d3
-    return PlaneEstimate(xi, yi, vxi, vyi, cov)
+        if it >= 1 and sym4_quadform(yinfo, xi - xo, yi - yo, vxi - vxo, vyi - vyo) <= tol2:
+            break
+    return PlaneEstimate(xi, yi, vxi, vyi, lower4_gram(w))
 
 
 @jitable
@@ -336,4 +390,5 @@ class PlaneExtendedKalmanFilter:
 
 
 __all__ = ["PlaneEstimate", "PlaneExtendedKalmanFilter", "plane_ekf_predict",
-           "plane_ekf_update", "plane_iekf_update", "plane_iekf_update_info"]
+           "plane_ekf_update", "plane_iekf_update", "plane_iekf_update_info",
+           "plane_iekf_update_tol"]
