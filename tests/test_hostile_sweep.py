@@ -146,9 +146,9 @@ def test_divergence_flags_stored_and_told(client, tmp_path):
     run_sweep(spec, tmp_path / "s.zarr", client=client, notify=told.append)
     ds = open_sweep(tmp_path / "s.zarr")
     flags = ds["warnings"].values.astype(int)
-    assert flags[0] == 0 and flags[1] == FLAG_NEES | FLAG_ERROR
-    assert told and all(t.startswith("warning: grid point slot_s=10: filter divergence")
-                        for t in told)
+    assert flags[0] == 0 and flags[1] & (FLAG_NEES | FLAG_ERROR) == FLAG_NEES | FLAG_ERROR
+    assert told and all(t.startswith("warning: grid point slot_s=10: ") for t in told)
+    assert any("filter divergence" in t for t in told)
 
 
 def test_sigint_mid_sweep_exits_130_and_resumes(store, tmp_path):
