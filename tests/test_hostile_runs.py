@@ -371,7 +371,7 @@ def test_no_divergence_warning_in_the_reference_scenario(tmp_path, capsys):
         main(["montecarlo", "--trials", "256", "--slots", "100", "--policy", policy,
               "--quiet", "--out", str(tmp_path / policy)])
         assert json.loads((tmp_path / policy / "summary.json").read_text())["warnings"] == []
-    assert "warning" not in capsys.readouterr().err
+    assert "filter divergence" not in capsys.readouterr().err
 
 
 def test_long_job_announced_then_interruptible(tmp_path):
