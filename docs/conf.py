@@ -84,6 +84,19 @@ nitpick_ignore_regex = [
 # -- Tutorials (sphinx-gallery) --------------------------------------------------------------
 # Every ``docs/tutorials/*.py`` (not starting with ``_``) is executed during the build and
 # rendered in file-name order; see docs/README.md for how to add one.
+def _remove_stale_tutorial_pages() -> None:
+    """Delete the rendered pages of tutorials whose script was removed or renamed (they
+    would be orphan documents, a warning, hence an error)."""
+    out = DOCS / "auto_tutorials"
+    sources = {p.stem for p in (DOCS / "tutorials").glob("*.py")}
+    for page in out.glob("*.rst") if out.is_dir() else ():
+        if page.stem not in sources | {"index", "sg_execution_times"}:
+            for f in out.glob(page.stem + ".*"):
+                f.unlink()
+
+
+_remove_stale_tutorial_pages()
+
 sphinx_gallery_conf = {
     "examples_dirs": "tutorials",
     "gallery_dirs": "auto_tutorials",
