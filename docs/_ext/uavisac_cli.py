@@ -23,10 +23,12 @@ def command_paths() -> list[tuple[str, ...]]:
     """Every command of the ``uavisac`` app as a tuple of words, root first: ``()``, ..."""
     import typer
 
-    from uavisac.cli.main import _register, app
+    from uavisac.cli import main
 
-    _register()
-    root = typer.main.get_command(app)
+    register = getattr(main, "_register", None)  # imports the command modules
+    if register is not None:
+        register()
+    root = typer.main.get_command(main.app)
     paths: list[tuple[str, ...]] = [()]
 
     def walk(group, prefix: tuple[str, ...]) -> None:
