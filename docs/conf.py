@@ -13,6 +13,8 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 sys.path.insert(0, str(DOCS / "_ext"))
 
+import sphinx.ext.autosummary as _autosummary  # noqa: E402
+
 import uavisac  # noqa: E402  (installed into the venv by ``make docs``)
 
 # Tutorials draw with matplotlib on the non-interactive backend.
@@ -62,6 +64,11 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
 autodoc_preserve_defaults = False
 autodoc_default_options = {"show-inheritance": True}
+
+# The summary tables show a docstring's first sentence; "eq. ``opt-sp``" and "Sec. II-C"
+# do not end one (autosummary's list of abbreviations is a module constant).
+_autosummary.WELL_KNOWN_ABBREVIATIONS = (*_autosummary.WELL_KNOWN_ABBREVIATIONS, "eq.",
+                                         "eqs.", "Eq.", "Sec.", "Fig.", "Prop.", "cf.")
 
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True
