@@ -37,6 +37,7 @@ ERROR_FAR = 10.0
 #: Bit flags of the warnings (stored per sweep point).
 FLAG_NEES = 1
 FLAG_ERROR = 2
+#: What the bits of the flags mean (stored in a sweep store with the flags).
 FLAG_DESCRIPTION = (f"bit 0 ({FLAG_NEES}): mean NEES far outside its chi-square band; "
                     f"bit 1 ({FLAG_ERROR}): estimation error far beyond the filter's claimed "
                     "standard deviation (uavisac.checks)")
