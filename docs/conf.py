@@ -13,6 +13,8 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 sys.path.insert(0, str(DOCS / "_ext"))
 
+import sphinx.ext.autosummary as _autosummary  # noqa: E402
+
 import uavisac  # noqa: E402  (installed into the venv by ``make docs``)
 
 # Tutorials draw with matplotlib on the non-interactive backend.
@@ -63,6 +65,11 @@ autodoc_typehints = "signature"
 autodoc_preserve_defaults = False
 autodoc_default_options = {"show-inheritance": True}
 
+# The summary tables show a docstring's first sentence; "eq. ``opt-sp``" and "Sec. II-C"
+# do not end one (autosummary's list of abbreviations is a module constant).
+_autosummary.WELL_KNOWN_ABBREVIATIONS = (*_autosummary.WELL_KNOWN_ABBREVIATIONS, "eq.",
+                                         "eqs.", "Eq.", "Sec.", "Fig.", "Prop.", "cf.")
+
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True
 napoleon_use_rtype = False
@@ -84,6 +91,19 @@ nitpick_ignore_regex = [
 # -- Tutorials (sphinx-gallery) --------------------------------------------------------------
 # Every ``docs/tutorials/*.py`` (not starting with ``_``) is executed during the build and
 # rendered in file-name order; see docs/README.md for how to add one.
+def _remove_stale_tutorial_pages() -> None:
+    """Delete the rendered pages of tutorials whose script was removed or renamed (they
+    would be orphan documents, a warning, hence an error)."""
+    out = DOCS / "auto_tutorials"
+    sources = {p.stem for p in (DOCS / "tutorials").glob("*.py")}
+    for page in out.glob("*.rst") if out.is_dir() else ():
+        if page.stem not in sources | {"index", "sg_execution_times"}:
+            for f in out.glob(page.stem + ".*"):
+                f.unlink()
+
+
+_remove_stale_tutorial_pages()
+
 sphinx_gallery_conf = {
     "examples_dirs": "tutorials",
     "gallery_dirs": "auto_tutorials",
