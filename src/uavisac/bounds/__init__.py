@@ -8,6 +8,7 @@ from uavisac.bounds.pcrb import (
     inverse_diag_2x2,
     measurement_crb,
     measurement_mse,
+    pcrb_recursion_step,
     predicted_pcrb,
     sp1_objective,
 )
@@ -19,6 +20,7 @@ __all__ = [
     "inverse_diag_2x2",
     "measurement_crb",
     "measurement_mse",
+    "pcrb_recursion_step",
     "predicted_pcrb",
     "sp1_objective",
 ]

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavisac._jit import jitable
+from uavisac.estimation.ekf import ekf_predict, inverse_2x2
 from uavisac.model.radar import jacobian_terms, noise_variances
 
 
@@ -156,3 +157,34 @@ def predicted_pcrb(x, v, r11, r12, r22, k):
     """
     j11, j12, j22 = fisher_information(x, v, k)
     return inverse_diag_2x2(r11 + j11, r12 + j12, r22 + j22)
+
+
+@jitable
+def pcrb_recursion_step(m11, m12, m22, j11, j12, j22, k):
+    """One step of the PCRB recursion M⁺ = ((G M Gᵀ + Q_s)⁻¹ + J)⁻¹ (Sec. II-C).
+
+    The prediction is eq. ``SEmodel`` without control (``estimation.ekf.ekf_predict``), the
+    update adds the measurement Fisher information J of the next slot, evaluated by the
+    caller at the (planned) geometry: the only geometry-specific input, so the same step
+    serves every geometry. With J = J(x̆, v̆) at a designed state this is the predicted MSE
+    M̆ of eq. ``formu::PCRB`` (certainty equivalent: the posterior MSE is taken equal to the
+    predicted PCRB).
+
+    Parameters
+    ----------
+    m11, m12, m22 : float
+        MSE matrix M of the previous slot (m², m²/s, m²/s²), positive definite.
+    j11, j12, j22 : float
+        Fisher information J of the next slot (m⁻², m⁻¹(m/s)⁻¹, (m/s)⁻²), positive
+        semi-definite.
+    k : ModelConstants
+        Uses slot_s and process_noise.
+
+    Returns
+    -------
+    m11, m12, m22 : float
+        M⁺.
+    """
+    _, _, p11, p12, p22 = ekf_predict(0.0, 0.0, m11, m12, m22, 0.0, 0.0, k)
+    r11, r12, r22 = inverse_2x2(p11, p12, p22)
+    return inverse_2x2(r11 + j11, r12 + j12, r22 + j22)

@@ -62,7 +62,7 @@ def _register() -> None:
     # Import the command modules for their side effect of registering commands.
     import importlib
 
-    for name in ("core", "figures", "simulate", "montecarlo", "sweep"):
+    for name in ("core", "figures", "simulate", "montecarlo", "sweep", "steady_state"):
         try:
             importlib.import_module(f"uavisac.cli.{name}")
         except ModuleNotFoundError as exc:  # a command module not written yet

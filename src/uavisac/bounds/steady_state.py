@@ -1,0 +1,278 @@
+"""Steady-state bound of a stationary relative geometry (issue 9).
+
+When the relative position is held, x_n = x, v_n = 0 for every slot, the measurement Fisher
+information J = J(x, 0) (``uavisac.bounds.pcrb.fisher_information``) is the same in every
+slot and the PCRB recursion M⁺ = ((G M Gᵀ + Q_s)⁻¹ + J)⁻¹
+(:func:`uavisac.bounds.pcrb.pcrb_recursion_step`) converges, from any positive definite
+start, to its fixed point M_ss(x). That fixed point is the posterior of a discrete
+algebraic Riccati equation (DARE) for the prediction MSE P = G M Gᵀ + Q_s,
+
+    P = G P Gᵀ − G P Cᵀ (I + C P Cᵀ)⁻¹ C P Gᵀ + Q_s,   J = Cᵀ C,   M_ss = (P⁻¹ + J)⁻¹,
+
+solved by a doubling algorithm (:func:`steady_state_mse`). The weighted steady-state bound
+
+    b(x) = α [M_ss(x)]_11 + (1 − α) [M_ss(x)]_22
+
+is the smallest long-run weighted PCRB any policy can hold at a fixed relative position;
+x_ss(H, α) minimises it globally over 0 <= x <= x_c (x_c the QoS radius of (P1.k a), +inf
+without a rate threshold). b is even in x, so −x_ss is optimal too.
+
+Unlike (SP1) (``uavisac.design.sp1``), which minimises the measurement-only CRBs, the prior
+carried from slot to slot enters here: the CV model's velocity is observable through the
+position track, so x = 0 (right above, no Doppler velocity information) gives a finite bound.
+
+The search and the DARE are Python-level (NumPy, scipy's bounded Brent); the only
+geometry-specific part is the Fisher-information evaluation :func:`stationary_information`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from uavisac.bounds.pcrb import fisher_information, pcrb_recursion_step
+from uavisac.model.motion import process_noise_cov, transition_matrix
+from uavisac.params import ParameterError, SystemParams
+
+__all__ = [
+    "SteadyState",
+    "stationary_information",
+    "steady_state",
+    "steady_state_mse",
+    "steady_state_weighted",
+]
+
+#: Points of the global grid search over the elevation angle (uniform in φ from the lowest
+#: admissible angle to 90°, plus x = 0); the best grid point is refined by bounded Brent.
+N_GRID = 241
+#: Lowest elevation searched when there is no QoS radius, degrees (x <= H cot 1°).
+MIN_ELEVATION_DEG = 1.0
+#: Relative tolerance of the fixed-point check M = step(M).
+FIXED_POINT_RTOL = 1e-9
+
+
+@dataclasses.dataclass(frozen=True)
+class SteadyState:
+    """Steady-state bound at the best stationary relative position (scipy-style result).
+
+    Attributes
+    ----------
+    x_ss_m : float
+        Minimiser x_ss >= 0 of the weighted steady-state bound, m (−x_ss is optimal too).
+    phi_ss_deg : float
+        Elevation arctan(H / x_ss), degrees (90 at x_ss = 0).
+    pcrb_pos_m2, pcrb_vel_m2ps2 : float
+        [M_ss]_11 (m²) and [M_ss]_22 (m²/s²) at x_ss.
+    pcrb_weighted : float
+        α [M_ss]_11 + (1 − α) [M_ss]_22 at x_ss.
+    pcrb_cross_m2ps : float
+        [M_ss]_12, m²/s.
+    alpha : float
+    altitude_m : float
+    qos_radius_m : float
+        Upper end x_c of the search (+inf without a rate threshold), m.
+    qos_active : bool
+        Whether x_ss sits on the QoS radius (the constraint binds).
+    evaluations : int
+        DARE solutions computed by the search.
+    converged : bool
+        Whether the DARE solution is a fixed point of the recursion (relative residual
+        <= :data:`FIXED_POINT_RTOL`) and the refinement converged.
+    message : str
+    """
+
+    x_ss_m: float
+    phi_ss_deg: float
+    pcrb_pos_m2: float
+    pcrb_vel_m2ps2: float
+    pcrb_weighted: float
+    pcrb_cross_m2ps: float
+    alpha: float
+    altitude_m: float
+    qos_radius_m: float
+    qos_active: bool
+    evaluations: int
+    converged: bool
+    message: str
+
+    def to_dict(self) -> dict[str, float | int | bool | str]:
+        """All fields as a plain dict (the order of the fields above)."""
+        return dataclasses.asdict(self)
+
+
+def stationary_information(x_m, k):
+    """Fisher information J(x, 0) of a held relative position (line geometry), (j11, j12, j22)."""
+    x = np.asarray(x_m, dtype=float)
+    return fisher_information(x, 0.0 * x, k)
+
+
+#: Iteration limit of the doubling algorithm (it converges quadratically: ~10 are used).
+SDA_MAX_ITER = 60
+
+
+def steady_state_mse(j11, j12, j22, params: SystemParams):
+    """Fixed point M_ss of M = ((G M Gᵀ + Q_s)⁻¹ + J)⁻¹ for a constant information J.
+
+    The prediction MSE P = G M_ss Gᵀ + Q_s solves the DARE P = G P (I + J P)⁻¹ Gᵀ + Q_s,
+    solved by the structure-preserving doubling algorithm (Chu, Fan, Lin 2005; quadratic
+    convergence, vectorised over arrays of J): with A_0 = Gᵀ, B_0 = J, C_0 = Q_s and
+    W = I + B_k C_k, A_{k+1} = A_k W⁻¹ A_k, B_{k+1} = B_k + A_k W⁻¹ B_k A_kᵀ,
+    C_{k+1} = C_k + A_kᵀ C_k W⁻¹ A_k → P. Then M_ss = (P⁻¹ + J)⁻¹. Checked against
+    :func:`scipy.linalg.solve_discrete_are` and against iterating the recursion in the
+    tests (scipy's solver is not used here: on a loaded machine its BLAS threading made it
+    ~10 ms per call).
+
+    Parameters
+    ----------
+    j11, j12, j22 : array_like
+        Constant Fisher information per slot (positive semi-definite, j11 > 0).
+    params : SystemParams
+        Uses slot_s and process_noise.
+
+    Returns
+    -------
+    m11, m12, m22 : ndarray
+        M_ss (m², m²/s, m²/s²), shaped like the broadcast J; zeros when process_noise = 0
+        (the MSE then decays to 0).
+    """
+    j11, j12, j22 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (j11, j12, j22)))
+    shape = j11.shape
+    if params.process_noise == 0.0:
+        z = np.zeros(shape)
+        return z, z.copy(), z.copy()
+    n = j11.size
+    jm = np.empty((n, 2, 2))
+    jm[:, 0, 0] = j11.ravel()
+    jm[:, 0, 1] = jm[:, 1, 0] = j12.ravel()
+    jm[:, 1, 1] = j22.ravel()
+    a = np.broadcast_to(transition_matrix(params.slot_s).T, (n, 2, 2)).copy()
+    b = jm.copy()
+    c = np.broadcast_to(process_noise_cov(params.slot_s, params.process_noise),
+                        (n, 2, 2)).copy()
+    eye = np.eye(2)
+    for _ in range(SDA_MAX_ITER):
+        w = eye + b @ c
+        wa = np.linalg.solve(w, a)                       # W⁻¹ A
+        wb = np.linalg.solve(w, b)                       # W⁻¹ B
+        at = np.swapaxes(a, 1, 2)
+        c_new = c + at @ c @ wa
+        b = b + a @ wb @ at
+        a = a @ wa
+        done = np.all(np.abs(c_new - c) <= 1e-15 * np.abs(c_new).max(axis=(1, 2))[:, None, None])
+        c = c_new
+        if done:
+            break
+    p = 0.5 * (c + np.swapaxes(c, 1, 2))
+    info = np.linalg.inv(p) + jm
+    m = np.linalg.inv(info)
+    return (m[:, 0, 0].reshape(shape), (0.5 * (m[:, 0, 1] + m[:, 1, 0])).reshape(shape),
+            m[:, 1, 1].reshape(shape))
+
+
+def _fixed_point_residual(m, j, k) -> float:
+    m11, m12, m22 = m
+    n11, n12, n22 = pcrb_recursion_step(m11, m12, m22, j[0], j[1], j[2], k)
+    return max(abs(n11 - m11) / abs(m11), abs(n22 - m22) / abs(m22),
+               abs(n12 - m12) / math.sqrt(abs(m11 * m22)))
+
+
+def steady_state_weighted(x_m, alpha: float, params: SystemParams) -> np.ndarray:
+    """Weighted steady-state bound b(x) = α [M_ss]_11 + (1 − α) [M_ss]_22 at held x (array)."""
+    j11, j12, j22 = stationary_information(x_m, params.constants())
+    m11, _, m22 = steady_state_mse(j11, j12, j22, params)
+    return alpha * m11 + (1.0 - alpha) * m22
+
+
+def _check_alpha(alpha) -> float:
+    if isinstance(alpha, bool) or not isinstance(alpha, int | float | np.floating | np.integer):
+        raise ParameterError(f"parameter alpha={alpha!r} is not a number; allowed: [0, 1]")
+    a = float(alpha)
+    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
+        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
+    return a
+
+
+def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyState:
+    """Best stationary relative position x_ss and its steady-state bound (issue 9).
+
+    Global search: the weighted bound b(x) on :data:`N_GRID` points uniform in the
+    elevation angle from max(arctan(H / x_c), :data:`MIN_ELEVATION_DEG`) to 90° (x = 0),
+    then bounded Brent (``scipy.optimize.minimize_scalar``) between the neighbours of the
+    best grid point.
+
+    Parameters
+    ----------
+    params : SystemParams
+        System parameters (altitude, radar constants, slot, process noise, QoS threshold).
+    alpha : float, optional
+        Weight α in [0, 1]; defaults to ``params.alpha``.
+
+    Returns
+    -------
+    SteadyState
+
+    Raises
+    ------
+    ParameterError
+        If ``alpha`` is not a number in [0, 1].
+    """
+    from scipy.optimize import minimize_scalar
+
+    a = params.alpha if alpha is None else _check_alpha(alpha)
+    h = params.altitude_m
+    k = params.constants()
+    xc = k.qos_radius_m
+    phi_lo = max(math.atan2(h, xc), math.radians(MIN_ELEVATION_DEG))
+    phi = np.linspace(phi_lo, 0.5 * math.pi, N_GRID)
+    xs = h * np.cos(phi) / np.sin(phi)
+    xs[-1] = 0.0
+    if math.isfinite(xc):
+        xs[0] = min(xs[0], xc)
+    xs = xs[::-1]  # increasing x: 0 ... x_max
+    evals = 0
+
+    def b(x):
+        nonlocal evals
+        evals += 1
+        return float(steady_state_weighted(x, a, params))
+
+    vals = steady_state_weighted(xs, a, params)
+    evals += xs.size
+    i = int(np.argmin(vals))
+    x_best, f_best = float(xs[i]), float(vals[i])
+    refined = True
+    if 0 < i < xs.size - 1 or (i == 0 and xs.size > 1):
+        lo = float(xs[max(i - 1, 0)])
+        hi = float(xs[min(i + 1, xs.size - 1)])
+        res = minimize_scalar(b, bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-9 * max(h, 1.0), "maxiter": 200})
+        refined = bool(res.success)
+        if res.fun < f_best:
+            x_best, f_best = float(res.x), float(res.fun)
+    j = stationary_information(x_best, k)
+    m = tuple(float(v) for v in steady_state_mse(*j, params))
+    resid = _fixed_point_residual(m, [float(v) for v in j], k) if params.process_noise else 0.0
+    fixed = resid <= FIXED_POINT_RTOL
+    qos_active = math.isfinite(xc) and x_best >= xc * (1.0 - 1e-9)
+    msg = (f"grid of {N_GRID} elevations in [{math.degrees(phi_lo):.4g}, 90] deg + bounded "
+           f"Brent; fixed-point residual {resid:.2e}"
+           + ("; the QoS radius binds" if qos_active else ""))
+    if not refined:
+        msg += "; Brent refinement did not converge"
+    return SteadyState(
+        x_ss_m=x_best,
+        phi_ss_deg=math.degrees(math.atan2(h, x_best)),
+        pcrb_pos_m2=m[0],
+        pcrb_vel_m2ps2=m[2],
+        pcrb_weighted=a * m[0] + (1.0 - a) * m[2],
+        pcrb_cross_m2ps=m[1],
+        alpha=a,
+        altitude_m=h,
+        qos_radius_m=float(xc),
+        qos_active=bool(qos_active),
+        evaluations=evals,
+        converged=bool(fixed and refined),
+        message=msg,
+    )

@@ -1,0 +1,48 @@
+"""``uavisac steady-state``: the steady-state bound of a held relative position (issue 9)."""
+
+from __future__ import annotations
+
+import json
+
+import typer
+
+from uavisac.cli.core import _json_number, _sp1_params
+from uavisac.cli.main import app
+
+#: Keys of ``steady-state --json``, in this order (further keys follow them).
+JSON_KEYS = ("x_ss_m", "phi_ss_deg", "pcrb_pos_m2", "pcrb_vel_m2ps2", "pcrb_weighted")
+
+
+@app.command("steady-state")
+def steady_state_command(
+    altitude: float | None = typer.Option(None, "--altitude", help="UAV altitude H, m "
+                                          "(overrides --param altitude_m)."),
+    alpha: float | None = typer.Option(None, "--alpha", help="Weighting factor α in [0, 1] "
+                                       "(overrides --param alpha)."),
+    param: list[str] | None = typer.Option(
+        None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+) -> None:
+    """Best held relative position x_ss and its steady-state PCRB (fixed point of the PCRB
+    recursion at v = 0), minimised over 0 <= x <= x_c.
+
+    rate_threshold_bps_hz defaults to 0 here (no QoS radius) unless given with --param.
+    """
+    from uavisac.bounds.steady_state import steady_state
+
+    params = _sp1_params(param, altitude, alpha)
+    s = steady_state(params)
+    if as_json:
+        d = s.to_dict()
+        out = {k: _json_number(d[k]) for k in JSON_KEYS}
+        out.update({k: _json_number(v) for k, v in d.items() if k not in out})
+        typer.echo(json.dumps(out, allow_nan=False))
+        return
+    typer.echo(f"steady-state bound of a held relative position, H = {params.altitude_m:g} m, "
+               f"alpha = {s.alpha:g}")
+    typer.echo(f"  x_ss   = {s.x_ss_m:.6f} m")
+    typer.echo(f"  phi_ss = {s.phi_ss_deg:.6f} deg")
+    typer.echo(f"  PCRB_x = {s.pcrb_pos_m2:.6e} m^2")
+    typer.echo(f"  PCRB_v = {s.pcrb_vel_m2ps2:.6e} m^2/s^2")
+    typer.echo(f"  weighted = {s.pcrb_weighted:.6e}")
+    typer.echo(f"  converged = {s.converged} ({s.message})")
