@@ -23,6 +23,12 @@ from typing import Any, NamedTuple
 SPEED_OF_LIGHT_MPS = 3e8
 
 
+#: Largest planning horizon of the receding-horizon policy, slots.
+MAX_HORIZON_SLOTS = 50
+#: Largest terminal hold of the receding-horizon policy, slots.
+MAX_HOLD_SLOTS = 200
+
+
 class ParameterError(ValueError):
     """A parameter has a value outside its allowed range, or a name that does not exist.
 
@@ -94,6 +100,13 @@ PARAM_SPECS: dict[str, ParamSpec] = {
     "max_speed_mps": ParamSpec(
         "v_A,max", "m/s", "maximum UAV speed (not in the paper; 30 m/s chosen, see docs)"
     ),
+    "horizon_slots": ParamSpec(
+        "K", "1", "slots planned ahead by the receding-horizon policy (not in the paper)", int
+    ),
+    "horizon_hold_slots": ParamSpec(
+        "L", "1", "slots the receding-horizon plan's last position is held in its cost "
+        "(terminal cost; not in the paper)", int
+    ),
 }
 
 
@@ -126,6 +139,10 @@ class ModelConstants(NamedTuple):
         Maximum UAV speed, m/s.
     alpha : float
         Weight of the position bound.
+    horizon_slots : float
+        Slots K planned by the receding-horizon policy (an integer stored as a float).
+    horizon_hold_slots : float
+        Slots L of its terminal hold (an integer stored as a float).
     """
 
     altitude_m: float
@@ -140,6 +157,8 @@ class ModelConstants(NamedTuple):
     process_noise: float
     max_speed_mps: float
     alpha: float
+    horizon_slots: float
+    horizon_hold_slots: float
 
 
 def dbm_to_w(p_dbm: float) -> float:
@@ -181,6 +200,12 @@ class SystemParams:
         Maximum UAV speed v_A,max, m/s. Not given in the paper; the default 30 m/s is three
         times the reference object speed of 10 m/s and reproduces the paper's
         Tr(M_p) ≈ 1.014 at n = 40.
+    horizon_slots : int
+        Slots K planned ahead by the ``receding-horizon`` policy, in [1, 50] (default 4; not
+        in the paper).
+    horizon_hold_slots : int
+        Slots L after the K planned ones during which the plan's last relative position is
+        held in the plan's cost (a terminal cost), in [0, 200] (default 20; not in the paper).
 
     Raises
     ------
@@ -205,6 +230,8 @@ class SystemParams:
     altitude_m: float = 50.0
     alpha: float = 0.5
     max_speed_mps: float = 30.0
+    horizon_slots: int = 4
+    horizon_hold_slots: int = 20
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -236,6 +263,16 @@ class SystemParams:
                 raise ParameterError(
                     f"parameter {name}={getattr(self, name)!r} out of range; allowed: > 0"
                 )
+        if not 1 <= self.horizon_slots <= MAX_HORIZON_SLOTS:
+            raise ParameterError(
+                f"parameter horizon_slots={self.horizon_slots!r} out of range; allowed: "
+                f"integer in [1, {MAX_HORIZON_SLOTS}]"
+            )
+        if not 0 <= self.horizon_hold_slots <= MAX_HOLD_SLOTS:
+            raise ParameterError(
+                f"parameter horizon_hold_slots={self.horizon_hold_slots!r} out of range; "
+                f"allowed: integer in [0, {MAX_HOLD_SLOTS}]"
+            )
         if not 0.0 <= self.alpha <= 1.0:
             raise ParameterError(f"parameter alpha={self.alpha!r} out of range; allowed: [0, 1]")
         if self.process_noise < 0:
@@ -359,6 +396,8 @@ class SystemParams:
             process_noise=self.process_noise,
             max_speed_mps=self.max_speed_mps,
             alpha=self.alpha,
+            horizon_slots=float(self.horizon_slots),
+            horizon_hold_slots=float(self.horizon_hold_slots),
         )
 
 

@@ -17,6 +17,9 @@ paper-sca      1     the paper's SCA (P1.k) from ``x_init``: :func:`~uavisac.des
 fixed-angle    2     nearest feasible point to ±x* of Prop. 1 (SP1), on the object's side
                      sign(η) (0 → +)
 right-above    3     nearest feasible point to x̆ = 0 (the paper's "Right-above" benchmark)
+receding-      4     first step of a K-slot plan (K = ``horizon_slots``) minimising the sum of
+horizon              the weighted predicted PCRBs through the PCRB recursion:
+                     :func:`uavisac.design.receding.plan_receding` (issue 9)
 =============  ====  ========================================================================
 
 When the feasible interval is empty (the QoS region is out of reach within one slot) every
@@ -37,10 +40,12 @@ from uavisac.design.p1 import (
     solve_p1_global,
     solve_p1_sca,
 )
+from uavisac.design.receding import plan_receding
 from uavisac.params import ParameterError
 
 #: Policy names and their integer codes (what the compiled kernels take).
-POLICIES: dict[str, int] = {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "right-above": 3}
+POLICIES: dict[str, int] = {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "right-above": 3,
+                            "receding-horizon": 4}
 
 
 def policy_code(name: str) -> int:
@@ -87,7 +92,8 @@ def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k)
         Weight α of (P1).
     x_star : float
         Optimal relative position x* >= 0 of (SP1), m (from
-        ``uavisac.design.sp1.optimal_state``; used by ``fixed-angle`` only).
+        ``uavisac.design.sp1.optimal_state``; used by ``fixed-angle`` and
+        ``receding-horizon``).
     x_init : float
         Initial point of the paper's SCA (``paper-sca`` only), m, e.g. the previous design;
         NaN selects the projection of η.
@@ -100,7 +106,8 @@ def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k)
         validates names).
     iterations : int
         Solver iterations (0 for the closed-form policies and for an empty interval;
-        ``proposed``: f, f', f'' evaluations of the Newton refinement).
+        ``proposed``: f, f', f'' evaluations of the Newton refinement;
+        ``receding-horizon``: plan-cost evaluations).
     qos_ok : bool
         False when the QoS region is out of reach (x_design is then the reachable point
         nearest to it).
@@ -121,4 +128,7 @@ def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k)
         return _nearest(target, lo, hi), 0, True
     if policy == 3:
         return _nearest(0.0, lo, hi), 0, True
+    if policy == 4:
+        x, it, _ = plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k)
+        return x, it, True
     return np.nan, 0, False

@@ -432,7 +432,7 @@ def run_montecarlo(
     """
     from uavisac.design.policies import policy_code
     from uavisac.simulation.simulator import (
-        fixed_angle_target,
+        policy_target,
         process_noise_chol,
         resolve_alpha,
     )
@@ -471,7 +471,7 @@ def run_montecarlo(
         chunk_n = BLOCK * math.ceil(_check_int("chunk", chunk, 1) / BLOCK)
 
     k = params.constants()
-    x_star = fixed_angle_target(params, alpha) if policy == "fixed-angle" else 0.0
+    x_star = policy_target(params, alpha, policy)
     lq11, lq21, lq22 = process_noise_chol(params)
     p0 = scenario.prior_cov
     init = np.array([scenario.object_pos_m, scenario.object_vel_mps, scenario.uav_pos_m,

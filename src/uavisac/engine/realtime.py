@@ -46,7 +46,7 @@ N_CONST = len(ModelConstants._fields)
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _constants(c):
     return ModelConstants(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
-                          c[11])
+                          c[11], c[12], c[13])
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -171,13 +171,13 @@ class RealTimeTracker:
     def __init__(self, params: SystemParams, policy: str, alpha: float | None, x0, P0,
                  uav_pos: float, uav_vel: float):
         from uavisac.design.policies import policy_code
-        from uavisac.simulation.simulator import fixed_angle_target, resolve_alpha
+        from uavisac.simulation.simulator import policy_target, resolve_alpha
 
         self.params = params
         self.policy = policy
         self._code = policy_code(policy)
         self.alpha = resolve_alpha(params, alpha)
-        self._x_star = fixed_angle_target(params, self.alpha) if policy == "fixed-angle" else 0.0
+        self._x_star = policy_target(params, self.alpha, policy)
         x0 = np.asarray(x0, dtype=float).reshape(-1)
         P0 = np.asarray(P0, dtype=float)
         if x0.shape != (2,) or not np.all(np.isfinite(x0)):

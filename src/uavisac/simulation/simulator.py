@@ -63,6 +63,14 @@ def fixed_angle_target(params: SystemParams, alpha: float) -> float:
     return float(optimal_state(params, alpha).x_star_m)
 
 
+def policy_target(params: SystemParams, alpha: float, policy: str) -> float:
+    """The ``x_star`` argument of the design kernels for ``policy``: x* of (SP1) for the
+    policies that steer to it (``fixed-angle``, ``receding-horizon``), else 0 (m)."""
+    if policy in ("fixed-angle", "receding-horizon"):
+        return fixed_angle_target(params, alpha)
+    return 0.0
+
+
 def process_noise_chol(params: SystemParams) -> tuple[float, float, float]:
     """Cholesky factor (l11, l21, l22) of Q_s (zeros when q~ = 0)."""
     from uavisac.model.motion import process_noise_cov
@@ -165,7 +173,7 @@ def simulate(
     if isinstance(trial, bool) or not isinstance(trial, int) or trial < 0:
         raise ParameterError(f"trial={trial!r} is not allowed; allowed: an integer >= 0")
     k = params.constants()
-    x_star = fixed_angle_target(params, alpha) if policy == "fixed-angle" else 0.0
+    x_star = policy_target(params, alpha, policy)
     lq11, lq21, lq22 = process_noise_chol(params)
     traj = scenario.trajectory(params)
     obj_pos, obj_vel = scenario.object_pos_m, scenario.object_vel_mps
