@@ -27,7 +27,8 @@ def _prior(rng):
 
 
 def test_policy_codes():
-    assert POLICIES == {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "right-above": 3}
+    assert POLICIES == {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "right-above": 3,
+                        "receding-horizon": 4}
     for name, code in POLICIES.items():
         assert policy_code(name) == code
     with pytest.raises(ParameterError, match=r"'hover'.*proposed, paper-sca, fixed-angle"):

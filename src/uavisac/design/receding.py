@@ -25,14 +25,15 @@ The only geometry-specific part is the Fisher information J(x̆, v̆)
 
 Search (:func:`plan_receding`), every plan feasible by construction:
 
-1. candidate plans: a first step from {the (P1) optimum of ``proposed``, x̆_1 = x̂_{n−1}
-   (v̆ = 0), the point nearest to the SP1 target ±x*, :data:`N_FIRST_GRID` uniform points of
-   the first interval}, each followed either by holding that relative position or by steering
-   to ±x* at full speed (:func:`rollout`): hold, approach, steer at full speed, the myopic
-   step then hold, ...;
-2. the best candidate is refined by coordinate descent (:data:`N_PASSES` passes; per
-   coordinate a three-point parabola inside the interval allowed by its neighbours, with a
-   shrinking step), accepting only decreases.
+1. candidate plans (:func:`rollout`): approach the SP1 target ±x* (side sign(η)) at the
+   relative speeds :data:`STEER_FRACTIONS` of v_max and hold it when reached (0: hold the
+   current relative position); the myopic (P1) step of ``proposed`` then hold; constant
+   relative displacements v_obj ΔT − f v_max ΔT (:data:`UAV_SPEED_FRACTIONS`); hold for j = 0..K−1 slots, then full UAV speed to ±x* (j = 0 is
+   ``fixed-angle``);
+2. the best candidate is refined by coordinate descent on the relative displacements
+   δ_i = x̆_i − x̆_{i−1}, whose speed limits form a box (:data:`N_PASSES` passes; a move of
+   δ_i shifts the tail x̆_i..x̆_K; per coordinate a three-point parabola with a shrinking
+   step, within the box and the QoS radius), accepting only decreases.
 
 Kernels (``uavisac._jit.jitable``): they run in ``simulate``, the Monte Carlo engine, sweeps
 and the real-time tracker.
@@ -53,12 +54,21 @@ from uavisac.design.p1 import (
 )
 from uavisac.estimation.ekf import inverse_2x2
 
-#: Relative steering speeds of the candidate plans, as fractions of v_max (0 = hold).
-STEER_FRACTIONS = (0.0, 0.05, 0.15, 0.4, 1.0)
+#: Relative speeds |v̆| of the slow-approach candidate plans, as fractions of v_max (0 = hold).
+STEER_FRACTIONS = (0.0, 0.05, 0.15, 0.4)
+#: UAV velocities of the constant-velocity candidate plans, v_obj + f v_max (f = 0: hover
+#: relative to the object's motion... i.e. the UAV keeps the object's estimated velocity
+#: minus f v_max).
+UAV_SPEED_FRACTIONS = (-1.0, -0.5, 0.0, 0.5, 1.0)
+#: The plan that steers to ±x* at full speed and holds it (what ``fixed-angle`` flies) is
+#: kept unless the best plan found is cheaper by more than this fraction: plans that gain
+#: their predicted position information from the Doppler term ζ ∝ v̆ near x̆ = 0 lose track
+#: in some trials (docs/errata.md E22), and a few per cent of predicted cost is not worth it.
+STEER_PREFERENCE = 0.05
 #: Coordinate-descent passes over the plan.
-N_PASSES = 2
+N_PASSES = 3
 #: First coordinate step as a fraction of v_max ΔT; divided by :data:`STEP_SHRINK` per pass.
-FIRST_STEP = 0.25
+FIRST_STEP = 1.0
 STEP_SHRINK = 4.0
 
 
@@ -161,18 +171,26 @@ def rollout(xs, n, x1, target, step_m, d_m, k):
 
 
 @jitable
-def _coordinate_interval(xs, n, i, xhat_prev, d_m, k):
-    """Interval of x̆_i allowed by the speed limits towards both neighbours and the QoS."""
+def _shift_interval(xs, n, i, xhat_prev, d_m, k):
+    """Shifts t of the plan's tail x̆_i..x̆_K allowed by the speed limit of slot i and the QoS.
+
+    Shifting the tail changes only the relative displacement of slot i,
+    δ_i = x̆_i − x̆_{i−1} ∈ [v_obj ΔT − v_max ΔT, v_obj ΔT + v_max ΔT]; the later slots keep
+    theirs. Every shifted position must stay in [−x_c, x_c].
+    """
     w = k.max_speed_mps * k.slot_s
     xc = k.qos_radius_m
-    prev = xhat_prev if i == 0 else xs[i - 1]
-    lo = prev + d_m - w
-    hi = prev + d_m + w
-    if i + 1 < n:
-        lo = max(lo, xs[i + 1] - d_m - w)
-        hi = min(hi, xs[i + 1] - d_m + w)
-    lo = max(lo, -xc)
-    hi = min(hi, xc)
+    delta = xs[i] - (xhat_prev if i == 0 else xs[i - 1])
+    lo = d_m - w - delta
+    hi = d_m + w - delta
+    if xc < np.inf:
+        top = xs[i]
+        bot = xs[i]
+        for j in range(i + 1, n):
+            top = max(top, xs[j])
+            bot = min(bot, xs[j])
+        lo = max(lo, -xc - bot)
+        hi = min(hi, xc - top)
     return lo, hi
 
 
@@ -212,27 +230,56 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
     best = np.empty(n)
     trial = np.empty(n)
     best_cost = np.inf
+    steer_cost = np.inf
+    steer_x1 = lo
     evals = 0
     # candidates: steer toward ±x* at a fraction of full speed (0: hold), and the myopic
     # (P1) first step then hold
-    n_cand = len(STEER_FRACTIONS) + 1
-    for c in range(n_cand):
-        if c < n_cand - 1:
+    n_steer = len(STEER_FRACTIONS)
+    for c in range(n_steer + 2 + n):
+        if c < n_steer:
+            # relative speed |v̆| <= u toward ±x*, then hold there (u = 0: hold)
             u = STEER_FRACTIONS[c] * w
             x1 = _nearest(xhat_prev + _nearest(target - xhat_prev, -u, u), lo, hi)
             rollout(trial, n, x1, target, u, d, k)
-        else:
+        elif c == n_steer:
+            # the myopic (P1) step of ``proposed``, then hold
             x1, _, _ = solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, DEFAULT_N_GRID,
                                        DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
             rollout(trial, n, x1, x1, 0.0, d, k)
+        elif c == n_steer + 1:
+            # the UAV at constant velocities v_obj + f v_max (f = ±1: full speed either way)
+            for f in UAV_SPEED_FRACTIONS:
+                for i in range(n):
+                    prev = xhat_prev if i == 0 else trial[i - 1]
+                    a, b, _ = feasible_interval(prev + d, k)
+                    trial[i] = _nearest(prev + d - f * w, a, b)
+                fc = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k)
+                evals += 1
+                if fc < best_cost:
+                    best_cost = fc
+                    for i in range(n):
+                        best[i] = trial[i]
+            continue
+        else:
+            # hold (as near as reachable) for j = 0 .. K − 1 slots, then full speed to ±x*
+            j = c - n_steer - 2
+            if j == 0:
+                rollout(trial, n, _nearest(target, lo, hi), target, np.inf, d, k)
+                steer_cost = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k)
+                steer_x1 = trial[0]
+            else:
+                rollout(trial, n, _nearest(xhat_prev, lo, hi), xhat_prev, 0.0, d, k)
+                rollout(trial[j - 1:], n - j + 1, trial[j - 1], target, np.inf, d, k)
         f = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k)
         evals += 1
         if f < best_cost:
             best_cost = f
             for i in range(n):
                 best[i] = trial[i]
-    # coordinate descent with three-point parabolas; slots before i are summarised by the
-    # planned posterior (p11, p12, p22) after slot i − 1 and their cost pc
+    # coordinate descent on the relative displacements δ_i (a move shifts the tail x̆_i..x̆_K)
+    # with three-point parabolas; slots before i are summarised by the planned posterior
+    # (p11, p12, p22) after slot i − 1 and their cost pc
     beta = 1.0 - alpha
     step = FIRST_STEP * w
     for _ in range(N_PASSES):
@@ -241,48 +288,51 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
         p22 = 0.0
         pc = 0.0
         for i in range(n):
-            a, b = _coordinate_interval(best, n, i, xhat_prev, d, k)
-            x0 = best[i]
-            if b > a:
-                xa = max(a, x0 - step)
-                xb = min(b, x0 + step)
+            ta, tb = _shift_interval(best, n, i, xhat_prev, d, k)
+            ta = max(ta, -step)
+            tb = min(tb, step)
+            if tb > ta:
                 for j in range(i, n):
-                    trial[j] = best[j]
-                trial[i] = xa
+                    trial[j] = best[j] + ta
                 fa = pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22, xhat_prev,
                                        alpha, k)
-                trial[i] = xb
+                for j in range(i, n):
+                    trial[j] = best[j] + tb
                 fb = pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22, xhat_prev,
                                        alpha, k)
                 evals += 2
-                xn = x0
+                tn = 0.0
                 fn = best_cost
                 if fa < fn:
-                    xn = xa
+                    tn = ta
                     fn = fa
                 if fb < fn:
-                    xn = xb
+                    tn = tb
                     fn = fb
-                # vertex of the parabola through (xa, fa), (x0, f0), (xb, fb)
-                da = x0 - xa
-                db = x0 - xb
-                ga = (best_cost - fb) * da
-                gb = (best_cost - fa) * db
-                den = ga - gb
-                if den != 0.0 and da > 0.0 and db < 0.0:
-                    y = x0 - 0.5 * (da * ga - db * gb) / den
-                    if y > xa and y < xb and y != x0:
-                        trial[i] = y
-                        fy = pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22,
-                                               xhat_prev, alpha, k)
-                        evals += 1
-                        if fy < fn:
-                            xn = y
-                            fn = fy
-                best[i] = xn
+                # vertex of the parabola through (ta, fa), (0, f0), (tb, fb)
+                if ta < 0.0 and tb > 0.0:
+                    ga = (best_cost - fb) * (-ta)
+                    gb = (best_cost - fa) * (-tb)
+                    den = ga - gb
+                    if den != 0.0:
+                        y = 0.5 * (ta * ga - tb * gb) / den
+                        if y > ta and y < tb and y != 0.0:
+                            for j in range(i, n):
+                                trial[j] = best[j] + y
+                            fy = pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22,
+                                                   xhat_prev, alpha, k)
+                            evals += 1
+                            if fy < fn:
+                                tn = y
+                                fn = fy
+                if tn != 0.0:
+                    for j in range(i, n):
+                        best[j] += tn
                 best_cost = fn
             x_prev = xhat_prev if i == 0 else best[i - 1]
             p11, p12, p22 = _plan_step(i == 0, p11, p12, p22, r11, r12, r22, best[i], x_prev, k)
             pc += alpha * p11 + beta * p22
         step /= STEP_SHRINK
+    if steer_cost <= best_cost * (1.0 + STEER_PREFERENCE):
+        return steer_x1, evals, steer_cost
     return best[0], evals, best_cost

@@ -11,4 +11,5 @@ FIGURES: dict[str, str] = {
     "2b-closed-loop": "uavisac.experiments.fig_sweep:make_figure",
     "2c": "uavisac.experiments.fig2c:make_figure",
     "mc": "uavisac.experiments.fig_mc:make_figure",
+    "policies": "uavisac.experiments.fig_policies:make_figure",
 }
