@@ -27,13 +27,15 @@ Search (:func:`plan_receding`), every plan feasible by construction:
 
 1. candidate plans (:func:`rollout`): approach the SP1 target ±x* (side sign(η)) at the
    relative speeds :data:`STEER_FRACTIONS` of v_max and hold it when reached (0: hold the
-   current relative position); the myopic (P1) step of ``proposed`` then hold; constant
-   relative displacements v_obj ΔT − f v_max ΔT (:data:`UAV_SPEED_FRACTIONS`); hold for j = 0..K−1 slots, then full UAV speed to ±x* (j = 0 is
-   ``fixed-angle``);
+   current relative position); the myopic (P1) step of ``proposed`` then hold; the UAV at
+   constant velocities f v_max (:data:`UAV_SPEED_FRACTIONS`); hold for j = 0..K−1 slots,
+   then full UAV speed to ±x* and hold it (j = 0 is what ``fixed-angle`` flies);
 2. the best candidate is refined by coordinate descent on the relative displacements
    δ_i = x̆_i − x̆_{i−1}, whose speed limits form a box (:data:`N_PASSES` passes; a move of
    δ_i shifts the tail x̆_i..x̆_K; per coordinate a three-point parabola with a shrinking
-   step, within the box and the QoS radius), accepting only decreases.
+   step, within the box and the QoS radius), accepting only decreases;
+3. the ``fixed-angle`` plan of 1 is kept unless the refined plan is cheaper by more than
+   :data:`STEER_PREFERENCE` (a safeguard against track loss, see there).
 
 Kernels (``uavisac._jit.jitable``): they run in ``simulate``, the Monte Carlo engine, sweeps
 and the real-time tracker.
@@ -56,9 +58,8 @@ from uavisac.estimation.ekf import inverse_2x2
 
 #: Relative speeds |v̆| of the slow-approach candidate plans, as fractions of v_max (0 = hold).
 STEER_FRACTIONS = (0.0, 0.05, 0.15, 0.4)
-#: UAV velocities of the constant-velocity candidate plans, v_obj + f v_max (f = 0: hover
-#: relative to the object's motion... i.e. the UAV keeps the object's estimated velocity
-#: minus f v_max).
+#: UAV velocities f v_max of the constant-velocity candidate plans (0: hover, ±1: full
+#: speed either way).
 UAV_SPEED_FRACTIONS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 #: The plan that steers to ±x* at full speed and holds it (what ``fixed-angle`` flies) is
 #: kept unless the best plan found is cheaper by more than this fraction: plans that gain
@@ -248,7 +249,7 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
                                        DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
             rollout(trial, n, x1, x1, 0.0, d, k)
         elif c == n_steer + 1:
-            # the UAV at constant velocities v_obj + f v_max (f = ±1: full speed either way)
+            # the UAV at constant velocities f v_max (relative displacement v_obj ΔT − f w)
             for f in UAV_SPEED_FRACTIONS:
                 for i in range(n):
                     prev = xhat_prev if i == 0 else trial[i - 1]
