@@ -12,7 +12,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import mpmath as mp
@@ -176,10 +175,34 @@ def test_cli_bad_input_exit_2_one_line(args, needle):
     assert "Traceback" not in r.stderr + r.stdout
 
 
-def test_cli_answers_quickly():
+def test_cli_subprocess_json():
+    # (its speed is measured in benchmarks/bench_engine.py, not here)
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    t = time.perf_counter()
     r = subprocess.run([*UAVISAC, "steady-state", "--json"], capture_output=True, text=True,
-                       env=env, timeout=60)
-    assert r.returncode == 0 and json.loads(r.stdout)["x_ss_m"] > 0
-    assert time.perf_counter() - t < 3.0  # interpreter start included; the search is ~0.2 s
+                       env=env, timeout=120)
+    assert r.returncode == 0 and r.stderr == ""
+    assert json.loads(r.stdout)["x_ss_m"] == pytest.approx(28.43, abs=0.01)  # H = 50, α = 0.5
+
+
+def test_figure_steady_state_data(tmp_path):
+    from uavisac.experiments import FIGURES
+    from uavisac.experiments.fig_steady_state import make_figure
+
+    assert FIGURES["steady-state"] == "uavisac.experiments.fig_steady_state:make_figure"
+    paths = make_figure(tmp_path, altitudes_m=(40.0, 100.0), alphas=(0.0, 1.0))
+    assert [p.name for p in paths] == ["figsteady-state.png", "figsteady-state.pdf",
+                                       "figsteady-state.csv"]
+    import csv
+
+    rows = list(csv.DictReader(paths[2].open()))
+    assert float(rows[0]["phi_sp1_deg_alpha_0"]) == pytest.approx(54.7356, abs=1e-4)
+    for r in rows:
+        for a in ("0", "1"):
+            assert float(r[f"loss_sp1_alpha_{a}"]) >= -1e-12
+    # the finding of E22: at H = 40 m (just below H~ = 40.25 m), α = 1, SP1 holds x* = 0 but
+    # the steady-state bound is ~2 % lower off-axis; brute force over x
+    p = _params(40.0)
+    xs = np.linspace(0.0, 80.0, 8001)
+    b = steady_state_weighted(xs, 1.0, p)
+    assert float(rows[0]["loss_sp1_alpha_1"]) == pytest.approx(b[0] / b.min() - 1.0, rel=1e-3)
+    assert 0.01 < float(rows[0]["loss_sp1_alpha_1"]) < 0.03

@@ -387,3 +387,41 @@ def test_unreachable_scheduler_fails_before_creating_the_store(tmp_path, monkeyp
     with pytest.raises(SweepRunError, match="could not connect to the Dask scheduler"):
         run_sweep(parse_spec(_spec_data()), tmp_path / "s.zarr", scheduler="tcp://127.0.0.1:9")
     assert not (tmp_path / "s.zarr").exists()
+
+
+def test_fig_policies_small(cluster, tmp_path, monkeypatch):
+    import csv
+
+    import uavisac.sweep as sweep_pkg
+    from uavisac.bounds.steady_state import stationary_information, steady_state_mse
+    from uavisac.experiments import FIGURES, fig_policies
+    from uavisac.params import SystemParams
+
+    assert FIGURES["policies"] == "uavisac.experiments.fig_policies:make_figure"
+    real = sweep_pkg.run_sweep
+    monkeypatch.setattr(sweep_pkg, "run_sweep",
+                        lambda spec, store, workers=None, **kw: real(spec, store, client=cluster,
+                                                                     **kw))
+    paths = fig_policies.make_figure(tmp_path, trials=64, slots=40, altitudes_m=(50.0, 100.0),
+                                     alphas=(0.0, 1.0),
+                                     policies=("proposed", "fixed-angle", "receding-horizon"))
+    assert [p.name for p in paths] == ["figpolicies.png", "figpolicies.pdf", "figpolicies.csv"]
+    rows = list(csv.DictReader(paths[2].open()))
+    assert len(rows) == 4 and rows[0]["altitude_m"] == "50.0" and rows[1]["alpha"] == "1.0"
+    ds = open_sweep(tmp_path / "sweep.zarr")
+    for r in rows:
+        h, a = float(r["altitude_m"]), float(r["alpha"])
+        # the bound: the DARE fixed point at the best held position, at least at x = H / √2
+        p = SystemParams(altitude_m=h, rate_threshold_bps_hz=0.0)
+        m11, _, m22 = steady_state_mse(*stationary_information(h / np.sqrt(2), p.constants()),
+                                       p)
+        assert float(r["bound"]) <= (a * m11 + (1 - a) * m22) * (1 + 1e-9)
+        w = ds["mean_pcrb_weighted_actual"].sel(altitude_m=h, alpha=a, policy="fixed-angle",
+                                                rate_threshold_bps_hz=0.0)
+        assert float(r["fixed-angle_all"]) == pytest.approx(
+            float(w.values[1:].mean()) / float(r["bound"]), rel=1e-12)
+        assert float(r["fixed-angle_steady"]) == pytest.approx(
+            float(w.values[21:].mean()) / float(r["bound"]), rel=1e-12)
+    r = rows[2]  # H = 100 m, α = 0: the myopic design stays far from the bound (issue 9)
+    assert float(r["receding-horizon_all"]) < float(r["proposed_all"])
+    assert float(r["receding-horizon_steady"]) < 0.8 * float(r["proposed_steady"])

@@ -12,4 +12,5 @@ FIGURES: dict[str, str] = {
     "2c": "uavisac.experiments.fig2c:make_figure",
     "mc": "uavisac.experiments.fig_mc:make_figure",
     "policies": "uavisac.experiments.fig_policies:make_figure",
+    "steady-state": "uavisac.experiments.fig_steady_state:make_figure",
 }
