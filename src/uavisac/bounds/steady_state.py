@@ -34,7 +34,7 @@ import numpy as np
 
 from uavisac.bounds.pcrb import fisher_information, pcrb_recursion_step
 from uavisac.model.motion import process_noise_cov, transition_matrix
-from uavisac.params import ParameterError, SystemParams
+from uavisac.params import SystemParams
 
 __all__ = [
     "SteadyState",
@@ -185,15 +185,6 @@ def steady_state_weighted(x_m, alpha: float, params: SystemParams) -> np.ndarray
     return alpha * m11 + (1.0 - alpha) * m22
 
 
-def _check_alpha(alpha) -> float:
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float | np.floating | np.integer):
-        raise ParameterError(f"parameter alpha={alpha!r} is not a number; allowed: [0, 1]")
-    a = float(alpha)
-    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
-        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
-    return a
-
-
 def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyState:
     """Best stationary relative position x_ss and its steady-state bound (issue 9).
 
@@ -219,6 +210,8 @@ def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyStat
         If ``alpha`` is not a number in [0, 1].
     """
     from scipy.optimize import minimize_scalar
+
+    from uavisac.design.sp1 import _check_alpha
 
     a = params.alpha if alpha is None else _check_alpha(alpha)
     h = params.altitude_m

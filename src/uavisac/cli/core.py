@@ -36,14 +36,28 @@ def _json_number(v):
     return v if not isinstance(v, float) or math.isfinite(v) else None
 
 
+def echo_json(d: dict, keys: tuple[str, ...]) -> None:
+    """Print ``d`` as one strict JSON object, ``keys`` first (non-finite numbers → null)."""
+    out = {k: _json_number(d[k]) for k in keys}
+    out.update({k: _json_number(v) for k, v in d.items() if k not in out})
+    typer.echo(json.dumps(out, allow_nan=False))
+
+
+#: Options shared by the commands that evaluate one design point (optimal-state,
+#: steady-state).
+ALTITUDE_OPTION = typer.Option(None, "--altitude", help="UAV altitude H, m (overrides --param "
+                               "altitude_m).")
+ALPHA_OPTION = typer.Option(None, "--alpha", help="Weighting factor α in [0, 1] (overrides "
+                            "--param alpha).")
+PARAM_OPTION = typer.Option(None, "--param", help="NAME=VALUE, repeatable (see `uavisac "
+                            "params`).")
+
+
 @app.command("optimal-state")
 def optimal_state_command(
-    altitude: float | None = typer.Option(None, "--altitude", help="UAV altitude H, m "
-                                          "(overrides --param altitude_m)."),
-    alpha: float | None = typer.Option(None, "--alpha", help="Weighting factor α in [0, 1] "
-                                       "(overrides --param alpha)."),
-    param: list[str] | None = typer.Option(
-        None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    altitude: float | None = ALTITUDE_OPTION,
+    alpha: float | None = ALPHA_OPTION,
+    param: list[str] | None = PARAM_OPTION,
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object (a bound that "
                                  "is +inf is written as null)."),
 ) -> None:
@@ -56,10 +70,7 @@ def optimal_state_command(
     params = _sp1_params(param, altitude, alpha)
     s = optimal_state(params)
     if as_json:
-        d = s.to_dict()
-        out = {k: _json_number(d[k]) for k in JSON_KEYS}
-        out.update({k: _json_number(v) for k, v in d.items() if k not in out})
-        typer.echo(json.dumps(out, allow_nan=False))
+        echo_json(s.to_dict(), JSON_KEYS)
         return
     typer.echo(f"optimal relative motion state of (SP1), H = {params.altitude_m:g} m, "
                f"alpha = {s.alpha:g}")

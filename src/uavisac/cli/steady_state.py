@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import json
-
 import typer
 
-from uavisac.cli.core import _json_number, _sp1_params
+from uavisac.cli.core import ALPHA_OPTION, ALTITUDE_OPTION, PARAM_OPTION, _sp1_params, echo_json
 from uavisac.cli.main import app
 
 #: Keys of ``steady-state --json``, in this order (further keys follow them).
@@ -15,12 +13,9 @@ JSON_KEYS = ("x_ss_m", "phi_ss_deg", "pcrb_pos_m2", "pcrb_vel_m2ps2", "pcrb_weig
 
 @app.command("steady-state")
 def steady_state_command(
-    altitude: float | None = typer.Option(None, "--altitude", help="UAV altitude H, m "
-                                          "(overrides --param altitude_m)."),
-    alpha: float | None = typer.Option(None, "--alpha", help="Weighting factor α in [0, 1] "
-                                       "(overrides --param alpha)."),
-    param: list[str] | None = typer.Option(
-        None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    altitude: float | None = ALTITUDE_OPTION,
+    alpha: float | None = ALPHA_OPTION,
+    param: list[str] | None = PARAM_OPTION,
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Best held relative position x_ss and its steady-state PCRB (fixed point of the PCRB
@@ -33,10 +28,7 @@ def steady_state_command(
     params = _sp1_params(param, altitude, alpha)
     s = steady_state(params)
     if as_json:
-        d = s.to_dict()
-        out = {k: _json_number(d[k]) for k in JSON_KEYS}
-        out.update({k: _json_number(v) for k, v in d.items() if k not in out})
-        typer.echo(json.dumps(out, allow_nan=False))
+        echo_json(s.to_dict(), JSON_KEYS)
         return
     typer.echo(f"steady-state bound of a held relative position, H = {params.altitude_m:g} m, "
                f"alpha = {s.alpha:g}")

@@ -250,6 +250,16 @@ def feasible_interval(eta, k):
 
 
 @jitable
+def nearest_point(target, lo, hi):
+    """Point of [lo, hi] nearest to ``target``."""
+    if target < lo:
+        return lo
+    if target > hi:
+        return hi
+    return target
+
+
+@jitable
 def _project(x, lo, hi, fallback):
     """Clip x to [lo, hi]; a NaN x gives the clipped ``fallback``."""
     if x != x:

@@ -40,6 +40,7 @@ from uavisac.design.p1 import (
     solve_p1_global,
     solve_p1_sca,
 )
+from uavisac.design.p1 import nearest_point as _nearest
 from uavisac.design.receding import plan_receding
 from uavisac.params import ParameterError
 
@@ -62,16 +63,6 @@ def policy_code(name: str) -> int:
         raise ParameterError(
             f"unknown policy {name!r}; allowed: {', '.join(POLICIES)}"
         ) from None
-
-
-@jitable
-def _nearest(target, lo, hi):
-    """Point of [lo, hi] nearest to ``target``."""
-    if target < lo:
-        return lo
-    if target > hi:
-        return hi
-    return target
 
 
 @jitable

@@ -54,6 +54,7 @@ from uavisac.design.p1 import (
     feasible_interval,
     solve_p1_global,
 )
+from uavisac.design.p1 import nearest_point as _nearest
 from uavisac.estimation.ekf import inverse_2x2
 
 #: Relative speeds |v̆| of the slow-approach candidate plans, as fractions of v_max (0 = hold).
@@ -147,15 +148,6 @@ def plan_cost(xs, n, xhat_prev, r11, r12, r22, alpha, k):
 
 
 @jitable
-def _nearest(target, lo, hi):
-    if target < lo:
-        return lo
-    if target > hi:
-        return hi
-    return target
-
-
-@jitable
 def rollout(xs, n, x1, target, step_m, d_m, k):
     """Plan from the first step ``x1``, then toward ``target`` by at most ``step_m`` per slot.
 
@@ -196,6 +188,31 @@ def _shift_interval(xs, n, i, xhat_prev, d_m, k):
 
 
 @jitable
+def _keep_better(trial, best, n, best_cost, args):
+    """Cost f of the plan ``trial``; copied to ``best`` if f < best_cost. (new best, f)."""
+    xhat_prev, r11, r12, r22, alpha, k = args
+    f = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k)
+    if f < best_cost:
+        for i in range(n):
+            best[i] = trial[i]
+        return f, f
+    return best_cost, f
+
+
+@jitable
+def _shifted_cost(best, trial, n, t, prefix, args):
+    """Cost of ``best`` with its tail x̆_i..x̆_K shifted by t (written into ``trial``), from
+    the planned posterior after slot i − 1 and the cost of the slots before i (``prefix``)."""
+    i, p11, p12, p22, pc = prefix
+    xhat_prev, r11, r12, r22, alpha, k = args
+    for j in range(i):
+        trial[j] = best[j]
+    for j in range(i, n):
+        trial[j] = best[j] + t
+    return pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22, xhat_prev, alpha, k)
+
+
+@jitable
 def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
     """First step x̆_1 of the best K-slot plan found (see the module docstring).
 
@@ -230,54 +247,36 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
     target = x_star if eta >= 0.0 else -x_star
     best = np.empty(n)
     trial = np.empty(n)
+    args = (xhat_prev, r11, r12, r22, alpha, k)
+    # candidates: approach ±x* at relative speeds u (u = 0: hold)
     best_cost = np.inf
-    steer_cost = np.inf
-    steer_x1 = lo
-    evals = 0
-    # candidates: steer toward ±x* at a fraction of full speed (0: hold), and the myopic
-    # (P1) first step then hold
-    n_steer = len(STEER_FRACTIONS)
-    for c in range(n_steer + 2 + n):
-        if c < n_steer:
-            # relative speed |v̆| <= u toward ±x*, then hold there (u = 0: hold)
-            u = STEER_FRACTIONS[c] * w
-            x1 = _nearest(xhat_prev + _nearest(target - xhat_prev, -u, u), lo, hi)
-            rollout(trial, n, x1, target, u, d, k)
-        elif c == n_steer:
-            # the myopic (P1) step of ``proposed``, then hold
-            x1, _, _ = solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, DEFAULT_N_GRID,
-                                       DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
-            rollout(trial, n, x1, x1, 0.0, d, k)
-        elif c == n_steer + 1:
-            # the UAV at constant velocities f v_max (relative displacement v_obj ΔT − f w)
-            for f in UAV_SPEED_FRACTIONS:
-                for i in range(n):
-                    prev = xhat_prev if i == 0 else trial[i - 1]
-                    a, b, _ = feasible_interval(prev + d, k)
-                    trial[i] = _nearest(prev + d - f * w, a, b)
-                fc = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k)
-                evals += 1
-                if fc < best_cost:
-                    best_cost = fc
-                    for i in range(n):
-                        best[i] = trial[i]
-            continue
-        else:
-            # hold (as near as reachable) for j = 0 .. K − 1 slots, then full speed to ±x*
-            j = c - n_steer - 2
-            if j == 0:
-                rollout(trial, n, _nearest(target, lo, hi), target, np.inf, d, k)
-                steer_cost = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k)
-                steer_x1 = trial[0]
-            else:
-                rollout(trial, n, _nearest(xhat_prev, lo, hi), xhat_prev, 0.0, d, k)
-                rollout(trial[j - 1:], n - j + 1, trial[j - 1], target, np.inf, d, k)
-        f = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k)
-        evals += 1
-        if f < best_cost:
-            best_cost = f
-            for i in range(n):
-                best[i] = trial[i]
+    for frac in STEER_FRACTIONS:
+        u = frac * w
+        rollout(trial, n, _nearest(xhat_prev + _nearest(target - xhat_prev, -u, u), lo, hi),
+                target, u, d, k)
+        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+    # the myopic (P1) step of ``proposed``, then hold
+    x1, _, _ = solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, DEFAULT_N_GRID,
+                               DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
+    rollout(trial, n, x1, x1, 0.0, d, k)
+    best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+    # the UAV at constant velocities f v_max: relative displacement δ = v_obj ΔT − f v_max ΔT
+    for frac in UAV_SPEED_FRACTIONS:
+        delta = d - frac * w
+        x1 = _nearest(xhat_prev + delta, lo, hi)
+        far = np.inf if delta > 0.0 else -np.inf
+        rollout(trial, n, x1, far if delta != 0.0 else x1, abs(delta), d, k)
+        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+    # full UAV speed to ±x* and hold it (the ``fixed-angle`` plan), and the same after
+    # holding (as near as reachable) for j = 1 .. K − 1 slots
+    rollout(trial, n, _nearest(target, lo, hi), target, np.inf, d, k)
+    steer_x1 = trial[0]
+    best_cost, steer_cost = _keep_better(trial, best, n, best_cost, args)
+    for j in range(1, n):
+        rollout(trial, n, _nearest(xhat_prev, lo, hi), xhat_prev, 0.0, d, k)
+        rollout(trial[j - 1:], n - j + 1, trial[j - 1], target, np.inf, d, k)
+        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+    evals = len(STEER_FRACTIONS) + len(UAV_SPEED_FRACTIONS) + 1 + n
     # coordinate descent on the relative displacements δ_i (a move shifts the tail x̆_i..x̆_K)
     # with three-point parabolas; slots before i are summarised by the planned posterior
     # (p11, p12, p22) after slot i − 1 and their cost pc
@@ -293,14 +292,9 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
             ta = max(ta, -step)
             tb = min(tb, step)
             if tb > ta:
-                for j in range(i, n):
-                    trial[j] = best[j] + ta
-                fa = pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22, xhat_prev,
-                                       alpha, k)
-                for j in range(i, n):
-                    trial[j] = best[j] + tb
-                fb = pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22, xhat_prev,
-                                       alpha, k)
+                prefix = (i, p11, p12, p22, pc)
+                fa = _shifted_cost(best, trial, n, ta, prefix, args)
+                fb = _shifted_cost(best, trial, n, tb, prefix, args)
                 evals += 2
                 tn = 0.0
                 fn = best_cost
@@ -318,10 +312,7 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
                     if den != 0.0:
                         y = 0.5 * (ta * ga - tb * gb) / den
                         if y > ta and y < tb and y != 0.0:
-                            for j in range(i, n):
-                                trial[j] = best[j] + y
-                            fy = pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22,
-                                                   xhat_prev, alpha, k)
+                            fy = _shifted_cost(best, trial, n, y, prefix, args)
                             evals += 1
                             if fy < fn:
                                 tn = y

@@ -73,20 +73,13 @@ def make_figure(out_dir: Path, *, trials: int = 256, slots: int = 100,
     list of Path
         PNG, PDF and CSV.
     """
-    from uavisac import sweep
+    from uavisac.experiments.fig_sweep import figure_sweep
     from uavisac.experiments.output import new_figure, save_figure, write_csv
-    from uavisac.sweep import open_sweep
     from uavisac.sweep.views import steady_state
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     spec = sweep_spec(altitudes_m, alphas, policies, trials, slots)
-    store = out_dir / "sweep.zarr"
-    try:
-        sweep.run_sweep(spec, store, workers=workers)
-    except sweep.SweepStoreError:  # made by another spec or other code: a figure is redone
-        sweep.run_sweep(spec, store, workers=workers, overwrite=True)
-    ds = open_sweep(store).sel(rate_threshold_bps_hz=0.0)
+    ds = figure_sweep(spec, out_dir, workers).sel(rate_threshold_bps_hz=0.0)
     metric = "mean_pcrb_weighted_actual"
     whole = ds[metric].isel(slot=slice(1, None)).mean("slot").compute()
     steady = steady_state(ds, metric).compute()

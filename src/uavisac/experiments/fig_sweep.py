@@ -45,6 +45,23 @@ def sweep_spec(altitudes_m: Sequence[float] = ALTITUDES_M, alphas: Sequence[floa
     }})
 
 
+def figure_sweep(spec, out_dir: Path, workers: int | None = None):
+    """Run (or resume) a figure's sweep into ``out_dir/sweep.zarr`` and open it.
+
+    A store made by another spec or by other kernel code is replaced (a figure is redone).
+    """
+    from uavisac import sweep
+    from uavisac.sweep import open_sweep
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    store = out_dir / "sweep.zarr"
+    try:
+        sweep.run_sweep(spec, store, workers=workers)
+    except sweep.SweepStoreError:
+        sweep.run_sweep(spec, store, workers=workers, overwrite=True)
+    return open_sweep(store)
+
+
 def make_figure(out_dir: Path, *, trials: int = 400, slots: int = 100,
                 altitudes_m: Sequence[float] = ALTITUDES_M, alphas: Sequence[float] = ALPHAS,
                 workers: int | None = None, **_ignored) -> list[Path]:
@@ -66,22 +83,14 @@ def make_figure(out_dir: Path, *, trials: int = 400, slots: int = 100,
     list of Path
         PNG, PDF and the two CSVs.
     """
-    from uavisac import sweep
     from uavisac.experiments.fig2b import compute as sp1_compute
     from uavisac.experiments.output import new_figure, save_figure, write_csv
     from uavisac.params import SystemParams
-    from uavisac.sweep import open_sweep
     from uavisac.sweep.views import steady_state
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     spec = sweep_spec(altitudes_m, alphas, trials, slots)
-    store = out_dir / "sweep.zarr"
-    try:
-        sweep.run_sweep(spec, store, workers=workers)
-    except sweep.SweepStoreError:  # made by another spec or other code: a figure is redone
-        sweep.run_sweep(spec, store, workers=workers, overwrite=True)
-    ds = open_sweep(store)
+    ds = figure_sweep(spec, out_dir, workers)
     phi = steady_state(ds.sel(policy="proposed", rate_threshold_bps_hz=0.0),
                        "mean_elev_deg").compute()
 
