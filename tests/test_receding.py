@@ -142,11 +142,10 @@ def test_plans_against_brute_force(kk, n_grid, hold, monkeypatch):
             worst = max(worst, cost / ref - 1.0)
             gaps.append(cost / ref - 1.0)
     # the grid is coarse (spacing 12/160 and 12/40 m, on the first and every later step's
-    # interval): the search matches or beats it in most cases; measured worst gap 1.2 % (a
-    # narrow local minimum of the last step, K = 2 without hold), median < 1e-5
-    assert worst <= 1.5e-2, worst
-    assert np.median(gaps) <= 1e-4
-    assert worst_kept <= receding.STEER_PREFERENCE + 1.5e-2, worst_kept
+    # interval): the search matches or beats it; measured worst gap 5.1e-4, median ~0
+    assert worst <= 2e-3, worst
+    assert np.median(gaps) <= 1e-5
+    assert worst_kept <= receding.STEER_PREFERENCE + 2e-3, worst_kept
 
 
 def test_plan_is_feasible_and_qos_constrained():
