@@ -3,7 +3,8 @@
 Measures, on this machine:
 
 1. engine throughput (trial-steps/s, in-process, compiled code only) for every policy at
-   1e4 trials × 1e3 slots (target for ``proposed``: >= 5e6/s);
+   1e4 trials × 1e3 slots (targets: ``proposed`` >= 5e6/s, ``receding-horizon`` >= 2e5/s,
+   issue 9; its ratio to ``proposed`` is printed, both measured in the same run);
 2. the single-trial reference loop (``simulate``) per trial-step;
 3. the whole ``uavisac montecarlo`` process for 2e4 × 500 (start-up, imports, cache loading
    or compilation, writing outputs), per trial-step, and its ratio to 2 (target >= 1000×);
@@ -13,7 +14,7 @@ Measures, on this machine:
    target <= 20 µs), beside a filterpy ``ExtendedKalmanFilter`` loop with the same model
    (predict + update only, no design) per step.
 
-Usage: ``.venv/bin/python benchmarks/bench_engine.py [--quick] [--repeats 3]``.
+Usage: ``.venv/bin/python benchmarks/bench_engine.py [--quick] [--engine-only] [--repeats 3]``.
 """
 
 from __future__ import annotations
@@ -239,6 +240,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="10x smaller sizes")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--engine-only", action="store_true", help="only measurement 1")
     a = ap.parse_args()
     s = 10 if a.quick else 1
     import numba
@@ -246,6 +248,14 @@ def main():
     print(f"numba {numba.__version__}, threads {numba.get_num_threads()}, "
           f"cpus {os.cpu_count()}, load {os.getloadavg()[0]:.2f}")
     rates = bench_engine(10_000 // s, 1000, a.repeats)
+    targets = {"proposed": 5e6, "receding-horizon": 2e5}
+    if a.engine_only:
+        for p, r in rates.items():
+            t = targets.get(p)
+            print(f"engine {p:18s} {r:12.4g} trial-steps/s  {r / rates['proposed']:.4f} x proposed"
+                  + (f"  target >= {t:.0e} {'OK' if r >= t else 'MISSED'}" if t else ""))
+        print(f"load at the end {os.getloadavg()[0]:.2f}")
+        return
     sim = bench_simulate(200, a.repeats)
     cli_trials, cli_slots = 20_000 // s, 500
     cli_t, cli_summary = bench_cli(cli_trials, cli_slots, a.repeats)
@@ -257,10 +267,10 @@ def main():
     print(f"\n{'measurement':58s} {'value':>14s}  {'target / ratio':s}")
     print("-" * 100)
     for p, r in rates.items():
-        tgt = ">= 5e6" if p == "proposed" else ""
+        t = targets.get(p)
+        tgt = f">= {t:.0e} {'OK' if r >= t else 'MISSED'}" if t else ""
         print(f"{'engine ' + p + f' {10_000 // s}x1000 (trial-steps/s)':58s} {r:14.4g}  "
-              f"{tgt} {'OK' if p != 'proposed' or r >= 5e6 else 'MISSED'}"
-              f"  (vs simulate: {r * sim[p]:.0f}x)")
+              f"{tgt}  (vs simulate: {r * sim[p]:.0f}x, {r / rates['proposed']:.3f}x proposed)")
     for p, t in sim.items():
         print(f"{'simulate single-trial loop ' + p + ' (us/trial-step)':58s} {t * 1e6:14.4g}")
     per_step = cli_t / (cli_trials * cli_slots)
