@@ -17,7 +17,8 @@ Goals: receding-horizon ``all`` <= 1.01 × min(proposed, fixed-angle) everywhere
 within 2 % of the bound where the bound is reachable; SE of each mean < 0.5 %.
 
 Usage: ``.venv/bin/python benchmarks/receding_goals.py [--trials 4096] [--batches 8]
-[--workers 2] [--out results/receding_goals]``; writes ``goals.csv`` and prints a table.
+[--workers 2] [--out results/receding_goals] [--aggregate-only]``; writes ``goals.csv`` and
+prints a table.
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ POLICIES = ("proposed", "fixed-angle", "receding-horizon")
 METRIC = "mean_pcrb_weighted_actual"
 
 
-def run(trials: int, batches: int, workers: int, out: Path) -> dict:
+def run(trials: int, batches: int, workers: int, out: Path, aggregate_only: bool = False
+        ) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     per = trials // batches
     whole, end = [], []
@@ -51,8 +53,11 @@ def run(trials: int, batches: int, workers: int, out: Path) -> dict:
             "altitude_m": list(ALTITUDES_M), "alpha": list(ALPHAS), "policy": list(POLICIES),
             "rate_threshold_bps_hz": [0.0]}})
         store = out / f"batch{b}.zarr"
-        run_sweep(spec, store, workers=workers, overwrite=True)
+        if not aggregate_only:
+            run_sweep(spec, store, workers=workers, overwrite=True)
         ds = open_sweep(store).sel(rate_threshold_bps_hz=0.0)
+        if int(ds.attrs.get("trials", per)) != per:  # pragma: no cover - a mixed-up store
+            raise SystemExit(f"{store} has {ds.attrs.get('trials')} trials, expected {per}")
         order = ("policy", "altitude_m", "alpha")
         whole.append(ds[METRIC].isel(slot=slice(1, None)).mean("slot").transpose(*order)
                      .values)
@@ -109,8 +114,10 @@ def main() -> None:
     ap.add_argument("--batches", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("results/receding_goals"))
+    ap.add_argument("--aggregate-only", action="store_true",
+                    help="only read the batch stores already in --out (e.g. after a stop)")
     a = ap.parse_args()
-    run(a.trials, a.batches, a.workers, a.out)
+    run(a.trials, a.batches, a.workers, a.out, a.aggregate_only)
 
 
 if __name__ == "__main__":

@@ -128,7 +128,7 @@ def test_qos_radius_binds_when_small():
 
 
 def test_x_ss_close_to_sp1_optimum():
-    # the finding of docs/errata.md (E22): at the paper's parameters x_ss and x* agree
+    # the finding of docs/errata.md (E24): at the paper's parameters x_ss and x* agree
     for h in (20.0, 50.0, 100.0, 200.0):
         for a in (0.0, 0.5):
             p = _params(h)
@@ -199,7 +199,7 @@ def test_figure_steady_state_data(tmp_path):
     for r in rows:
         for a in ("0", "1"):
             assert float(r[f"loss_sp1_alpha_{a}"]) >= -1e-12
-    # the finding of E22: at H = 40 m (just below H~ = 40.25 m), α = 1, SP1 holds x* = 0 but
+    # the finding of E24: at H = 40 m (just below H~ = 40.25 m), α = 1, SP1 holds x* = 0 but
     # the steady-state bound is ~2 % lower off-axis; brute force over x
     p = _params(40.0)
     xs = np.linspace(0.0, 80.0, 8001)

@@ -9,6 +9,22 @@ demand and never stored twice.
 Numerical kernels (the model, the filter, the design, the Monte Carlo engine) do not take the
 dataclass: they take :class:`ModelConstants`, a flat named tuple of floats produced by
 :meth:`SystemParams.constants`, which works unchanged in NumPy code and in numba-compiled code.
+
+Adding a parameter
+------------------
+Every parameter is declared once, by its :data:`PARAM_SPECS` entry (paper symbol, unit,
+meaning, kind and the allowed range ``lo``..``hi``), plus the :class:`SystemParams` field
+of the same name that holds its default. Nothing else is needed: the validation of
+:meth:`SystemParams.__post_init__` (number, finite, integer for ``int`` kinds, inside
+``[lo, hi]``), the "allowed" column of ``uavisac params``, ``--param NAME=VALUE``, scenario
+files and sweep axes all derive from these two. An import-time check refuses a field
+without an entry (or an entry without a field). Only rules that couple several parameters
+(e.g. the QoS threshold must be achievable at the altitude) are written out in
+``__post_init__``.
+
+The bounds are physical: wide enough for every sensible study, narrow enough that no
+kernel over- or underflows (``1e300`` or ``1e-300`` are refused); each bound is tested
+with the other parameters at their defaults (``tests/test_hostile_params.py``).
 """
 
 from __future__ import annotations
@@ -23,10 +39,6 @@ from typing import Any, NamedTuple
 SPEED_OF_LIGHT_MPS = 3e8
 
 
-#: Largest planning horizon of the receding-horizon policy, slots.
-MAX_HORIZON_SLOTS = 50
-#: Largest terminal hold of the receding-horizon policy, slots.
-MAX_HOLD_SLOTS = 200
 
 
 class ParameterError(ValueError):
@@ -48,7 +60,10 @@ def read_toml(path, what: str) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"{what} {str(path)!r} not found")
     try:
-        return tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{what} {str(path)!r} is not UTF-8 text (byte {exc.start}: "
+                             f"{exc.reason}); save it as UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc).replace("\n", " ")
         raise ParameterError(f"{what} {str(path)!r} is not valid TOML: {msg}") from None
@@ -71,41 +86,104 @@ def check_names(names, known, what: str, allowed: str | None = None) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class ParamSpec:
-    """Documentation of one parameter: its paper symbol, unit and meaning."""
+    """Declaration of one parameter: paper symbol, unit, meaning, kind and allowed range.
+
+    Attributes
+    ----------
+    symbol, unit, meaning : str
+        Documentation (``uavisac params``).
+    kind : type
+        ``float`` or ``int``.
+    lo, hi : float
+        Allowed closed range ``[lo, hi]`` (in ``unit``).
+    """
 
     symbol: str
     unit: str
     meaning: str
     kind: type = float
+    lo: float = -math.inf
+    hi: float = math.inf
+
+    def allowed(self) -> str:
+        """The allowed values as text, e.g. ``[1, 10000]`` or ``integer in [1, 1024]``."""
+        rng = f"[{self.lo:g}, {self.hi:g}]"
+        return f"integer in {rng}" if self.kind is int else rng
+
+    def check(self, name: str, value: Any) -> float | int:
+        """``value`` converted to the kind; :class:`ParameterError` if not allowed."""
+        what = "integer" if self.kind is int else "real number"
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ParameterError(f"parameter {name}={value!r} is not a number; allowed: a "
+                                 f"finite {what} in [{self.lo:g}, {self.hi:g}]")
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # an int beyond the float range
+            finite = False
+        if not finite:
+            raise ParameterError(f"parameter {name}={value!r} is not finite; allowed: finite, "
+                                 f"{self.allowed()}")
+        if self.kind is int and float(value) != int(value):
+            raise ParameterError(f"parameter {name}={value!r} is not an integer; allowed: "
+                                 f"{self.allowed()}")
+        if not self.lo <= value <= self.hi:
+            raise ParameterError(f"parameter {name}={value!r} out of range; allowed: "
+                                 f"{self.allowed()}" + (f" {self.unit}" if self.unit != "1"
+                                                        else ""))
+        return int(value) if self.kind is int else float(value)
 
 
-#: Paper symbol, unit and meaning for every field of :class:`SystemParams`.
+#: Declaration of every field of :class:`SystemParams` (see "Adding a parameter" above).
 PARAM_SPECS: dict[str, ParamSpec] = {
-    "tx_power_dbm": ParamSpec("P_A", "dBm", "UAV transmit power"),
-    "n_symbols": ParamSpec("N_sym", "1", "symbols received per time slot", int),
-    "slot_s": ParamSpec("ΔT", "s", "time-slot length"),
-    "carrier_hz": ParamSpec("f_c", "Hz", "carrier frequency (λ = c / f_c)"),
-    "radar_noise_dbm": ParamSpec("σ²", "dBm", "radar receiver noise power"),
-    "comm_noise_dbm": ParamSpec("σ_C²", "dBm", "communication receiver noise power"),
-    "rate_threshold_bps_hz": ParamSpec("γ_C", "bps/Hz", "communication QoS rate threshold"),
-    "process_noise": ParamSpec("q̃", "m²/s³", "process-noise intensity of the CV model"),
-    "rcs_m2": ParamSpec("ε", "m²", "radar cross section of the object"),
-    "n_tx": ParamSpec("N_t", "1", "number of transmit antennas (ULA)", int),
-    "n_rx": ParamSpec("N_r", "1", "number of receive antennas (ULA)", int),
-    "a1": ParamSpec("a_1", "rad", "elevation-measurement constant of eq. measuresigma"),
-    "a2": ParamSpec("a_2", "s", "delay-measurement constant of eq. measuresigma"),
-    "a3": ParamSpec("a_3", "Hz", "Doppler-measurement constant of eq. measuresigma"),
-    "altitude_m": ParamSpec("H", "m", "UAV flying altitude above the object's path"),
-    "alpha": ParamSpec("α", "1", "weight of the position bound (1 - α weighs velocity)"),
+    "tx_power_dbm": ParamSpec("P_A", "dBm", "UAV transmit power", lo=-30.0, hi=70.0),
+    "n_symbols": ParamSpec("N_sym", "1", "symbols received per time slot", int,
+                           lo=1, hi=1e8),
+    "slot_s": ParamSpec("ΔT", "s", "time-slot length", lo=1e-3, hi=10.0),
+    "carrier_hz": ParamSpec("f_c", "Hz", "carrier frequency (λ = c / f_c)",
+                            lo=1e8, hi=3e11),
+    "radar_noise_dbm": ParamSpec("σ²", "dBm", "radar receiver noise power",
+                                 lo=-150.0, hi=0.0),
+    "comm_noise_dbm": ParamSpec("σ_C²", "dBm", "communication receiver noise power",
+                                lo=-150.0, hi=0.0),
+    "rate_threshold_bps_hz": ParamSpec("γ_C", "bps/Hz", "communication QoS rate threshold",
+                                       lo=0.0, hi=100.0),
+    "process_noise": ParamSpec("q̃", "m²/s³", "process-noise intensity of the CV model",
+                               lo=0.0, hi=1e5),
+    "rcs_m2": ParamSpec("ε", "m²", "radar cross section of the object", lo=1e-4, hi=1e4),
+    "n_tx": ParamSpec("N_t", "1", "number of transmit antennas (ULA)", int, lo=1, hi=1024),
+    "n_rx": ParamSpec("N_r", "1", "number of receive antennas (ULA)", int, lo=1, hi=1024),
+    "a1": ParamSpec("a_1", "rad", "elevation-measurement constant of eq. measuresigma",
+                    lo=1e-3, hi=1e3),
+    "a2": ParamSpec("a_2", "s", "delay-measurement constant of eq. measuresigma",
+                    lo=1e-12, hi=1e-3),
+    "a3": ParamSpec("a_3", "Hz", "Doppler-measurement constant of eq. measuresigma",
+                    lo=1e-2, hi=1e6),
+    "altitude_m": ParamSpec("H", "m", "UAV flying altitude above the object's path",
+                            lo=1.0, hi=1e4),
+    "alpha": ParamSpec("α", "1", "weight of the position bound (1 - α weighs velocity)",
+                       lo=0.0, hi=1.0),
     "max_speed_mps": ParamSpec(
-        "v_A,max", "m/s", "maximum UAV speed (not in the paper; 30 m/s chosen, see docs)"
+        "v_A,max", "m/s", "maximum UAV speed (not in the paper; 30 m/s chosen, see docs)",
+        lo=0.1, hi=1000.0,
+    ),
+    "a4": ParamSpec("a_4", "rad", "azimuth-measurement constant (plane geometry, UPA; "
+                    "1e12: practically no azimuth, the line geometry's array)",
+                    lo=1e-3, hi=1e12),
+    "min_altitude_m": ParamSpec("H_min", "m", "lowest UAV altitude when climbing is allowed",
+                                lo=1.0, hi=1e4),
+    "max_altitude_m": ParamSpec("H_max", "m", "highest UAV altitude when climbing is allowed",
+                                lo=1.0, hi=1e4),
+    "max_climb_mps": ParamSpec(
+        "v_z,max", "m/s", "maximum UAV vertical speed (plane geometry; 0 = fixed altitude)",
+        lo=0.0, hi=1000.0,
     ),
     "horizon_slots": ParamSpec(
-        "K", "1", "slots planned ahead by the receding-horizon policy (not in the paper)", int
+        "K", "1", "slots planned ahead by the receding-horizon policy (not in the paper)", int,
+        lo=1, hi=50,
     ),
     "horizon_hold_slots": ParamSpec(
         "L", "1", "slots the receding-horizon plan's last position is held in its cost "
-        "(terminal cost; not in the paper)", int
+        "(terminal cost; not in the paper)", int, lo=0, hi=200,
     ),
 }
 
@@ -130,7 +208,7 @@ class ModelConstants(NamedTuple):
     snr_const_m2 : float
         Communication SNR = snr_const_m2 / d^2, m^2.
     qos_radius_m : float
-        Largest |x| meeting the rate threshold, x_c of (P1.k a), m (inf when unconstrained).
+        Largest ``|x|`` meeting the rate threshold, x_c of (P1.k a), m (inf when unconstrained).
     slot_s : float
         Slot length ΔT, s.
     process_noise : float
@@ -139,6 +217,15 @@ class ModelConstants(NamedTuple):
         Maximum UAV speed, m/s.
     alpha : float
         Weight of the position bound.
+    var_scale_4 : float
+        Plane geometry: sigma_theta^2 = var_scale_4 * d^6 / rho^2 (azimuth), rad^2 m^-4.
+    qos_gain : float
+        2^γ_C − 1: the QoS region at altitude H is d² <= snr_const_m2 / qos_gain
+        (0 when unconstrained).
+    min_altitude_m, max_altitude_m : float
+        Altitude limits H_min, H_max, m (used when max_climb_mps > 0).
+    max_climb_mps : float
+        Maximum vertical speed v_z,max, m/s (0: fixed altitude).
     horizon_slots : float
         Slots K planned by the receding-horizon policy (an integer stored as a float).
     horizon_hold_slots : float
@@ -157,6 +244,11 @@ class ModelConstants(NamedTuple):
     process_noise: float
     max_speed_mps: float
     alpha: float
+    var_scale_4: float
+    qos_gain: float
+    min_altitude_m: float
+    max_altitude_m: float
+    max_climb_mps: float
     horizon_slots: float
     horizon_hold_slots: float
 
@@ -200,6 +292,15 @@ class SystemParams:
         Maximum UAV speed v_A,max, m/s. Not given in the paper; the default 30 m/s is three
         times the reference object speed of 10 m/s and reproduces the paper's
         Tr(M_p) ≈ 1.014 at n = 40.
+    a4 : float
+        Azimuth-measurement constant of the plane geometry's planar array, rad (default 1,
+        the counterpart of a1): σ_θ² = a4² d⁶ / (K ρ²). Not in the paper (footnote 1).
+    min_altitude_m, max_altitude_m : float
+        Altitude limits of the plane geometry when climbing is allowed, m (defaults 10, 300).
+    max_climb_mps : float
+        Maximum vertical speed, m/s (default 0: the altitude stays at ``altitude_m``). When
+        > 0, ``altitude_m`` is the initial altitude and must lie in
+        [min_altitude_m, max_altitude_m].
     horizon_slots : int
         Slots K planned ahead by the ``receding-horizon`` policy, in [1, 50] (default 4; not
         in the paper).
@@ -230,59 +331,30 @@ class SystemParams:
     altitude_m: float = 50.0
     alpha: float = 0.5
     max_speed_mps: float = 30.0
+    a4: float = 1.0
+    min_altitude_m: float = 10.0
+    max_altitude_m: float = 300.0
+    max_climb_mps: float = 0.0
     horizon_slots: int = 4
     horizon_hold_slots: int = 20
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            kind = PARAM_SPECS[f.name].kind
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ParameterError(
-                    f"parameter {f.name}={value!r} is not a number; allowed: a finite "
-                    f"{'integer' if kind is int else 'real number'}"
-                )
-            if not math.isfinite(value):
-                raise ParameterError(f"parameter {f.name}={value!r} is not finite; allowed: finite")
-            if kind is int:
-                if float(value) != int(value):
-                    raise ParameterError(
-                        f"parameter {f.name}={value!r} is not an integer; allowed: integer >= 1"
-                    )
-                object.__setattr__(self, f.name, int(value))
-            else:
-                object.__setattr__(self, f.name, float(value))
-        for name in ("n_tx", "n_rx", "n_symbols"):
-            if getattr(self, name) < 1:
-                raise ParameterError(
-                    f"parameter {name}={getattr(self, name)!r} out of range; allowed: >= 1"
-                )
-        for name in ("altitude_m", "slot_s", "carrier_hz", "rcs_m2", "a1", "a2", "a3",
-                     "max_speed_mps"):
-            if getattr(self, name) <= 0:
-                raise ParameterError(
-                    f"parameter {name}={getattr(self, name)!r} out of range; allowed: > 0"
-                )
-        if not 1 <= self.horizon_slots <= MAX_HORIZON_SLOTS:
+        for f in dataclasses.fields(self):  # the declared checks (PARAM_SPECS)
+            object.__setattr__(self, f.name, PARAM_SPECS[f.name].check(f.name,
+                                                                       getattr(self, f.name)))
+        # rules coupling several parameters
+        if self.min_altitude_m > self.max_altitude_m:
             raise ParameterError(
-                f"parameter horizon_slots={self.horizon_slots!r} out of range; allowed: "
-                f"integer in [1, {MAX_HORIZON_SLOTS}]"
+                f"parameter min_altitude_m={self.min_altitude_m!r} exceeds max_altitude_m="
+                f"{self.max_altitude_m!r}; allowed: min_altitude_m <= max_altitude_m"
             )
-        if not 0 <= self.horizon_hold_slots <= MAX_HOLD_SLOTS:
+        if self.max_climb_mps > 0 and not (
+            self.min_altitude_m <= self.altitude_m <= self.max_altitude_m
+        ):
             raise ParameterError(
-                f"parameter horizon_hold_slots={self.horizon_hold_slots!r} out of range; "
-                f"allowed: integer in [0, {MAX_HOLD_SLOTS}]"
-            )
-        if not 0.0 <= self.alpha <= 1.0:
-            raise ParameterError(f"parameter alpha={self.alpha!r} out of range; allowed: [0, 1]")
-        if self.process_noise < 0:
-            raise ParameterError(
-                f"parameter process_noise={self.process_noise!r} out of range; allowed: >= 0"
-            )
-        if self.rate_threshold_bps_hz < 0:
-            raise ParameterError(
-                f"parameter rate_threshold_bps_hz={self.rate_threshold_bps_hz!r} out of range; "
-                "allowed: >= 0"
+                f"parameter altitude_m={self.altitude_m!r} outside [min_altitude_m, "
+                f"max_altitude_m] = [{self.min_altitude_m:g}, {self.max_altitude_m:g}] while "
+                "climbing is allowed (max_climb_mps > 0); allowed: inside that interval"
             )
         rmax = self.max_rate_bps_hz
         if self.rate_threshold_bps_hz > rmax:
@@ -375,7 +447,7 @@ class SystemParams:
 
     @property
     def qos_radius_m(self) -> float:
-        """QoS radius x_c of (P1.k a): the largest |x| with rate >= γ_C, m (inf if γ_C = 0)."""
+        """QoS radius x_c of (P1.k a): the largest ``|x|`` with rate >= γ_C, m (inf if γ_C = 0)."""
         from uavisac.model.communication import qos_radius
 
         return qos_radius(self.snr_const_m2, self.altitude_m, self.rate_threshold_bps_hz)
@@ -396,9 +468,26 @@ class SystemParams:
             process_noise=self.process_noise,
             max_speed_mps=self.max_speed_mps,
             alpha=self.alpha,
+            var_scale_4=self.a4**2 / k,
+            qos_gain=2.0**self.rate_threshold_bps_hz - 1.0,
+            min_altitude_m=self.min_altitude_m,
+            max_altitude_m=self.max_altitude_m,
+            max_climb_mps=self.max_climb_mps,
             horizon_slots=float(self.horizon_slots),
             horizon_hold_slots=float(self.horizon_hold_slots),
         )
+
+
+def _check_declarations() -> None:
+    fields = SystemParams.names()
+    missing = [n for n in fields if n not in PARAM_SPECS]
+    extra = [n for n in PARAM_SPECS if n not in fields]
+    if missing or extra:  # pragma: no cover - a programming error, caught at import
+        raise RuntimeError(f"SystemParams fields without a PARAM_SPECS entry: {missing}; "
+                           f"PARAM_SPECS entries without a field: {extra}")
+
+
+_check_declarations()
 
 
 def parse_param_assignments(items: list[str] | tuple[str, ...]) -> dict[str, float]:
@@ -424,5 +513,21 @@ def parse_param_assignments(items: list[str] | tuple[str, ...]) -> dict[str, flo
             ) from None
         if PARAM_SPECS[name].kind is int and value.is_integer():
             value = int(value)
-        out[name] = value
+        set_once(out, name, value, "the command line")
     return out
+
+
+def set_once(values: dict[str, Any], name: str, value: Any, where: str) -> None:
+    """``values[name] = value``, refusing a second, different value for the same name.
+
+    ``where`` names the source in the message (e.g. ``"--param"``, ``"the command line"``).
+
+    Raises
+    ------
+    ParameterError
+        If ``name`` is already set to another value.
+    """
+    if name in values and values[name] != value:
+        raise ParameterError(f"parameter {name} is given twice on {where} with different "
+                             f"values ({values[name]!r} and {value!r}); give it once")
+    values[name] = value

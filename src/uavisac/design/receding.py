@@ -65,7 +65,7 @@ UAV_SPEED_FRACTIONS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 #: The plan that steers to ±x* at full speed and holds it (what ``fixed-angle`` flies) is
 #: kept unless the best plan found is cheaper by more than this fraction: plans that gain
 #: their predicted position information from the Doppler term ζ ∝ v̆ near x̆ = 0 lose track
-#: in some trials (docs/errata.md E22), and a few per cent of predicted cost is not worth it.
+#: in some trials (docs/errata.md E24), and a few per cent of predicted cost is not worth it.
 STEER_PREFERENCE = 0.05
 #: Coordinate-descent passes over the plan.
 N_PASSES = 3

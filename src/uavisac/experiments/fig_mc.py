@@ -5,6 +5,10 @@ One Monte Carlo run per policy (``proposed``, ``paper-sca``, ``fixed-angle``,
 streams. Panels: the RMSE of the relative position estimate with √(mean actual PCRB_x), and
 the same for the velocity, against time. The RMSE of a consistent, efficient tracker sits on
 its √PCRB line; the gap shows the EKF's loss against the bound.
+
+The right-above position RMSE (and its √PCRB) dips at t = 1 s: the slot in which the UAV,
+still at full relative speed, passes over the object, where the Doppler is a pure position
+measurement (docs/errata.md, N1). Files: ``figmc.png``, ``figmc.pdf``, ``figmc.csv``.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ POLICY_ORDER = ("proposed", "paper-sca", "fixed-angle", "right-above")
 
 def make_figure(out_dir: Path, *, trials: int = 2000, slots: int = 200, seed: int = 1,
                 alpha: float = 0.5) -> list[Path]:
-    """Write ``fig_mc.png``, ``fig_mc.pdf`` and ``fig_mc.csv`` into ``out_dir``.
+    """Write ``figmc.png``, ``figmc.pdf`` and ``figmc.csv`` into ``out_dir``.
 
     Parameters
     ----------
@@ -51,7 +55,7 @@ def make_figure(out_dir: Path, *, trials: int = 2000, slots: int = 200, seed: in
         data[f"rmse_vel_mps_{key}"] = s["rmse_vel_mps"].values
         data[f"sqrt_pcrb_vel_actual_mps_{key}"] = np.sqrt(s["mean_pcrb_vel_actual"].values)
         data[f"nees_mean_{key}"] = s["nees_mean"].values
-    paths = [write_csv(out_dir / "fig_mc.csv", data)]
+    paths = [write_csv(out_dir / "figmc.csv", data)]
 
     fig, axes = new_figure(1, 2, figsize=(11, 4.2))
     sl = slice(1, None)  # slot 0 is the prior
@@ -77,5 +81,5 @@ def make_figure(out_dir: Path, *, trials: int = 2000, slots: int = 200, seed: in
     fig.suptitle(f"Monte Carlo, {trials} trials per policy, seed {seed}, α = {alpha:g}",
                  fontsize=10)
     fig.tight_layout()
-    paths += save_figure(fig, out_dir, "fig_mc")
+    paths += save_figure(fig, out_dir, "figmc")
     return paths
