@@ -50,7 +50,8 @@ _UNIT_TEXT = {"m2": "m²", "m2/s2": "m²/s²", "1": "", "mixed": "", "mixed (m2 
 
 
 def unit_text(units: str) -> str:
-    """``" (unit)"`` for a unit string of the store (empty for dimensionless or mixed)."""
+    """The unit suffix of a label, e.g. ``(m)`` with a leading space, for a unit string of
+    the store (empty for dimensionless or mixed units)."""
     u = _UNIT_TEXT.get(units, units)
     return f" ({u})" if u else ""
 
@@ -171,7 +172,7 @@ def select_view(ds, x: str, y: str, hue: str | None = None, facet: str | None = 
 def plot_view(view, x: str, hue: str | None, facet: str | None, out: Path,
               title: str | None = None) -> list[Path]:
     """Plot a view (from :func:`select_view`) to ``out`` and its data to ``out``.csv."""
-    from uavisac.experiments.output import atomic_write_bytes, new_figure, write_csv
+    from uavisac.io import atomic_write_bytes, new_figure, write_csv
 
     out = Path(out)
     fmt = out.suffix.lstrip(".").lower() or "png"
