@@ -39,6 +39,8 @@ from typing import Any, NamedTuple
 SPEED_OF_LIGHT_MPS = 3e8
 
 
+
+
 class ParameterError(ValueError):
     """A parameter has a value outside its allowed range, or a name that does not exist.
 
@@ -175,6 +177,14 @@ PARAM_SPECS: dict[str, ParamSpec] = {
         "v_z,max", "m/s", "maximum UAV vertical speed (plane geometry; 0 = fixed altitude)",
         lo=0.0, hi=1000.0,
     ),
+    "horizon_slots": ParamSpec(
+        "K", "1", "slots planned ahead by the receding-horizon policy (not in the paper)", int,
+        lo=1, hi=50,
+    ),
+    "horizon_hold_slots": ParamSpec(
+        "L", "1", "slots the receding-horizon plan's last position is held in its cost "
+        "(terminal cost; not in the paper)", int, lo=0, hi=200,
+    ),
 }
 
 
@@ -216,6 +226,10 @@ class ModelConstants(NamedTuple):
         Altitude limits H_min, H_max, m (used when max_climb_mps > 0).
     max_climb_mps : float
         Maximum vertical speed v_z,max, m/s (0: fixed altitude).
+    horizon_slots : float
+        Slots K planned by the receding-horizon policy (an integer stored as a float).
+    horizon_hold_slots : float
+        Slots L of its terminal hold (an integer stored as a float).
     """
 
     altitude_m: float
@@ -235,6 +249,8 @@ class ModelConstants(NamedTuple):
     min_altitude_m: float
     max_altitude_m: float
     max_climb_mps: float
+    horizon_slots: float
+    horizon_hold_slots: float
 
 
 def dbm_to_w(p_dbm: float) -> float:
@@ -285,6 +301,12 @@ class SystemParams:
         Maximum vertical speed, m/s (default 0: the altitude stays at ``altitude_m``). When
         > 0, ``altitude_m`` is the initial altitude and must lie in
         [min_altitude_m, max_altitude_m].
+    horizon_slots : int
+        Slots K planned ahead by the ``receding-horizon`` policy, in [1, 50] (default 4; not
+        in the paper).
+    horizon_hold_slots : int
+        Slots L after the K planned ones during which the plan's last relative position is
+        held in the plan's cost (a terminal cost), in [0, 200] (default 20; not in the paper).
 
     Raises
     ------
@@ -313,6 +335,8 @@ class SystemParams:
     min_altitude_m: float = 10.0
     max_altitude_m: float = 300.0
     max_climb_mps: float = 0.0
+    horizon_slots: int = 4
+    horizon_hold_slots: int = 20
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # the declared checks (PARAM_SPECS)
@@ -450,6 +474,8 @@ class SystemParams:
             min_altitude_m=self.min_altitude_m,
             max_altitude_m=self.max_altitude_m,
             max_climb_mps=self.max_climb_mps,
+            horizon_slots=float(self.horizon_slots),
+            horizon_hold_slots=float(self.horizon_hold_slots),
         )
 
 

@@ -9,7 +9,8 @@ from __future__ import annotations
 from uavisac.params import ParameterError
 
 #: Policy names and their integer codes (what the compiled kernels take).
-POLICIES: dict[str, int] = {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "right-above": 3}
+POLICIES: dict[str, int] = {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "right-above": 3,
+                            "receding-horizon": 4}
 
 #: Policies the plane geometry runs (the paper's SCA is a 1-D method).
 PLANE_POLICIES: tuple[str, ...] = ("proposed", "fixed-angle", "right-above")

@@ -13,5 +13,7 @@ FIGURES: dict[str, str] = {
     "2b-closed-loop": "uavisac.experiments.fig_sweep:make_figure",
     "2c": "uavisac.experiments.fig2c:make_figure",
     "mc": "uavisac.experiments.fig_mc:make_figure",
+    "policies": "uavisac.experiments.fig_policies:make_figure",
+    "steady-state": "uavisac.experiments.fig_steady_state:make_figure",
     "plane": "uavisac.experiments.fig_plane:make_figure",
 }

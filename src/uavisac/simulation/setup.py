@@ -38,6 +38,14 @@ def fixed_angle_target(params: SystemParams, alpha: float) -> float:
     return float(optimal_state(params, alpha).x_star_m)
 
 
+def policy_target(params: SystemParams, alpha: float, policy: str) -> float:
+    """The ``x_star`` argument of the design kernels for ``policy``: x* of (SP1) for the
+    policies that steer to it (``fixed-angle``, ``receding-horizon``), else 0 (m)."""
+    if policy in ("fixed-angle", "receding-horizon"):
+        return fixed_angle_target(params, alpha)
+    return 0.0
+
+
 def process_noise_chol(params: SystemParams) -> tuple[float, float, float]:
     """Cholesky factor (l11, l21, l22) of Q_s (zeros when q~ = 0)."""
     from uavisac.model.motion import process_noise_cov
@@ -159,7 +167,7 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy: 
         from uavisac.design.policies import check_plane_policy
 
         check_plane_policy(policy)
-    x_star = fixed_angle_target(params, alpha) if policy == "fixed-angle" else 0.0
+    x_star = policy_target(params, alpha, policy)
     path = scenario.path(params)
     init = scenario.initial_state()
     if not math.isnan(path[0, 0]):
@@ -189,4 +197,4 @@ def truth_model(scenario: Scenario, params: SystemParams, init: np.ndarray) -> T
 
 
 __all__ = ["GEOMETRY_CODES", "RunSetup", "TruthModel", "check_seed", "fixed_angle_target",
-           "prepare_run", "process_noise_chol", "resolve_alpha", "truth_model"]
+           "policy_target", "prepare_run", "process_noise_chol", "resolve_alpha", "truth_model"]
