@@ -18,8 +18,8 @@ Stone Soup component (this module)     uavisac
                                        reports its real velocity; speed limit, climb limits
 :class:`WeightedPCRBReward`            the (P1) objective α PCRB_r + (1 − α) PCRB_v
                                        (:func:`~uavisac.bounds.plane.plane_predicted_pcrb`)
-:class:`UavisacDesignManager`          the design step (:func:`~uavisac.design.p1_plane.plane_design_step`,
-(a ``SensorManager``)                  global (P1) solver, QoS disc, speed disc)
+:class:`UavisacDesignManager`          the design step (global (P1) solver, QoS disc, speed
+(a ``SensorManager``)                  disc: :func:`~uavisac.design.p1_plane.plane_design_step`)
 :class:`UavisacIteratedKalmanUpdater`  Stone Soup's ``IteratedKalmanUpdater`` with the noise
 :class:`UavisacKalmanUpdater`          at the prediction and uavisac's number of linearisations
 :func:`transition_model`               eq. ``SEmodel`` per axis (Stone Soup's ``ConstantVelocity``)
