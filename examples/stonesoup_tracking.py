@@ -1,0 +1,180 @@
+"""Two objects on the ground, one UAV with uavisac's radar and trajectory design, tracked
+by a Stone Soup tracker with data association, scored by Stone Soup's OSPA metric.
+
+Run: ``python examples/stonesoup_tracking.py --out DIR [--steps 100] [--seed 1]``; writes
+``DIR/stonesoup_tracking.png`` (top view, OSPA over time, each track's position standard
+deviation) and ``DIR/stonesoup_tracking.csv`` (OSPA per step). Needs ``uavisac[stonesoup]``.
+
+Which part is whose
+-------------------
+Stone Soup (``stonesoup``):
+    the multi-target ground-truth simulator (``MultiTargetGroundTruthSimulator``, with
+    uavisac's motion model as its ``ConstantVelocity`` transition models); the tracker: EKF
+    predictor (``ExtendedKalmanPredictor``), hypothesiser (``DistanceHypothesiser`` with the
+    Mahalanobis distance), data association (``GNNWith2DAssignment``), the iterated Kalman
+    update (``IteratedKalmanUpdater``, subclassed), tracks; the OSPA metric
+    (``OSPAMetric``); the platform / sensor / sensor-manager framework and its loop
+    (``choose_actions`` → ``add_actions`` → ``act`` → ``measure``).
+uavisac (``uavisac.interop.stonesoup``):
+    the radar's measurement model (elevation, azimuth, range, range rate with the
+    geometry-dependent noise of the paper, eq. ``predMeaNoiVar``) and its Jacobian; the
+    UAV's motion (speed limit, real velocity for the Doppler); the noise of each detection
+    rebuilt at the prediction inside the updater; the sensor manager whose
+    ``choose_actions`` solves the paper's trajectory design (P1) in the plane for the
+    object the UAV serves (object A: the communication-rate constraint holds for it), with
+    the weighted predicted PCRB as the reward.
+
+The UAV follows object A (the design minimises A's predicted PCRB under A's QoS disc);
+object B drifts away and is tracked with the noise of a growing distance (σ of the angles
+∝ d³): its position standard deviation grows (to ~1 m in 20 s) while A's stays at ~2 cm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+from pathlib import Path
+
+import numpy as np
+
+
+def main(out_dir, steps: int = 100, seed: int = 1) -> dict:
+    """Run the scenario for ``steps`` slots; write the figure and CSV into ``out_dir``.
+
+    Returns
+    -------
+    dict
+        ``time_s``, ``ospa_m`` (per step, step 0 = the priors), ``ospa_cutoff_m``,
+        ``n_tracks``, ``pos_sd_m`` (per track, per step), ``png`` (path).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from stonesoup.dataassociator.neighbour import GNNWith2DAssignment
+    from stonesoup.hypothesiser.distance import DistanceHypothesiser
+    from stonesoup.measures import Euclidean, Mahalanobis
+    from stonesoup.metricgenerator.ospametric import OSPAMetric
+    from stonesoup.predictor.kalman import ExtendedKalmanPredictor
+    from stonesoup.simulator.simple import MultiTargetGroundTruthSimulator
+    from stonesoup.types.array import StateVector
+    from stonesoup.types.state import GaussianState
+    from stonesoup.types.track import Track
+
+    from uavisac.interop.stonesoup import (
+        UavisacDesignManager,
+        UavisacIteratedKalmanUpdater,
+        UavisacRadar,
+        transition_model,
+        uav_platform,
+    )
+    from uavisac.params import SystemParams
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    params = SystemParams()
+    rng = np.random.default_rng(seed)
+    t0 = datetime.datetime(2026, 1, 1)
+    dt = datetime.timedelta(seconds=params.slot_s)
+
+    # --- Stone Soup: ground truth of two objects on the plane (x, v_x, y, v_y)
+    starts = [np.array([0.0, 10.0, 0.0, 0.0]),      # A: the paper's reference object
+              np.array([30.0, 7.0, 25.0, 5.0])]     # B: drifts away from A
+    motion = transition_model(params)
+    sim = MultiTargetGroundTruthSimulator(
+        transition_model=motion, initial_state=GaussianState(StateVector(starts[0]),
+                                                             np.eye(4), timestamp=t0),
+        birth_rate=0.0, death_probability=0.0, number_steps=steps + 1, timestep=dt,
+        preexisting_states=[StateVector(s) for s in starts], seed=seed)
+
+    # --- uavisac: the UAV 20 m behind A, its radar and its design manager
+    radar = UavisacRadar(params=params, seed=seed)
+    uav = uav_platform(params, [-20.0, 0.0, params.altitude_m], [10.0, 0.0, 0.0], t0,
+                       sensors=[radar])
+    predictor = ExtendedKalmanPredictor(motion)
+    updater = UavisacIteratedKalmanUpdater()
+
+    # --- Stone Soup: tracker (hypothesiser + global nearest neighbour association)
+    associator = GNNWith2DAssignment(DistanceHypothesiser(predictor, updater,
+                                                          measure=Mahalanobis(),
+                                                          missed_distance=5.0))
+    cutoff_m = 10.0
+    ospa = OSPAMetric(c=cutoff_m, p=1, measure=Euclidean(mapping=[0, 2]))
+
+    p0 = np.diag([1.0, 1.0, 1.0, 1.0])  # prior: 1 m, 1 m/s per axis
+    tracks = [Track([GaussianState(StateVector(s + rng.normal(0.0, 1.0, 4)), p0,
+                                   timestamp=t0)]) for s in starts]
+    served = tracks[0]
+    manager = UavisacDesignManager(predictor=predictor, params=params, platforms={uav},
+                                   track_selector=lambda _tracks: served)
+
+    truth_xy = {0: [], 1: []}
+    uav_xy = [np.asarray(uav.position, dtype=float).ravel()[:2]]
+    ospa_m = []
+    times = []
+    index = {}  # ground-truth path -> object (A = 0, B = 1), by its start
+    for step, (time, paths) in enumerate(sim):
+        for p in paths:
+            if id(p) not in index:
+                first = np.asarray(p[0].state_vector, dtype=float).ravel()
+                index[id(p)] = int(np.argmin([np.abs(first - s).sum() for s in starts]))
+        truths = [p[-1] for p in sorted(paths, key=lambda p: index[id(p)])]
+        if step > 0:
+            # uavisac: design (P1) and fly; Stone Soup: act on the platform
+            (config,) = manager.choose_actions(set(tracks), time)
+            for actionable, actions in config.items():
+                actionable.add_actions(actions)
+                actionable.act(time)
+            detections = radar.measure(set(truths))
+            hypotheses = associator.associate(set(tracks), detections, time)
+            for track in tracks:
+                hyp = hypotheses[track]
+                track.append(updater.update(hyp) if hyp.measurement else hyp.prediction)
+            uav_xy.append(np.asarray(uav.position, dtype=float).ravel()[:2])
+        for i, s in enumerate(truths):
+            truth_xy[i].append([float(s.state_vector[0, 0]), float(s.state_vector[2, 0])])
+        ospa_m.append(ospa.compute_OSPA_distance([t.state for t in tracks], truths).value)
+        times.append((time - t0).total_seconds())
+
+    est = [np.array([[float(s.state_vector[0, 0]), float(s.state_vector[2, 0])]
+                     for s in t.states]) for t in tracks]
+    sd = [np.array([np.sqrt(s.covar[0, 0] + s.covar[2, 2]) for s in t.states]) for t in tracks]
+    uav_xy = np.array(uav_xy)
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.6))
+    for i, name in enumerate("AB"):
+        tr = np.array(truth_xy[i])
+        ax[0].plot(tr[:, 0], tr[:, 1], "k-", lw=1, label="truth" if i == 0 else None)
+        ax[0].plot(est[i][:, 0], est[i][:, 1], "--", lw=1.5, label=f"track {name}")
+        ax[0].annotate(name, tr[-1], textcoords="offset points", xytext=(4, 4))
+    ax[0].plot(uav_xy[:, 0], uav_xy[:, 1], ":", color="tab:red", lw=2,
+               label="UAV (uavisac design)")
+    ax[0].set(xlabel="x (m)", ylabel="y (m)", title="top view", aspect="equal")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(times, ospa_m, "k-")
+    ax[1].set(xlabel="time (s)", ylabel="OSPA (m)", yscale="log",
+              title=f"Stone Soup OSPA (c = {cutoff_m:g} m, p = 1, position)")
+    for i, name in enumerate("AB"):
+        ax[2].plot(times, sd[i], label=f"track {name}" + (" (served)" if i == 0 else ""))
+    ax[2].set(xlabel="time (s)", ylabel="√(P_xx + P_yy) (m)", yscale="log",
+              title="position standard deviation")
+    ax[2].legend(fontsize=8)
+    fig.tight_layout()
+    png = out_dir / "stonesoup_tracking.png"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    np.savetxt(out_dir / "stonesoup_tracking.csv",
+               np.column_stack([times, ospa_m, sd[0], sd[1]]), delimiter=",",
+               header="time_s,ospa_m,pos_sd_A_m,pos_sd_B_m", comments="")
+    return {"time_s": times, "ospa_m": ospa_m, "ospa_cutoff_m": cutoff_m,
+            "n_tracks": len(tracks), "pos_sd_m": sd, "png": png}
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True, help="output directory")
+    ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args()
+    r = main(a.out, a.steps, a.seed)
+    print(f"wrote {r['png']}; median OSPA {np.median(r['ospa_m'][1:]):.4f} m")
