@@ -26,21 +26,13 @@ import statistics
 import time
 
 import numpy as np
+from bench_engine import median_time  # this folder (run as a script)
 
 from uavisac.engine.montecarlo import run_montecarlo
 from uavisac.engine.realtime import PlaneRealTimeTracker
 from uavisac.params import SystemParams
 from uavisac.simulation.scenario import Scenario
 from uavisac.simulation.simulator import simulate
-
-
-def _median(fn, repeats):
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return statistics.median(ts)
 
 
 def main(repeats: int = 3, slots: int = 200, trials: int = 2048) -> dict:
@@ -89,8 +81,8 @@ def main(repeats: int = 3, slots: int = 200, trials: int = 2048) -> dict:
             trk.step(meas[n])
 
     realtime()
-    out["realtime"] = _median(realtime, repeats) / slots * 1e6
-    out["simulate"] = _median(lambda: simulate(p, scen, "proposed", seed=1),
+    out["realtime"] = median_time(realtime, repeats) / slots * 1e6
+    out["simulate"] = median_time(lambda: simulate(p, scen, "proposed", seed=1),
                               repeats) / slots * 1e6
 
     # Stone Soup path
@@ -136,7 +128,7 @@ def main(repeats: int = 3, slots: int = 200, trials: int = 2048) -> dict:
         return spent
 
     ss_update()
-    out["ss_update"] = _median(ss_update, repeats) / slots * 1e6
+    out["ss_update"] = median_time(ss_update, repeats) / slots * 1e6
     out["ss_design"] = statistics.median(ss_loop(True) for _ in range(repeats)) / slots * 1e6
     out["ss_closed_loop"] = (statistics.median(ss_loop(False) for _ in range(repeats))
                              / slots * 1e6)
