@@ -244,13 +244,13 @@ def test_trace_stays_away_from_the_nadir():
 
 
 def test_iterated_updater_on_a_simulate_trace_gives_uavisacs_posterior():
-    # measured: mean 2.1e-11 σ, covariance 1.4e-10 σσ (scaled units)
+    # measured: mean 2.6e-11 σ, covariance 1.4e-10 σσ (scaled units)
     em, ec = _replay(UavisacIteratedKalmanUpdater())
     assert em < 1e-9 and ec < 1e-9, (em, ec)
 
 
 def test_si_units_lose_digits_but_stay_close():
-    # measured: mean 2.1e-11 σ, covariance 1.1e-9 σσ: the covariance form in SI units
+    # measured: mean 2.6e-11 σ, covariance 1.1e-9 σσ: the covariance form in SI units
     em, ec = _replay(UavisacIteratedKalmanUpdater(), units="si")
     assert em < 1e-9 and ec < 1e-8, (em, ec)
 
@@ -358,10 +358,10 @@ def _closed_loop_cached():
 
 
 def test_closed_loop_with_the_manager_reproduces_uavisacs_closed_loop():
-    """Designs equal uavisac's to within the (P1) solver's step tolerance (measured 2.5e-7 m
+    """Designs equal uavisac's to within the (P1) solver's step tolerance (measured 4.6e-7 m
     < 1e-6 m: the inputs differ in the last bits, Stone Soup's matrix-product prediction and
     covariance-form update against uavisac's, and the Newton stop rounds that to a step);
-    the posteriors then agree to 5e-8 σ (1e-9 is out of reach for that reason)."""
+    the posteriors then agree to 2.5e-7 σ (1e-9 is out of reach for that reason)."""
     c, rows = _closed_loop_cached()
     for n, d, _, pos, vel, (em, ec) in rows:
         assert abs(d.x_m - c("design_x_m")[n]) < DEFAULT_TOL_M
@@ -449,3 +449,59 @@ def test_stonesoup_example_runs_and_writes_its_figure(tmp_path):
     # both objects tracked: after the start, OSPA far below its cut-off
     assert np.median(ospa[10:]) < 0.2 * out["ospa_cutoff_m"]
     assert out["n_tracks"] == 2
+
+
+def test_six_dimensional_states_give_the_planar_design_and_reward():
+    """An object state with z = v_z = 0 in 6-D: the manager's design and the reward equal
+    the 4-D ones; with the z axis (almost) known, so does the update's horizontal block (with
+    an uncertain z the Doppler is shared between v_x, v_y and v_z: another filter)."""
+    from stonesoup.models.transition.linear import (
+        CombinedLinearGaussianTransitionModel,
+        ConstantVelocity,
+    )
+
+    res = _trace()
+    c = res.column
+    n = 10
+    ts = T0 + n * DT
+    s4 = _abs_state(c, n - 1)
+    p4 = _cov(c, n - 1)
+    s6 = np.array([s4[0], s4[1], s4[2], s4[3], 0.0, 0.0])
+    p6 = np.zeros((6, 6))
+    p6[:4, :4] = p4
+    p6[4:, 4:] = np.diag([1e-12, 1e-12])
+    out = []
+    for ndim, s, p in ((4, s4, p4), (6, s6, p6)):
+        uav = uav_platform(PARAMS, [c("uav_x_m")[n - 1], c("uav_y_m")[n - 1],
+                                    c("altitude_m")[n - 1]],
+                           [c("uav_vx_mps")[n - 1], c("uav_vy_mps")[n - 1], 0.0], ts - DT,
+                           sensors=[UavisacRadar(params=PARAMS, ndim_state=ndim)])
+        tm = transition_model(PARAMS, ndim)
+        if ndim == 6:  # the z axis stays (almost) known
+            tm = CombinedLinearGaussianTransitionModel(list(tm.model_list[:2])
+                                                       + [ConstantVelocity(1e-12)])
+        predictor = ExtendedKalmanPredictor(tm)
+        track = Track([GaussianState(StateVector(s), p, timestamp=ts - DT)])
+        manager = UavisacDesignManager(predictor=predictor, params=PARAMS, platforms={uav})
+        (cfg,) = manager.choose_actions({track}, ts)
+        reward = manager.reward_function(cfg, {track}, ts)
+        for a, acts in cfg.items():
+            a.add_actions(acts)
+            a.act(ts)
+        (radar,) = uav.sensors
+        # the truth near the prediction (as a consistent measurement is)
+        xp = np.asarray(predictor.predict(track.state, timestamp=ts).state_vector,
+                        dtype=float).ravel()
+        truth = GroundTruthState(np.concatenate([xp[:4] + 0.01, s[4:]]), timestamp=ts)
+        (det,) = radar.measure({truth}, noise=False)
+        post = UavisacIteratedKalmanUpdater().update(
+            SingleHypothesis(predictor.predict(track.state, timestamp=ts), det))
+        out.append((np.asarray(uav.position, dtype=float).ravel(), reward,
+                    np.asarray(post.state_vector, dtype=float).ravel()[:4],
+                    np.asarray(post.covar, dtype=float)[:4, :4]))
+    (u4, r4, m4, c4), (u6, r6, m6, c6) = out
+    np.testing.assert_allclose(u6, u4, rtol=0, atol=DEFAULT_TOL_M)
+    np.testing.assert_allclose(r6, r4, rtol=1e-9)
+    sd = np.sqrt(np.diag(c4))
+    assert np.max(np.abs(m6 - m4) / sd) < 1e-4
+    assert np.max(np.abs(c6 - c4) / np.outer(sd, sd)) < 1e-4
