@@ -231,6 +231,10 @@ def load_scenario_file(path: Path) -> ScenarioFile:
         raise ParameterError(f"scenario file {str(path)!r}: [params] must be a table")
     SystemParams.check_names(params)
     run = {key: data.pop(key) for key in RUN_KEYS if key in data}
+    for key in run:
+        if key in params:
+            raise ParameterError(f"scenario file {str(path)!r} sets {key} twice (top level "
+                                 f"{run[key]!r} and [params] {params[key]!r}); keep one")
     check_names(data, scenario_names() + RUN_KEYS + ("params",), "scenario key")
     if "trajectory_csv" in data and not Path(data["trajectory_csv"]).is_absolute():
         data["trajectory_csv"] = str(path.parent / data["trajectory_csv"])
@@ -253,10 +257,18 @@ def load_path(path: Path, slots: int, slot_s: float, pos_cols: tuple[str, ...],
     """
     if not path.is_file():
         raise FileNotFoundError(f"trajectory file {str(path)!r} not found")
+    import warnings
+
     try:
-        table = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
-    except ValueError as exc:
-        raise ParameterError(f"trajectory file {str(path)!r} could not be read: {exc}") from None
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # an empty file is a warning of genfromtxt
+            table = np.genfromtxt(path, delimiter=",", names=True, dtype=float,
+                                  encoding="utf-8")
+    except (ValueError, IndexError, UserWarning, UnicodeDecodeError) as exc:
+        why = " ".join(str(exc).split())
+        raise ParameterError(f"trajectory file {str(path)!r} could not be read: {why}; "
+                             "allowed: a CSV with a header time_s,position_m[,velocity_mps] "
+                             "and >= 2 rows") from None
     names = table.dtype.names or ()
     for col in ("time_s", *pos_cols):
         if col not in names:
