@@ -38,14 +38,15 @@ from pathlib import Path
 import numpy as np
 
 
-def main(out_dir, steps: int = 100, seed: int = 1) -> dict:
+def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False) -> dict:
     """Run the scenario for ``steps`` slots; write the figure and CSV into ``out_dir``.
 
     Returns
     -------
     dict
         ``time_s``, ``ospa_m`` (per step, step 0 = the priors), ``ospa_cutoff_m``,
-        ``n_tracks``, ``pos_sd_m`` (per track, per step), ``png`` (path).
+        ``n_tracks``, ``pos_sd_m`` (per track, per step), ``png`` (path); ``figure`` (left
+        open) with ``keep_figure``.
     """
     import matplotlib
 
@@ -82,7 +83,7 @@ def main(out_dir, steps: int = 100, seed: int = 1) -> dict:
               np.array([30.0, 7.0, 25.0, 5.0])]     # B: drifts away from A
     motion = transition_model(params)
     sim = MultiTargetGroundTruthSimulator(
-        transition_model=motion, initial_state=GaussianState(StateVector(starts[0]),
+        transition_model=transition_model(params, seed=seed), initial_state=GaussianState(StateVector(starts[0]),
                                                              np.eye(4), timestamp=t0),
         birth_rate=0.0, death_probability=0.0, number_steps=steps + 1, timestep=dt,
         preexisting_states=[StateVector(s) for s in starts], seed=seed)
@@ -125,11 +126,11 @@ def main(out_dir, steps: int = 100, seed: int = 1) -> dict:
             for actionable, actions in config.items():
                 actionable.add_actions(actions)
                 actionable.act(time)
-            detections = radar.measure(set(truths))
+            detections = radar.measure(truths)
             hypotheses = associator.associate(set(tracks), detections, time)
             for track in tracks:
                 hyp = hypotheses[track]
-                track.append(updater.update(hyp) if hyp.measurement else hyp.prediction)
+                track.append(updater.update(hyp) if hyp else hyp.prediction)
             uav_xy.append(np.asarray(uav.position, dtype=float).ravel()[:2])
         for i, s in enumerate(truths):
             truth_xy[i].append([float(s.state_vector[0, 0]), float(s.state_vector[2, 0])])
@@ -162,12 +163,14 @@ def main(out_dir, steps: int = 100, seed: int = 1) -> dict:
     fig.tight_layout()
     png = out_dir / "stonesoup_tracking.png"
     fig.savefig(png, dpi=110)
-    plt.close(fig)
+    if not keep_figure:
+        plt.close(fig)
     np.savetxt(out_dir / "stonesoup_tracking.csv",
                np.column_stack([times, ospa_m, sd[0], sd[1]]), delimiter=",",
                header="time_s,ospa_m,pos_sd_A_m,pos_sd_B_m", comments="")
     return {"time_s": times, "ospa_m": ospa_m, "ospa_cutoff_m": cutoff_m,
-            "n_tracks": len(tracks), "pos_sd_m": sd, "png": png}
+            "n_tracks": len(tracks), "pos_sd_m": sd, "png": png,
+            "figure": fig if keep_figure else None}
 
 
 if __name__ == "__main__":

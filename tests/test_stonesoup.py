@@ -12,6 +12,7 @@ from __future__ import annotations
 import datetime
 import importlib.util
 import os
+import warnings
 from functools import lru_cache
 from pathlib import Path
 
@@ -358,10 +359,10 @@ def _closed_loop_cached():
 
 
 def test_closed_loop_with_the_manager_reproduces_uavisacs_closed_loop():
-    """Designs equal uavisac's to within the (P1) solver's step tolerance (measured 4.6e-7 m
+    """Designs equal uavisac's to within the (P1) solver's step tolerance (measured 3.9e-7 m
     < 1e-6 m: the inputs differ in the last bits, Stone Soup's matrix-product prediction and
     covariance-form update against uavisac's, and the Newton stop rounds that to a step);
-    the posteriors then agree to 2.5e-7 σ (1e-9 is out of reach for that reason)."""
+    the posteriors then agree to 6.5e-8 σ (1e-9 is out of reach for that reason)."""
     c, rows = _closed_loop_cached()
     for n, d, _, pos, vel, (em, ec) in rows:
         assert abs(d.x_m - c("design_x_m")[n]) < DEFAULT_TOL_M
@@ -442,13 +443,21 @@ def test_stonesoup_example_runs_and_writes_its_figure(tmp_path):
     spec = iu.spec_from_file_location("stonesoup_tracking", path)
     mod = iu.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    out = mod.main(tmp_path, steps=40)
+    with warnings.catch_warnings():
+        # a NaN anywhere (a covariance that lost its positive definiteness) fails the test
+        warnings.simplefilter("error", RuntimeWarning)
+        out = mod.main(tmp_path, steps=60)
+    again = mod.main(tmp_path / "again", steps=60)
+    np.testing.assert_array_equal(again["ospa_m"], out["ospa_m"])  # same seed, same run
     assert (tmp_path / "stonesoup_tracking.png").stat().st_size > 10_000
     ospa = np.asarray(out["ospa_m"])
-    assert ospa.shape == (41,) and np.all(np.isfinite(ospa))
+    assert ospa.shape == (61,) and np.all(np.isfinite(ospa))
     # both objects tracked: after the start, OSPA far below its cut-off
     assert np.median(ospa[10:]) < 0.2 * out["ospa_cutoff_m"]
     assert out["n_tracks"] == 2
+    # the served object A stays at centimetres; B, left behind, is known worse
+    sd_a, sd_b = out["pos_sd_m"]
+    assert np.all(sd_a[5:] < 0.05) and sd_b[-1] > 5 * sd_a[-1]
 
 
 def test_six_dimensional_states_give_the_planar_design_and_reward():

@@ -6,32 +6,30 @@ Stone Soup (``stonesoup`` on PyPI, 1.9.x) holds object states in a Cartesian sta
 velocity (object − UAV), the UAV's altitude H above the object and its vertical speed. This
 module is the bridge, one component per piece of uavisac:
 
-=====================================  ====================================================
-Stone Soup component (this module)     uavisac
-=====================================  ====================================================
-:class:`UavisacRadarModel`             h(s) (:func:`~uavisac.model.plane.plane_measurement`),
-(a ``NonLinearGaussianMeasurement``)   Jacobian (:func:`~uavisac.model.plane.plane_jacobian_terms`),
-                                       noise variances (eq. ``predMeaNoiVar``,
-                                       :func:`~uavisac.model.plane.plane_noise_variances`)
-:class:`UavisacRadar` (a ``Sensor``)   the radar of the closed loop: noise at the true state
-:class:`UavMovable` / :class:`UavPlatform`  the UAV: flies to a designed point in one slot,
-                                       reports its real velocity; speed limit, climb limits
-:class:`WeightedPCRBReward`            the (P1) objective α PCRB_r + (1 − α) PCRB_v
-                                       (:func:`~uavisac.bounds.plane.plane_predicted_pcrb`)
-:class:`UavisacDesignManager`          the design step (global (P1) solver, QoS disc, speed
-(a ``SensorManager``)                  disc: :func:`~uavisac.design.p1_plane.plane_design_step`)
-:class:`UavisacIteratedKalmanUpdater`  Stone Soup's ``IteratedKalmanUpdater`` with the noise
-:class:`UavisacKalmanUpdater`          at the prediction and uavisac's number of linearisations
-:func:`transition_model`               eq. ``SEmodel`` per axis (Stone Soup's ``ConstantVelocity``)
-=====================================  ====================================================
+- :class:`UavisacRadarModel` (a Stone Soup ``NonLinearGaussianMeasurement``): h(s)
+  (:func:`~uavisac.model.plane.plane_measurement`), its Jacobian
+  (:func:`~uavisac.model.plane.plane_jacobian_terms`) and the noise variances of eq.
+  ``predMeaNoiVar`` (:func:`~uavisac.model.plane.plane_noise_variances`);
+- :class:`UavisacRadar` (a ``Sensor``): the radar of the closed loop, noise at the true
+  state;
+- :class:`UavMovable`, :class:`UavPlatform`: the UAV, which flies to a designed point in one
+  slot and reports its real velocity, under the speed limit and the climb limits;
+- :class:`WeightedPCRBReward` (a ``RewardFunction``): the (P1) objective
+  α PCRB_r + (1 − α) PCRB_v (:func:`~uavisac.bounds.plane.plane_predicted_pcrb`);
+- :class:`UavisacDesignManager` (a ``SensorManager``): the design step, the global (P1)
+  solver over the QoS disc and the speed disc
+  (:func:`~uavisac.design.p1_plane.plane_design_step`);
+- :class:`UavisacIteratedKalmanUpdater`, :class:`UavisacKalmanUpdater`: Stone Soup's
+  iterated and extended Kalman updaters with the noise at the prediction and uavisac's
+  number of linearisations;
+- :func:`transition_model`: eq. ``SEmodel`` per axis (Stone Soup's ``ConstantVelocity``).
 
-Units of the measurement (``units``)
------------------------------------
-uavisac measures (elevation rad, azimuth rad, round-trip delay s, Doppler Hz). The delay is
-~1e-7 s with σ ~1e-11 s beside a Doppler of ~1e3 Hz; Stone Soup's Kalman updaters work in
-covariance form (S = H P Hᵀ + R inverted by ``numpy.linalg.inv``, P = P_p − K S Kᵀ) and in SI
-units lose many digits (``estimation/ekf.py``). The default ``units="scaled"`` measures the
-same quantities in metres and metres per second:
+**Units of the measurement** (``units``). uavisac measures (elevation rad, azimuth rad,
+round-trip delay s, Doppler Hz). The delay is ~1e-7 s with σ ~1e-11 s beside a Doppler of
+~1e3 Hz; Stone Soup's Kalman updaters work in covariance form (S = H P Hᵀ + R inverted by
+``numpy.linalg.inv``, P = P_p − K S Kᵀ) and in SI units lose many digits
+(``estimation/ekf.py``). The default ``units="scaled"`` measures the same quantities in
+metres and metres per second:
 
     (φ, θ, d, ḋ) = (φ, θ, c τ / 2, −c μ / (2 f_c)),
 
@@ -41,9 +39,8 @@ one multiplication away (:func:`to_model_units`, :func:`from_model_units`). ``un
 keeps uavisac's units (for comparison; ``benchmarks/bench_stonesoup.py`` and
 ``tests/test_stonesoup.py`` report how many digits it loses).
 
-Noise at the prediction (how to use the model with Stone Soup's updaters)
--------------------------------------------------------------------------
-uavisac's noise variances depend on the geometry: the true ones at the true state generate
+**Noise at the prediction** (how to use the model with Stone Soup's updaters). uavisac's
+noise variances depend on the geometry: the true ones at the true state generate
 the measurement, the predicted ones at the prediction go into the filter (eq.
 ``predMeaNoiVar``). Stone Soup's Kalman updaters call ``measurement_model.covar()`` without
 a state, so a :class:`UavisacRadarModel` carries the noise of one state (``noise_state``):
@@ -55,18 +52,16 @@ updaters of this module (:class:`UavisacKalmanUpdater`,
 ``predict_measurement`` (used by hypothesisers for gating and association) and in
 ``update``; with Stone Soup's own updaters, rebuild the detection yourself.
 
-Iterations
-----------
-uavisac's plane EKF linearises ``PLANE_UPDATE_ITERATIONS`` = 4 times per update, the same
-Gauss-Newton iteration as Stone Soup's ``IteratedKalmanUpdater`` (x_{i+1} = x̆ + K_i (z −
-h(x_i) − H_i (x̆ − x_i)), P = P̆ − K_i S_i K_iᵀ at the last iterate). Stone Soup iterates to
-a tolerance; :class:`UavisacIteratedKalmanUpdater` with ``linearisations = n`` runs exactly n
-(tolerance −∞ and ``max_iterations = n − 2``), which is what makes its posterior equal to
-uavisac's (``tests/test_stonesoup.py``); ``linearisations = None`` keeps Stone Soup's
-tolerance.
+**Iterations.** uavisac's plane EKF linearises ``PLANE_UPDATE_ITERATIONS`` = 4 times per
+update, the same Gauss-Newton iteration as Stone Soup's ``IteratedKalmanUpdater`` (x_{i+1} =
+x̆ + K_i (z − h(x_i) − H_i (x̆ − x_i)), P = P̆ − K_i S_i K_iᵀ at the last iterate). Stone
+Soup iterates to a tolerance; :class:`UavisacIteratedKalmanUpdater` with ``linearisations =
+n`` runs exactly n (tolerance −∞ and ``max_iterations = n − 2``), which is what makes its
+posterior equal to uavisac's (``tests/test_stonesoup.py``); ``linearisations = None`` keeps
+Stone Soup's tolerance.
 
-Limits
-------
+**Limits.**
+
 - Near the nadir (ρ → 0) uavisac's own filter switches the angle pair to direction cosines
   (:mod:`uavisac.estimation.ekf_plane`); this model does not (it is the plain (φ, θ, d, ḋ)
   model, whose azimuth variance is infinite at ρ = 0: a model built at ρ = 0 is refused).
@@ -160,13 +155,16 @@ def state_order(ndim_state: int) -> tuple[list[int], list[int]]:
     raise ParameterError(f"parameter ndim_state={ndim_state!r} is not allowed; allowed: 4, 6")
 
 
-def transition_model(params: SystemParams, ndim_state: int = 4):
+def transition_model(params: SystemParams, ndim_state: int = 4, seed: int | None = None):
     """uavisac's motion model (eq. ``SEmodel``, process noise q̃ = ``process_noise`` on
     each axis) as Stone Soup's ``CombinedLinearGaussianTransitionModel`` of
-    ``ConstantVelocity`` per axis (2 axes for 4-D states, 3 for 6-D)."""
+    ``ConstantVelocity`` per axis (2 axes for 4-D states, 3 for 6-D).
+
+    ``seed`` seeds the model's own noise generator: Stone Soup's ground-truth simulators
+    draw the process noise from it (without one, a run is not reproducible)."""
     n_axes = len(state_order(ndim_state)[0])
     return CombinedLinearGaussianTransitionModel(
-        [ConstantVelocity(params.process_noise) for _ in range(n_axes)])
+        [ConstantVelocity(params.process_noise) for _ in range(n_axes)], seed=seed)
 
 
 def _sym4_from_stonesoup(covar, pos_map, vel_map) -> Sym4:
@@ -392,6 +390,12 @@ class UavisacKalmanUpdater(_PredictedNoise, ExtendedKalmanUpdater):
     uavisac's noise at the prediction (module docstring): uavisac's
     :func:`~uavisac.estimation.ekf_plane.plane_ekf_update`."""
 
+    force_symmetric_covariance: bool = Property(
+        default=True,
+        doc="Symmetrise each posterior covariance, (P + Pᵀ)/2 (default True here: without it "
+            "the covariance form's asymmetric rounding error grows by ~1.3× per update over "
+            "a long track, 1e-17 to 1e-1 in 80 updates in examples/stonesoup_tracking.py).")
+
     def update(self, hypothesis, **kwargs):
         return super().update(self._rebound(hypothesis), **kwargs)
 
@@ -399,6 +403,12 @@ class UavisacKalmanUpdater(_PredictedNoise, ExtendedKalmanUpdater):
 class UavisacIteratedKalmanUpdater(_PredictedNoise, IteratedKalmanUpdater):
     """Stone Soup's ``IteratedKalmanUpdater`` with uavisac's noise at the prediction and,
     by default, uavisac's number of linearisations (module docstring)."""
+
+    force_symmetric_covariance: bool = Property(
+        default=True,
+        doc="Symmetrise each posterior covariance, (P + Pᵀ)/2 (default True here: without it "
+            "the covariance form's asymmetric rounding error grows by ~1.3× per update over "
+            "a long track, 1e-17 to 1e-1 in 80 updates in examples/stonesoup_tracking.py).")
 
     linearisations: int = Property(
         default=PLANE_UPDATE_ITERATIONS,
@@ -652,7 +662,11 @@ class UavisacRadar(Sensor):
         model's units, for replaying given noise)."""
         rs = random_state if random_state is not None else self.random_state
         detections = set()
-        for truth in ground_truths:
+        # a stable order (by state), so that a seed gives the same draws to the same objects
+        # whatever the order of iteration of a set of truths
+        ordered = sorted(ground_truths, key=lambda t: tuple(
+            np.asarray(t.state_vector, dtype=float).ravel()))
+        for truth in ordered:
             mm = self.model(truth)
             z = mm.function(truth, noise=False)
             if noise is True:
