@@ -444,7 +444,7 @@ class FlyToAction(Action):
 
 class FlyToActionGenerator(ActionGenerator):
     """The UAV's reachable positions in one slot: the horizontal speed disc (radius
-    ``max_speed_mps`` × slot) and the climb interval (``altitude_range``).
+    ``speed_limit_mps`` × slot) and the climb interval (``altitude_range``).
 
     Membership (``in``) checks a target (or a :class:`FlyToAction`); iterating yields a
     coarse sample (hover, then ``n_directions`` points at full and half speed at the current
@@ -452,7 +452,7 @@ class FlyToActionGenerator(ActionGenerator):
     not iterate, it solves (P1).
     """
 
-    max_speed_mps: float = Property(doc="Horizontal speed limit, m/s.")
+    speed_limit_mps: float = Property(doc="Horizontal speed limit (max_speed_mps), m/s.")
     altitude_range: tuple = Property(doc="(lowest, highest) reachable altitude, m.")
     n_directions: int = Property(default=8, doc="Directions of the sample.")
 
@@ -467,7 +467,7 @@ class FlyToActionGenerator(ActionGenerator):
     def __iter__(self):
         p = np.asarray(self.current_value, dtype=float).reshape(-1)
         yield self.default_action
-        r = self.max_speed_mps * self._dt
+        r = self.speed_limit_mps * self._dt
         for frac in (1.0, 0.5):
             for i in range(self.n_directions):
                 a = 2.0 * np.pi * i / self.n_directions
@@ -564,7 +564,7 @@ class UavMovable(Movable):
         dt = (timestamp - start_timestamp).total_seconds()
         return {FlyToActionGenerator(
             owner=self, attribute="position", start_time=start_timestamp, end_time=timestamp,
-            max_speed_mps=self.params.max_speed_mps, altitude_range=self.altitude_range(dt))}
+            speed_limit_mps=self.params.max_speed_mps, altitude_range=self.altitude_range(dt))}
 
     def add_actions(self, actions) -> bool:
         self._next_action = actions[0]

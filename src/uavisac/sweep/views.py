@@ -50,7 +50,7 @@ _UNIT_TEXT = {"m2": "m²", "m2/s2": "m²/s²", "1": "", "mixed": "", "mixed (m2 
 
 
 def unit_text(units: str) -> str:
-    """The unit suffix of a label, e.g. ``(m)`` with a leading space, for a unit string of
+    """The unit suffix of a label: a space and the unit in parentheses, for a unit string of
     the store (empty for dimensionless or mixed units)."""
     u = _UNIT_TEXT.get(units, units)
     return f" ({u})" if u else ""
