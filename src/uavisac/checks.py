@@ -99,10 +99,11 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
         Further statistics that must be finite (name -> values).
     dof : int
         Degrees of freedom of the NEES (the state dimension: 2 line, 4 plane).
-    outrun : (share, what, max_speed_mps), optional
-        The share of trials (at the worst slot) or of slots in which the object was faster
-        than the UAV can fly; above :data:`OUTRUN_WARN` it is a warning (the UAV cannot
-        keep its designed geometry; late slots then describe a chase).
+    outrun : tuple, optional
+        (share, what, speed limit in m/s): the share of trials (at the worst slot) or of
+        slots in which the object was faster than the UAV can fly; above
+        :data:`OUTRUN_WARN` it is a warning (the UAV cannot keep its designed geometry; late
+        slots then describe a chase).
     """
     from uavisac.engine.montecarlo import nees_band
 

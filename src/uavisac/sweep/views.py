@@ -62,7 +62,7 @@ def metric_label(name: str, units: str) -> str:
 
 
 def axis_label(name: str) -> str:
-    """Axis label of a grid axis: meaning, symbol and unit, e.g. ``UAV ... H (m)``."""
+    """Axis label of a grid axis: meaning, symbol and unit, e.g. ``UAV altitude H (m)``."""
     from uavisac.params import PARAM_SPECS
 
     spec = PARAM_SPECS.get(name)
