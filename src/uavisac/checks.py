@@ -43,7 +43,6 @@ FLAG_OUTRUN = 4
 #: the reference scenario's trials by its last slot: no warning there).
 OUTRUN_WARN = 0.1
 
-#: What the bits of the flags mean (stored in a sweep store with the flags).
 FLAG_DESCRIPTION = (f"bit 0 ({FLAG_NEES}): mean NEES far outside its chi-square band; "
                     f"bit 1 ({FLAG_ERROR}): estimation error far beyond the filter's claimed "
                     f"standard deviation; bit 2 ({FLAG_OUTRUN}): the object outran the UAV "
@@ -101,10 +100,10 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
     dof : int
         Degrees of freedom of the NEES (the state dimension: 2 line, 4 plane).
     outrun : tuple, optional
-        ``(share, what, max_speed_mps)``: the share of trials (at the worst slot) or of
+        (share, what, speed limit in m/s): the share of trials (at the worst slot) or of
         slots in which the object was faster than the UAV can fly; above
-        :data:`OUTRUN_WARN` it is a warning (the UAV cannot keep its designed geometry;
-        late slots then describe a chase).
+        :data:`OUTRUN_WARN` it is a warning (the UAV cannot keep its designed geometry; late
+        slots then describe a chase).
     """
     from uavisac.engine.montecarlo import nees_band
 
