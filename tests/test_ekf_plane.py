@@ -673,7 +673,7 @@ def test_first_slot_needs_more_linearisations_and_the_converged_update_gives_the
     overconfident with 2 linearisations (measured NEES 5.44 ± 0.04) and consistent to its
     linearisation with 3 or more (4.19 ± 0.02, the same for 3, 4 and 8); the converged
     update (at most 4, steps below 1e-2 σ) gives the 4-linearisation NEES (the reason for
-    ``plane_loop.PLANE_UPDATE_ITERATIONS = 4``)."""
+    ``plane_loop.PLANE_UPDATE_ITERATIONS = 3``, which gives the same)."""
     rkey = _key(5)
     n = 20_000
     two = _first_slot_nees(K, rkey, n, 20.0, 1.0, 2, 0.0)

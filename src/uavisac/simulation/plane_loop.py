@@ -40,9 +40,10 @@ from uavisac.sym4 import Sym4, sym4_inverse, sym4_quadform
 
 #: Linearisations of the plane EKF update per slot. The line geometry's 2
 #: (``closed_loop.UPDATE_ITERATIONS``) leave the first update overconfident in the plane
-#: (mean NEES 5.9 at slot 1 instead of 4: the tangential velocity is known only to ~1 m/s
-#: there, and the Doppler is bilinear); 4 bring it to 4.2 (4000 trials).
-PLANE_UPDATE_ITERATIONS = 4
+#: (mean NEES 5.44 ± 0.04 at slot 1 instead of 4, 20 000 trials: the tangential velocity is
+#: known only to ~1 m/s there, and the Doppler is bilinear); 3 bring it to 4.19 ± 0.02, the
+#: same as 4 or 8 (after 3 the estimate is within ~1e-8 σ of the converged one).
+PLANE_UPDATE_ITERATIONS = 3
 
 # ----------------------------------------------------------------------------- carried state
 (Q_OBJ_X, Q_OBJ_Y, Q_OBJ_VX, Q_OBJ_VY, Q_UAV_X, Q_UAV_Y, Q_UAV_VX, Q_UAV_VY, Q_UAV_H,
