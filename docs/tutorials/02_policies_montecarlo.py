@@ -2,7 +2,7 @@
 Compare the policies with a Monte Carlo
 =======================================
 
-The four trajectory-design policies of :mod:`uavisac.design.policies` flown in the
+The trajectory-design policies of :mod:`uavisac.design.policies` flown in the
 reference scenario (α = 0.5, 100 slots of 0.2 s), many trials each, with the numba engine
 :func:`uavisac.engine.montecarlo.run_montecarlo` (also ``uavisac.engine.run_montecarlo``
 and ``uavisac montecarlo``):
@@ -10,7 +10,9 @@ and ``uavisac montecarlo``):
 - ``proposed``: (P1) solved globally every slot;
 - ``paper-sca``: the paper's SCA iteration of (P1.k), verbatim;
 - ``fixed-angle``: steer to the (SP1) optimum x*;
-- ``right-above``: the paper's benchmark, the UAV right above the object.
+- ``right-above``: the paper's benchmark, the UAV right above the object;
+- ``receding-horizon``: plans several slots ahead through the PCRB recursion
+  (:mod:`uavisac.design.receding`).
 
 Every trial uses its own counter-based random stream, so the statistics are bit-for-bit the
 same whatever the number of threads or chunk size; the same seed gives every policy the
@@ -66,7 +68,8 @@ for policy, res in results.items():
 # state). Right-above has a velocity error two orders of magnitude larger.
 
 fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
-for (policy, res), color in zip(results.items(), ["C0", "C1", "C2", "C3"], strict=True):
+for i, (policy, res) in enumerate(results.items()):
+    color = f"C{i}"
     st = res.stats.isel(slot=slice(1, None))
     t = st["time_s"].values
     for ax, rmse, pcrb in ((axes[0], "rmse_pos_m", "mean_pcrb_pos_actual"),

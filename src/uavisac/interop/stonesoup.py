@@ -52,7 +52,7 @@ updaters of this module (:class:`UavisacKalmanUpdater`,
 ``predict_measurement`` (used by hypothesisers for gating and association) and in
 ``update``; with Stone Soup's own updaters, rebuild the detection yourself.
 
-**Iterations.** uavisac's plane EKF linearises ``PLANE_UPDATE_ITERATIONS`` = 4 times per
+**Iterations.** uavisac's plane EKF linearises ``PLANE_UPDATE_ITERATIONS`` (3) times per
 update, the same Gauss-Newton iteration as Stone Soup's ``IteratedKalmanUpdater`` (x_{i+1} =
 x̆ + K_i (z − h(x_i) − H_i (x̆ − x_i)), P = P̆ − K_i S_i K_iᵀ at the last iterate). Stone
 Soup iterates to a tolerance; :class:`UavisacIteratedKalmanUpdater` with ``linearisations =
