@@ -99,7 +99,9 @@ def local_cluster(workers: int):
     # monitor: idle, the cluster then uses ~1 % of a core instead of ~9 %. A worker gets
     # its next point only when it is idle (saturation 1.0, not 1.1 which sends two per
     # one-thread worker), so the last points go to whichever worker is free.
-    # No dashboard; the scheduler's HTTP endpoints on a free local port (not 8787).
+    # No dashboard; the scheduler's HTTP endpoints on a free local port (not 8787). Worker
+    # logs below CRITICAL stay off the terminal (a heartbeat to a scheduler that stopped
+    # first on Ctrl-C logs an ERROR with a traceback).
     with dask.config.set({"distributed.scheduler.work-stealing": False,
                           "distributed.scheduler.worker-saturation": 1.0,
                           "distributed.worker.profile.enabled": False,
@@ -110,17 +112,19 @@ def local_cluster(workers: int):
                             host="127.0.0.1", dashboard_address=None,
                             scheduler_kwargs={"dashboard": False,
                                               "dashboard_address": "127.0.0.1:0"},
-                            silence_logs=logging.ERROR)
+                            silence_logs=logging.CRITICAL)
 
 
 @contextlib.contextmanager
 def _quiet_distributed():
-    """Keep distributed's INFO/WARNING logs (cluster start and close) off the terminal."""
+    """Keep distributed's logs (cluster start and close, and the ERROR lines with tracebacks
+    that workers print when the scheduler goes away first, e.g. on Ctrl-C) off the terminal.
+    Failures of the work itself reach the client as exceptions of its futures (one line)."""
     import logging
 
     logger = logging.getLogger("distributed")
     old = logger.level
-    logger.setLevel(logging.ERROR)
+    logger.setLevel(logging.CRITICAL)
     try:
         yield
     finally:
