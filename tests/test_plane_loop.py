@@ -234,3 +234,12 @@ def test_cli_runs_the_plane_examples(tmp_path, command, example):
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["geometry"] == "plane"
+
+
+def test_figure_plane_writes_its_files(tmp_path):
+    from uavisac.experiments.fig_plane import make_figure
+
+    paths = make_figure(tmp_path, slots=20, every=5)
+    assert {p.name for p in paths} == {"road_bend.csv", "figplane.csv", "figplane.png",
+                                       "figplane.pdf"}
+    assert all(p.stat().st_size > 0 for p in paths)

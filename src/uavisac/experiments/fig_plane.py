@@ -42,7 +42,8 @@ def _ellipse(cov_xx, cov_xy, cov_yy, n_sigma=2.0, n=48):
 
 def make_figure(out_dir: Path, *, slots: int = 150, seed: int = 2, alpha: float = 0.5,
                 every: int = 3, ellipse_scale: float = 50.0) -> list[Path]:
-    """Write ``fig_plane.png``, ``fig_plane.pdf`` and ``fig_plane.csv`` into ``out_dir``.
+    """Write ``figplane.png``, ``figplane.pdf``, ``figplane.csv`` and ``road_bend.csv`` into
+    ``out_dir``.
 
     Parameters
     ----------
@@ -83,7 +84,7 @@ def make_figure(out_dir: Path, *, slots: int = 150, seed: int = 2, alpha: float 
         data[f"altitude_{key}_m"] = r.column("altitude_m")
         data[f"pcrb_weighted_actual_{key}"] = r.column("pcrb_weighted_actual")
         data[f"rmse_pos_{key}_m"] = np.full(slots + 1, r.summary()["metrics"]["rmse_pos_m"])
-    paths = [road, write_csv(out_dir / "fig_plane.csv", data)]
+    paths = [road, write_csv(out_dir / "figplane.csv", data)]
 
     fig, axes = new_figure(2, 2, figsize=(11, 9))
     for ax, name in zip(axes[0], ("proposed", "right-above"), strict=True):
@@ -129,5 +130,5 @@ def make_figure(out_dir: Path, *, slots: int = 150, seed: int = 2, alpha: float 
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    paths += save_figure(fig, out_dir, "fig_plane")
+    paths += save_figure(fig, out_dir, "figplane")
     return paths
