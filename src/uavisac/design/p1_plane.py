@@ -80,6 +80,7 @@ from uavisac._jit import jitable
 from uavisac.bounds.plane import plane_predicted_pcrb
 from uavisac.model.communication import qos_radius_from_gain
 from uavisac.params import ParameterError
+from uavisac.sym4 import Sym4, sym4_matvec
 
 #: Directions of the star grid of :func:`solve_p1_plane` (per ring).
 DEFAULT_N_DIR = 8
@@ -89,7 +90,7 @@ DEFAULT_N_RING = 2
 #: the speed disc holds the origin, took 60 in the random cases of the tests; the median is 4).
 DEFAULT_MAX_ITER = 100
 #: Step tolerance of the Newton refinement, m.
-DEFAULT_TOL_M = 1e-6
+DEFAULT_TOL_M = 1e-9
 #: Altitudes of the outer grid over H̆ when climbing (end points included; H_{n−1} is added):
 #: 3 and 5 both gave 100 % within 0.1 % on 1000 random climbing cases, 7.5 vs 10.3 µs.
 DEFAULT_N_ALT = 3
@@ -256,6 +257,288 @@ def plane_fast_values(xs, ys, out, lo, n, c):
     of :data:`BATCH`, a batch of 7 points costs about twice a batch of 8)."""
     for i in range(lo, lo + n):
         out[i] = plane_fast_value(xs[i], ys[i], c)
+
+
+class PlaneObjectiveJet(NamedTuple):
+    """Value, gradient and Hessian of f(r̆) of (P1) in the plane at fixed altitude
+    (:func:`plane_fast_jet`); f in the units of :func:`plane_p1_value`, derivatives per m and
+    m².
+
+    Attributes
+    ----------
+    value : float
+    grad_x, grad_y : float
+    hess_xx, hess_xy, hess_yy : float
+    """
+
+    value: float
+    grad_x: float
+    grad_y: float
+    hess_xx: float
+    hess_xy: float
+    hess_yy: float
+
+
+#: Below ρ² = NADIR_REL · H² the position block of J is taken as locally constant by
+#: :func:`plane_fast_jet` (its derivatives grow as 1/ρ and 1/ρ²; f itself jumps at ρ = 0,
+#: where the azimuth carries no information).
+NADIR_REL = 1e-20
+
+
+@jitable
+def _scalar_jets(s, h2, k1, k2, k3, k4):
+    """Functions of s = ρ² in J (p = 1/(s + H²)): the isotropic azimuth weight
+    a_t = K4 p³, the radial excess ψ = (a_u − a_t)/s = (K1 p⁵ − K4 p³)/s + K2 p³ and the
+    Doppler weight β = K3 p³, each with its first and second derivative in s (module
+    docstring of :func:`plane_fast_value` for a_u, a_t, β). ψ and its derivatives are 0 when
+    s <= NADIR_REL · H² (the caller then uses the nadir form A = a_u e₁e₁ᵀ)."""
+    p = 1.0 / (s + h2)
+    p2 = p * p
+    p3 = p2 * p
+    p4 = p3 * p
+    p5 = p4 * p
+    psi = 0.0
+    psi1 = 0.0
+    psi2 = 0.0
+    if s > NADIR_REL * h2:
+        p6 = p5 * p
+        chi = k1 * p5 - k4 * p3
+        chi1 = -5.0 * k1 * p6 + 3.0 * k4 * p4
+        chi2 = 30.0 * k1 * p6 * p - 12.0 * k4 * p5
+        i_s = 1.0 / s
+        psi = chi * i_s + k2 * p3
+        psi1 = (chi1 - chi * i_s) * i_s - 3.0 * k2 * p4
+        psi2 = (chi2 - 2.0 * (chi1 - chi * i_s) * i_s) * i_s + 12.0 * k2 * p5
+    return (p, k4 * p3, -3.0 * k4 * p4, 12.0 * k4 * p5, psi, psi1, psi2,
+            k3 * p3, -3.0 * k3 * p4, 12.0 * k3 * p5)
+
+
+@jitable(inline="always")
+def _dot4(u, w):
+    """u·w for 4-tuples."""
+    return u[0] * w[0] + u[1] * w[1] + u[2] * w[2] + u[3] * w[3]
+
+
+@jitable(inline="always")
+def _bil2(u0, u1, e00, e01, e11, w0, w1):
+    """uᵀ E w for the symmetric 2 × 2 E = [[e00, e01], [e01, e11]]."""
+    return u0 * (e00 * w0 + e01 * w1) + u1 * (e01 * w0 + e11 * w1)
+
+
+@jitable(inline="always")
+def _tr2(m00, m01, m11, e00, e01, e11, n00, n01, n11, g00, g01, g11):
+    """tr(M E N G) for symmetric 2 × 2 matrices given by their upper triangles."""
+    a00 = m00 * e00 + m01 * e01
+    a01 = m00 * e01 + m01 * e11
+    a10 = m01 * e00 + m11 * e01
+    a11 = m01 * e01 + m11 * e11
+    b00 = n00 * g00 + n01 * g01
+    b01 = n00 * g01 + n01 * g11
+    b10 = n01 * g00 + n11 * g01
+    b11 = n01 * g01 + n11 * g11
+    return a00 * b00 + a01 * b10 + a10 * b01 + a11 * b11
+
+
+@jitable
+def plane_fast_jet(x, y, c):
+    """f(r̆), ∇f and ∇²f of (P1) in the plane (fixed altitude) at r̆ = (x, y), exactly (to
+    rounding), with the slot constants ``c`` of :func:`plane_value_consts`.
+
+    With M̆ = (M_p⁻¹ + J)⁻¹, W = diag(α, α, 1 − α, 1 − α), N = M̆ W M̆ and J_a, J_ab the
+    derivatives of J(r̆, v̆(r̆)) along the design map (v̆ = (r̆ − r̂)/ΔT, so ∂v̆/∂r̆ = I/ΔT):
+
+        f = tr(W M̆),   f_a = −tr(N J_a),   f_ab = 2 tr(M̆ J_a N J_b) − tr(N J_ab).
+
+    J = [[A, 0], [0, 0]] + β q qᵀ with A = a_t I + ψ r rᵀ (elevation, azimuth, delay;
+    :func:`_scalar_jets`) and the Doppler vector q = (n, r), n = v̆ − m r, m = g p,
+    g = r·v̆ + H v̆_z (the form of :func:`plane_fast_value`: the weights of
+    :func:`uavisac.model.plane.plane_information_weights` times the outer products of the
+    Jacobian rows of :func:`uavisac.model.plane.plane_jacobian_terms`); its derivatives by
+    the product rule: J_a = [[A_a, 0], [0, 0]] + q γ_aᵀ + γ_a qᵀ with γ_a = β q_a + β_a q/2,
+    J_ab = [[A_ab, 0], [0, 0]] + β_ab q qᵀ + β_a (q_b qᵀ + q q_bᵀ) + β_b (q_a qᵀ + q q_aᵀ)
+    + β (q_ab qᵀ + q q_abᵀ + q_a q_bᵀ + q_b q_aᵀ), q_a = (n_a, e_a), q_ab = (n_ab, 0); the
+    traces are taken term by term (2 × 2 blocks and rank-one pieces; no 4 × 4 products).
+    M̆ by the 2 × 2 block algebra of :func:`plane_fast_value`. At the nadir
+    (ρ² <= :data:`NADIR_REL` H²) A is taken as constant.
+
+    Returns
+    -------
+    PlaneObjectiveJet
+    """
+    (h2, hvz, xh, yh, idt, k1, k2, k3, k4, s00, s01, s11, t00, t01, t10, t11, z00, z01,
+     z11, alpha) = c
+    s = x * x + y * y
+    p, at, at1, at2, psi, psi1, psi2, beta, beta1, beta2 = _scalar_jets(s, h2, k1, k2, k3, k4)
+    # position block A and the Doppler vector q = (n, r)
+    if not s > NADIR_REL * h2:  # nadir form (plane_fast_value's convention)
+        a00 = k1 * p * p * p * p * p
+        a01 = 0.0
+        a11 = 0.0
+        at1 = 0.0
+        at2 = 0.0
+    else:
+        a00 = at + psi * x * x
+        a01 = psi * x * y
+        a11 = at + psi * y * y
+    vx = (x - xh) * idt
+    vy = (y - yh) * idt
+    g = x * vx + y * vy + hvz
+    m = g * p
+    nx = vx - m * x
+    ny = vy - m * y
+    # M̆ by 2 × 2 blocks (plane_fast_value): V⁻¹ = S − β' s sᵀ, T = T0 + β' e sᵀ,
+    # Z = Z0 + A + β' e eᵀ, M̆_pp = Z⁻¹, M̆_pv = −Z⁻¹ T, M̆_vv = V⁻¹ − Tᵀ M̆_pv
+    sx = s00 * x + s01 * y
+    sy = s01 * x + s11 * y
+    bp = beta / (1.0 + beta * (x * sx + y * sy))
+    ex = nx - (t00 * x + t01 * y)
+    ey = ny - (t10 * x + t11 * y)
+    w00 = z00 + a00 + bp * ex * ex
+    w01 = z01 + a01 + bp * ex * ey
+    w11 = z11 + a11 + bp * ey * ey
+    u00 = t00 + bp * ex * sx
+    u01 = t01 + bp * ex * sy
+    u10 = t10 + bp * ey * sx
+    u11 = t11 + bp * ey * sy
+    idet = 1.0 / (w00 * w11 - w01 * w01)
+    m00 = w11 * idet
+    m01 = -w01 * idet
+    m11 = w00 * idet
+    m02 = -(m00 * u00 + m01 * u10)
+    m03 = -(m00 * u01 + m01 * u11)
+    m12 = -(m01 * u00 + m11 * u10)
+    m13 = -(m01 * u01 + m11 * u11)
+    m22 = s00 - bp * sx * sx - (u00 * m02 + u10 * m12)
+    m23 = s01 - bp * sx * sy - (u00 * m03 + u10 * m13)
+    m33 = s11 - bp * sy * sy - (u01 * m03 + u11 * m13)
+    mm = Sym4(m00, m01, m02, m03, m11, m12, m13, m22, m23, m33)
+    bv = 1.0 - alpha
+    f = alpha * (m00 + m11) + bv * (m22 + m33)
+    # N = M̆ W M̆
+    nn = Sym4(alpha * (m00 * m00 + m01 * m01) + bv * (m02 * m02 + m03 * m03),
+              alpha * (m00 * m01 + m01 * m11) + bv * (m02 * m12 + m03 * m13),
+              alpha * (m00 * m02 + m01 * m12) + bv * (m02 * m22 + m03 * m23),
+              alpha * (m00 * m03 + m01 * m13) + bv * (m02 * m23 + m03 * m33),
+              alpha * (m01 * m01 + m11 * m11) + bv * (m12 * m12 + m13 * m13),
+              alpha * (m01 * m02 + m11 * m12) + bv * (m12 * m22 + m13 * m23),
+              alpha * (m01 * m03 + m11 * m13) + bv * (m12 * m23 + m13 * m33),
+              alpha * (m02 * m02 + m12 * m12) + bv * (m22 * m22 + m23 * m23),
+              alpha * (m02 * m03 + m12 * m13) + bv * (m22 * m23 + m23 * m33),
+              alpha * (m03 * m03 + m13 * m13) + bv * (m23 * m23 + m33 * m33))
+    # first derivatives: g_a = v_a + r_a/ΔT, p_a = −2 r_a p², m_a = g_a p + g p_a,
+    # n_a = e_a/ΔT − m_a r − m e_a; β_a = 2 r_a β', A_a = 2 r_a (a_t' I + ψ' r rᵀ)
+    # + ψ (e_a rᵀ + r e_aᵀ) (primes: d/ds)
+    pp = p * p
+    gx = vx + x * idt
+    gy = vy + y * idt
+    mx = gx * p - 2.0 * x * pp * g
+    my = gy * p - 2.0 * y * pp * g
+    q = (nx, ny, x, y)
+    qx = (idt - mx * x - m, -mx * y, 1.0, 0.0)
+    qy = (-my * x, idt - my * y - m, 0.0, 1.0)
+    bx = 2.0 * x * beta1
+    by = 2.0 * y * beta1
+    ax00 = 2.0 * x * (at1 + psi1 * x * x) + 2.0 * psi * x
+    ax01 = 2.0 * x * psi1 * x * y + psi * y
+    ax11 = 2.0 * x * (at1 + psi1 * y * y)
+    ay00 = 2.0 * y * (at1 + psi1 * x * x)
+    ay01 = 2.0 * y * psi1 * x * y + psi * x
+    ay11 = 2.0 * y * (at1 + psi1 * y * y) + 2.0 * psi * y
+    nq = sym4_matvec(nn, q[0], q[1], q[2], q[3])
+    nqx = sym4_matvec(nn, qx[0], qx[1], qx[2], qx[3])
+    nqy = sym4_matvec(nn, qy[0], qy[1], qy[2], qy[3])
+    mq = sym4_matvec(mm, q[0], q[1], q[2], q[3])
+    mqx = sym4_matvec(mm, qx[0], qx[1], qx[2], qx[3])
+    mqy = sym4_matvec(mm, qy[0], qy[1], qy[2], qy[3])
+    qnq = _dot4(q, nq)
+    qxnq = _dot4(qx, nq)
+    qynq = _dot4(qy, nq)
+    qxnqx = _dot4(qx, nqx)
+    qxnqy = _dot4(qx, nqy)
+    qynqy = _dot4(qy, nqy)
+    n00 = nn.m00
+    n01 = nn.m01
+    n11 = nn.m11
+    # γ_a = β q_a + β_a q / 2 and its products with M̆ and N
+    hx = 0.5 * bx
+    hy = 0.5 * by
+    mgx = (beta * mqx[0] + hx * mq[0], beta * mqx[1] + hx * mq[1],
+           beta * mqx[2] + hx * mq[2], beta * mqx[3] + hx * mq[3])
+    mgy = (beta * mqy[0] + hy * mq[0], beta * mqy[1] + hy * mq[1],
+           beta * mqy[2] + hy * mq[2], beta * mqy[3] + hy * mq[3])
+    ngx = (beta * nqx[0] + hx * nq[0], beta * nqx[1] + hx * nq[1],
+           beta * nqx[2] + hx * nq[2], beta * nqx[3] + hx * nq[3])
+    ngy = (beta * nqy[0] + hy * nq[0], beta * nqy[1] + hy * nq[1],
+           beta * nqy[2] + hy * nq[2], beta * nqy[3] + hy * nq[3])
+    gxnq = beta * qxnq + hx * qnq
+    gynq = beta * qynq + hy * qnq
+    fx = -(n00 * ax00 + 2.0 * n01 * ax01 + n11 * ax11 + 2.0 * gxnq)
+    fy = -(n00 * ay00 + 2.0 * n01 * ay01 + n11 * ay11 + 2.0 * gynq)
+    # tr(M̆ J_a N J_b), J_a = E_a + q γ_aᵀ + γ_a qᵀ (E_a = A_a in the position block):
+    # tr(M̆ E_a N E_b) + γ_bᵀM̆ E_a N q + qᵀM̆ E_a N γ_b + γ_aᵀN E_b M̆ q + qᵀN E_b M̆ γ_a
+    # + (γ_aᵀN q)(γ_bᵀM̆ q) + (γ_aᵀN γ_b)(qᵀM̆ q) + (qᵀN q)(γ_bᵀM̆ γ_a) + (qᵀN γ_b)(qᵀM̆ γ_a)
+    qmq = _dot4(q, mq)
+    gxmq = _dot4(q, mgx)
+    gymq = _dot4(q, mgy)
+    gxmgx = _dot4(qx, mgx) * beta + hx * gxmq
+    gxmgy = _dot4(qx, mgy) * beta + hx * gymq
+    gymgy = _dot4(qy, mgy) * beta + hy * gymq
+    gxngx = _dot4(qx, ngx) * beta + hx * gxnq
+    gxngy = _dot4(qx, ngy) * beta + hx * gynq
+    gyngy = _dot4(qy, ngy) * beta + hy * gynq
+    txx = (_tr2(m00, m01, m11, ax00, ax01, ax11, n00, n01, n11, ax00, ax01, ax11)
+           + 2.0 * (_bil2(mgx[0], mgx[1], ax00, ax01, ax11, nq[0], nq[1])
+                    + _bil2(mq[0], mq[1], ax00, ax01, ax11, ngx[0], ngx[1]))
+           + 2.0 * gxnq * gxmq + gxngx * qmq + qnq * gxmgx)
+    txy = (_tr2(m00, m01, m11, ax00, ax01, ax11, n00, n01, n11, ay00, ay01, ay11)
+           + _bil2(mgy[0], mgy[1], ax00, ax01, ax11, nq[0], nq[1])
+           + _bil2(mq[0], mq[1], ax00, ax01, ax11, ngy[0], ngy[1])
+           + _bil2(ngx[0], ngx[1], ay00, ay01, ay11, mq[0], mq[1])
+           + _bil2(nq[0], nq[1], ay00, ay01, ay11, mgx[0], mgx[1])
+           + gxnq * gymq + gxngy * qmq + qnq * gxmgy + gynq * gxmq)
+    tyy = (_tr2(m00, m01, m11, ay00, ay01, ay11, n00, n01, n11, ay00, ay01, ay11)
+           + 2.0 * (_bil2(mgy[0], mgy[1], ay00, ay01, ay11, nq[0], nq[1])
+                    + _bil2(mq[0], mq[1], ay00, ay01, ay11, ngy[0], ngy[1]))
+           + 2.0 * gynq * gymq + gyngy * qmq + qnq * gymgy)
+    # second derivatives: g_ab = 2 δ_ab/ΔT, p_ab = −2 δ_ab p² + 8 r_a r_b p³,
+    # m_ab = g_ab p + g_a p_b + g_b p_a + g p_ab, n_ab = −m_ab r − m_a e_b − m_b e_a,
+    # β_ab = 4 r_a r_b β'' + 2 δ_ab β'
+    ppp = pp * p
+    pxp = -2.0 * x * pp
+    pyp = -2.0 * y * pp
+    mxx = 2.0 * idt * p + 2.0 * gx * pxp + g * (-2.0 * pp + 8.0 * x * x * ppp)
+    mxy = gx * pyp + gy * pxp + g * 8.0 * x * y * ppp
+    myy = 2.0 * idt * p + 2.0 * gy * pyp + g * (-2.0 * pp + 8.0 * y * y * ppp)
+    qxxnq = (-mxx * x - 2.0 * mx) * nq[0] + (-mxx * y) * nq[1]
+    qxynq = (-mxy * x - my) * nq[0] + (-mxy * y - mx) * nq[1]
+    qyynq = (-myy * x) * nq[0] + (-myy * y - 2.0 * my) * nq[1]
+    bxx = 4.0 * x * x * beta2 + 2.0 * beta1
+    bxy = 4.0 * x * y * beta2
+    byy = 4.0 * y * y * beta2 + 2.0 * beta1
+    # A_ab = (4 r_a r_b a_t'' + 2 δ_ab a_t') I + (4 r_a r_b ψ'' + 2 δ_ab ψ') r rᵀ
+    #        + 2 r_a ψ' (e_b rᵀ + r e_bᵀ) + 2 r_b ψ' (e_a rᵀ + r e_aᵀ) + ψ (e_a e_bᵀ + e_b e_aᵀ)
+    cxx = 4.0 * x * x * psi2 + 2.0 * psi1
+    cxy = 4.0 * x * y * psi2
+    cyy = 4.0 * y * y * psi2 + 2.0 * psi1
+    ixx = 4.0 * x * x * at2 + 2.0 * at1
+    ixy = 4.0 * x * y * at2
+    iyy = 4.0 * y * y * at2 + 2.0 * at1
+    axx00 = ixx + cxx * x * x + 8.0 * x * psi1 * x + 2.0 * psi
+    axx01 = cxx * x * y + 4.0 * x * psi1 * y
+    axx11 = ixx + cxx * y * y
+    axy00 = ixy + cxy * x * x + 4.0 * y * psi1 * x
+    axy01 = cxy * x * y + 2.0 * x * psi1 * x + 2.0 * y * psi1 * y + psi
+    axy11 = ixy + cxy * y * y + 4.0 * x * psi1 * y
+    ayy00 = iyy + cyy * x * x
+    ayy01 = cyy * x * y + 4.0 * y * psi1 * x
+    ayy11 = iyy + cyy * y * y + 8.0 * y * psi1 * y + 2.0 * psi
+    nxxt = (n00 * axx00 + 2.0 * n01 * axx01 + n11 * axx11 + bxx * qnq + 4.0 * bx * qxnq
+            + 2.0 * beta * (qxxnq + qxnqx))
+    nxyt = (n00 * axy00 + 2.0 * n01 * axy01 + n11 * axy11 + bxy * qnq
+            + 2.0 * (bx * qynq + by * qxnq) + 2.0 * beta * (qxynq + qxnqy))
+    nyyt = (n00 * ayy00 + 2.0 * n01 * ayy01 + n11 * ayy11 + byy * qnq + 4.0 * by * qynq
+            + 2.0 * beta * (qyynq + qynqy))
+    return PlaneObjectiveJet(f, fx, fy, 2.0 * txx - nxxt, 2.0 * txy - nxyt, 2.0 * tyy - nyyt)
 
 
 #: Batch granularity of :func:`plane_fast_values` calls in the solver (SIMD width × unroll
@@ -428,45 +711,10 @@ def _exit_distance(cx, cy, dx, dy, qx, qy, r):
 
 
 # -------------------------------------------------------------------------------- solver
-@jitable
-def _put_stencil(xs, ys, i, x, y, step):
-    """Write the 6 finite-difference points around (x, y) to xs, ys at i, …, i + 5:
-    (±step, 0), (0, ±step), ±(step, step)."""
-    xs[i] = x + step
-    ys[i] = y
-    xs[i + 1] = x - step
-    ys[i + 1] = y
-    xs[i + 2] = x
-    ys[i + 2] = y + step
-    xs[i + 3] = x
-    ys[i + 3] = y - step
-    xs[i + 4] = x + step
-    ys[i + 4] = y + step
-    xs[i + 5] = x - step
-    ys[i + 5] = y - step
-
-
-@jitable
-def _fd_terms(f, fs, i, step):
-    """Gradient and Hessian of f in (x̆, y̆) by central differences from the values of
-    :func:`_put_stencil` at fs[i], …, fs[i + 5] (f: the value at the centre)."""
-    fxp = fs[i]
-    fxm = fs[i + 1]
-    fyp = fs[i + 2]
-    fym = fs[i + 3]
-    fpp = fs[i + 4]
-    fmm = fs[i + 5]
-    i2 = 0.5 / step
-    is2 = 1.0 / (step * step)
-    return ((fxp - fxm) * i2, (fyp - fym) * i2, (fxp - 2.0 * f + fxm) * is2,
-            0.5 * (fpp + fmm - fxp - fxm - fyp - fym + 2.0 * f) * is2,
-            (fyp - 2.0 * f + fym) * is2)
-
-
-#: Finite-difference spacing of the Newton refinement, m.
-FD_STEP_M = 1e-4
-#: The refinement stops once the model predicts a decrease below this fraction of f.
-NEWTON_REL_DECREASE = 1e-8
+#: Newton steps whose model decrease is below this fraction of f are accepted without the
+#: descent test (f's own rounding, ~1e-16 f, decides nothing there; the step is already
+#: in the quadratic-convergence region).
+NEWTON_NOISE_REL = 1e-12
 
 
 @jitable
@@ -474,7 +722,8 @@ def _arc_step(x, y, qx, qy, r, gx, gy, hxx, hxy, hyy, radius):
     """Newton step along the circle |p − q| = r through (x, y) for the gradient g and Hessian
     of f: with p(θ) = q + r (cos θ, sin θ), f_θ = r g·τ and f_θθ = r² τᵀ H τ − r g·n (n the
     outward normal, τ the tangent). Limited to arc length ``radius``; steepest descent along
-    the arc when f_θθ <= 0. Returns (x', y', predicted decrease)."""
+    the arc when f_θθ <= 0. Returns (x', y', predicted decrease, whether the step is the
+    untruncated Newton step)."""
     nx = (x - qx) / r
     ny = (y - qy) / r
     tx = -ny
@@ -482,7 +731,8 @@ def _arc_step(x, y, qx, qy, r, gx, gy, hxx, hxy, hyy, radius):
     d1 = r * (gx * tx + gy * ty)
     d2 = r * r * (tx * (hxx * tx + hxy * ty) + ty * (hxy * tx + hyy * ty)) - r * (gx * nx + gy * ny)
     lim = radius / r
-    if d2 > 0.0:
+    newton = d2 > 0.0
+    if newton:
         th = -d1 / d2
         pred = 0.5 * d1 * d1 / d2
     else:
@@ -490,11 +740,13 @@ def _arc_step(x, y, qx, qy, r, gx, gy, hxx, hxy, hyy, radius):
         pred = np.inf
     if th > lim:
         th = lim
+        newton = False
     elif th < -lim:
         th = -lim
+        newton = False
     c = np.cos(th)
     s = np.sin(th)
-    return qx + r * (nx * c + tx * s), qy + r * (ny * c + ty * s), pred
+    return qx + r * (nx * c + tx * s), qy + r * (ny * c + ty * s), pred, newton
 
 
 #: A point is on a constraint circle when its squared distance to the centre is within this
@@ -503,26 +755,25 @@ ON_BOUNDARY_REL = 1e-9
 
 
 @jitable
-def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter, xs, ys, fs):
-    """Safeguarded projected Newton from (x, y) (f its value) with trust radius ``radius``.
+def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
+    """Safeguarded projected Newton from (x, y) (``j``: its :func:`plane_fast_jet`) with
+    trust radius ``radius``, on the exact derivatives of :func:`plane_fast_jet`.
 
     Interior (or the descent direction −∇f points inwards): the Newton step when the
     Hessian is positive definite, else steepest descent, limited to the trust radius and
     projected onto the feasible set. On a constraint circle with −∇f pointing outwards: the
     Newton step along that circle (:func:`_arc_step`), projected onto the other disc; at a
     corner with −∇f outside both discs' tangent directions the point is a KKT point and the
-    search stops. A trial is accepted only if f decreases, else the radius is halved; the
-    search stops when the accepted step predicts a decrease below
-    :data:`NEWTON_REL_DECREASE` · f, the step is below ``tol`` or after ``max_iter``
-    evaluations. Each trial is evaluated together with its finite-difference stencil in one
-    vectorised batch of 7 points (padded to 8; scratch arrays xs, ys, fs of length >= 8), so that an
-    accepted trial has its derivatives at once. Returns (x, y, f, iterations): iterations
-    counts the batches, the first (the stencil at the start) included.
+    search stops. A trial is accepted if f decreases, or if it is an untruncated Newton step
+    whose predicted decrease is below :data:`NEWTON_NOISE_REL` · f (where f's rounding would
+    decide); else the radius is halved. The search stops when a step is below ``tol`` (an
+    untruncated Newton step that short is taken without a further evaluation: quadratic
+    convergence leaves an error ~ tol² there), when the radius falls below ``tol`` or after
+    ``max_iter`` evaluations. Returns (x, y, f, iterations): iterations counts the
+    evaluations, the one at the start included.
     """
-    st = FD_STEP_M
-    _put_stencil(xs, ys, 0, x, y, st)
-    plane_fast_values(xs, ys, fs, 0, _pad_batch(xs, ys, 6), c)
-    gx, gy, hxx, hxy, hyy = _fd_terms(f, fs, 0, st)
+    f = j.value
+    gx, gy, hxx, hxy, hyy = j.grad_x, j.grad_y, j.hess_xx, j.hess_xy, j.hess_yy
     it = 1
     w2 = w * w
     rq2 = rq * rq
@@ -547,12 +798,14 @@ def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter, xs, ys, fs):
                 else:
                     break
         if out1:
-            tx, ty, pred = _arc_step(x, y, eta_x, eta_y, w, gx, gy, hxx, hxy, hyy, radius)
+            tx, ty, pred, newton = _arc_step(x, y, eta_x, eta_y, w, gx, gy, hxx, hxy, hyy,
+                                             radius)
         elif out2:
-            tx, ty, pred = _arc_step(x, y, 0.0, 0.0, rq, gx, gy, hxx, hxy, hyy, radius)
+            tx, ty, pred, newton = _arc_step(x, y, 0.0, 0.0, rq, gx, gy, hxx, hxy, hyy, radius)
         else:
             det = hxx * hyy - hxy * hxy
-            if hxx > 0.0 and det > 0.0:
+            newton = hxx > 0.0 and det > 0.0
+            if newton:
                 sx = -(hyy * gx - hxy * gy) / det
                 sy = -(hxx * gy - hxy * gx) / det
                 pred = -0.5 * (gx * sx + gy * sy)
@@ -567,6 +820,7 @@ def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter, xs, ys, fs):
             if sn > radius:
                 sx *= radius / sn
                 sy *= radius / sn
+                newton = False
             tx = x + sx
             ty = y + sy
         tx, ty = project_feasible(tx, ty, eta_x, eta_y, w, rq)
@@ -574,20 +828,17 @@ def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter, xs, ys, fs):
         dy = ty - y
         dn = np.sqrt(dx * dx + dy * dy)
         if dn <= tol:
+            if newton:
+                x = tx
+                y = ty
             break
-        xs[0] = tx
-        ys[0] = ty
-        _put_stencil(xs, ys, 1, tx, ty, st)
-        plane_fast_values(xs, ys, fs, 0, _pad_batch(xs, ys, 7), c)
+        j = plane_fast_jet(tx, ty, c)
         it += 1
-        ft = fs[0]
-        if ft < f:
+        if j.value < f or (newton and pred <= NEWTON_NOISE_REL * f):
             x = tx
             y = ty
-            f = ft
-            if pred <= NEWTON_REL_DECREASE * f:
-                break
-            gx, gy, hxx, hxy, hyy = _fd_terms(f, fs, 1, st)
+            f = j.value
+            gx, gy, hxx, hxy, hyy = j.grad_x, j.grad_y, j.hess_xx, j.hess_xy, j.hess_yy
             if dn > 0.5 * radius:
                 radius = 2.0 * radius
         else:
@@ -595,14 +846,35 @@ def _refine(x, y, f, radius, c, eta_x, eta_y, w, rq, tol, max_iter, xs, ys, fs):
     return x, y, f, it
 
 
-#: The second start is refined only if its grid value is below (1 + SECOND_MARGIN) times the
-#: refined best.
+#: The second start is considered only if its grid value is below (1 + SECOND_MARGIN) times
+#: the refined best.
 SECOND_MARGIN = 0.5
-#: Batches of the first, short refinement of the second start (:func:`_refine`).
-SECOND_PROBE_ITER = 3
-#: The second start's refinement continues after the probe only if its value is below
-#: (1 + SECOND_CONTINUE) times the refined best.
+#: ... and refined only if the minimum of its local quadratic model (:func:`_model_floor`)
+#: is below (1 + SECOND_CONTINUE) times the refined best.
 SECOND_CONTINUE = 0.01
+
+
+#: ... and neither it nor its Newton target lies within SECOND_BASIN trust radii of the first
+#: start's result (the same basin).
+SECOND_BASIN = 1.0
+
+
+@jitable
+def _second_needed(x, y, j, xa, ya, fa, near):
+    """Gate of the second start at (x, y) (jet ``j``) given the first start's result
+    (xa, ya) with value fa: False when the unconstrained quadratic model has a positive
+    definite Hessian and either its minimum f − ½ gᵀH⁻¹g is above (1 + SECOND_CONTINUE) fa
+    or its minimiser lies within ``near`` of (xa, ya)."""
+    det = j.hess_xx * j.hess_yy - j.hess_xy * j.hess_xy
+    if not (j.hess_xx > 0.0 and det > 0.0):
+        return True
+    gx = j.grad_x
+    gy = j.grad_y
+    sx = -(j.hess_yy * gx - j.hess_xy * gy) / det
+    sy = -(j.hess_xx * gy - j.hess_xy * gx) / det
+    if j.value + 0.5 * (gx * sx + gy * sy) >= fa * (1.0 + SECOND_CONTINUE):
+        return False
+    return (x + sx - xa) ** 2 + (y + sy - ya) ** 2 > near * near
 
 
 @jitable
@@ -716,33 +988,34 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
     radius = 0.5 * spacing
     if not radius > tol:
         radius = tol * 2.0
-    xa, ya, fa, ita = _refine(bx, by, bf, radius, c, eta_x, eta_y, w, rq, tol, max_iter, xs,
-                              ys, fs)
+    xa, ya, fa, ita = _refine(bx, by, plane_fast_jet(bx, by, c), radius, c, eta_x, eta_y, w,
+                              rq, tol, max_iter)
     itb = 0
-    if b2f < fa * (1.0 + SECOND_MARGIN):
-        # the second start: a short refinement first, continued only if it comes close
-        xb, yb, fb, itb = _refine(b2x, b2y, b2f, radius, c, eta_x, eta_y, w, rq, tol,
-                                  SECOND_PROBE_ITER, xs, ys, fs)
-        if itb >= SECOND_PROBE_ITER and fb < fa * (1.0 + SECOND_CONTINUE):
-            xb, yb, fb, itc = _refine(xb, yb, fb, radius, c, eta_x, eta_y, w, rq, tol,
-                                      max_iter, xs, ys, fs)
-            itb += itc
-        if fb < fa:
-            xa, ya, fa = xb, yb, fb
+    if b2f < fa * (1.0 + SECOND_MARGIN) and (b2x - xa) ** 2 + (b2y - ya) ** 2 > (
+            SECOND_BASIN * radius) ** 2:
+        # the second start: refined only if its local quadratic model comes close and does
+        # not lead into the first start's basin
+        jb = plane_fast_jet(b2x, b2y, c)
+        itb = 1
+        if _second_needed(b2x, b2y, jb, xa, ya, fa, SECOND_BASIN * radius):
+            xb, yb, fb, itb = _refine(b2x, b2y, jb, radius, c, eta_x, eta_y, w, rq, tol,
+                                      max_iter)
+            if fb < fa:
+                xa, ya, fa = xb, yb, fb
     return xa, ya, fa, ita + itb
 
 
 @jitable
 def _refine_at_altitude(h, x0, y0, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha,
-                        radius, tol, max_iter, k, xs, ys, fs):
+                        radius, tol, max_iter, k):
     """Local refinement at altitude h from (x0, y0) projected onto the feasible set there
     (the golden-section steps of the altitude search). Returns (x, y, f, iterations)."""
     w = k.max_speed_mps * k.slot_s
     rq = plane_qos_radius(h, k)
     c = plane_value_consts(h, xhat, yhat, h_prev, prior_info, alpha, k)
     x, y = project_feasible(x0, y0, eta_x, eta_y, w, rq)
-    return _refine(x, y, plane_fast_value(x, y, c), radius, c, eta_x, eta_y, w, rq, tol,
-                   max_iter, xs, ys, fs)
+    return _refine(x, y, plane_fast_jet(x, y, c), radius, c, eta_x, eta_y, w, rq, tol,
+                   max_iter)
 
 
 @jitable
@@ -843,8 +1116,7 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
         else:
             h = best_h + g * (b - best_h)
         x, y, f, it = _refine_at_altitude(h, best_x, best_y, eta_x, eta_y, xhat, yhat, h_prev,
-                                          prior_info, alpha, radius, tol, max_iter, k, xs,
-                                          ys, fs)
+                                          prior_info, alpha, radius, tol, max_iter, k)
         its += it
         if f < best_f:
             if h < best_h:
