@@ -83,14 +83,15 @@ from uavisac.params import ParameterError
 from uavisac.sym4 import Sym4, sym4_matvec
 
 #: Directions of the star grid of :func:`solve_p1_plane` (per ring).
-DEFAULT_N_DIR = 8
+DEFAULT_N_DIR = 5
 #: Rings of the star grid (fractions 1/n, 2/n, …, 1 of the distance to the boundary).
 DEFAULT_N_RING = 2
 #: Batch limit of the Newton refinement per start (a narrow valley radial from ρ = 0, when
 #: the speed disc holds the origin, took 60 in the random cases of the tests; the median is 4).
 DEFAULT_MAX_ITER = 100
-#: Step tolerance of the Newton refinement, m.
-DEFAULT_TOL_M = 1e-9
+#: Step tolerance of the Newton refinement, m: a Newton step this short is the last one,
+#: taken without a further evaluation (quadratic convergence: the error left is ~1e-12 m).
+DEFAULT_TOL_M = 1e-6
 #: Altitudes of the outer grid over H̆ when climbing (end points included; H_{n−1} is added):
 #: 3 and 5 both gave 100 % within 0.1 % on 1000 random climbing cases, 7.5 vs 10.3 µs.
 DEFAULT_N_ALT = 3
@@ -711,10 +712,14 @@ def _exit_distance(cx, cy, dx, dy, qx, qy, r):
 
 
 # -------------------------------------------------------------------------------- solver
-#: Newton steps whose model decrease is below this fraction of f are accepted without the
-#: descent test (f's own rounding, ~1e-16 f, decides nothing there; the step is already
-#: in the quadratic-convergence region).
-NEWTON_NOISE_REL = 1e-12
+#: Final Newton steps (below the step tolerance) shorter than this are not taken, m: the
+#: rounding of ∇f on a constraint circle (a small tangential part of a large gradient) puts
+#: the constrained minimum only to ~1e-9 m; a converged design then solves to itself.
+POLISH_MIN_M = 1e-9
+#: A Newton step whose model decrease is below this fraction of f is accepted if f rises by
+#: no more than this fraction (f's own rounding decides the descent test there; the step is
+#: already in the quadratic-convergence region).
+NEWTON_NOISE_REL = 1e-13
 
 
 @jitable
@@ -755,7 +760,8 @@ ON_BOUNDARY_REL = 1e-9
 
 
 @jitable
-def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
+def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter, cut_f=np.inf,
+            cut_x=0.0, cut_y=0.0, cut_r=-1.0):
     """Safeguarded projected Newton from (x, y) (``j``: its :func:`plane_fast_jet`) with
     trust radius ``radius``, on the exact derivatives of :func:`plane_fast_jet`.
 
@@ -765,12 +771,16 @@ def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
     Newton step along that circle (:func:`_arc_step`), projected onto the other disc; at a
     corner with −∇f outside both discs' tangent directions the point is a KKT point and the
     search stops. A trial is accepted if f decreases, or if it is an untruncated Newton step
-    whose predicted decrease is below :data:`NEWTON_NOISE_REL` · f (where f's rounding would
-    decide); else the radius is halved. The search stops when a step is below ``tol`` (an
-    untruncated Newton step that short is taken without a further evaluation: quadratic
-    convergence leaves an error ~ tol² there), when the radius falls below ``tol`` or after
-    ``max_iter`` evaluations. Returns (x, y, f, iterations): iterations counts the
-    evaluations, the one at the start included.
+    whose predicted decrease is below :data:`NEWTON_NOISE_REL` · f and f rises by at most that
+    fraction (where f's rounding decides); else the radius is halved. The search stops when
+    a step is below ``tol`` (an
+    untruncated Newton step that short, unchanged by the projection, is taken without a
+    further evaluation, unless it is below :data:`POLISH_MIN_M`: quadratic convergence
+    leaves an error ~ tol² there), when the radius falls below ``tol`` or after
+    ``max_iter`` evaluations. A second start is abandoned early (the ``cut_*`` arguments):
+    when a Newton step's model minimum f − pred is at least ``cut_f``, or its target lies
+    within ``cut_r`` of (cut_x, cut_y) (the basin of the first start's result). Returns
+    (x, y, f, iterations): iterations counts the evaluations, the one at the start included.
     """
     f = j.value
     gx, gy, hxx, hxy, hyy = j.grad_x, j.grad_y, j.hess_xx, j.hess_xy, j.hess_yy
@@ -823,18 +833,26 @@ def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
                 newton = False
             tx = x + sx
             ty = y + sy
-        tx, ty = project_feasible(tx, ty, eta_x, eta_y, w, rq)
+        px, py = project_feasible(tx, ty, eta_x, eta_y, w, rq)
+        if (px - tx) ** 2 + (py - ty) ** 2 > (1e-3 * POLISH_MIN_M) ** 2:
+            newton = False  # the projection changed the step (beyond rounding)
+        tx = px
+        ty = py
+        if newton and (f - pred >= cut_f
+                       or (tx - cut_x) ** 2 + (ty - cut_y) ** 2 <= cut_r * cut_r):
+            break
         dx = tx - x
         dy = ty - y
         dn = np.sqrt(dx * dx + dy * dy)
         if dn <= tol:
-            if newton:
+            if newton and dn > POLISH_MIN_M:
                 x = tx
                 y = ty
             break
         j = plane_fast_jet(tx, ty, c)
         it += 1
-        if j.value < f or (newton and pred <= NEWTON_NOISE_REL * f):
+        if j.value < f or (newton and pred <= NEWTON_NOISE_REL * f
+                           and j.value <= f * (1.0 + NEWTON_NOISE_REL)):
             x = tx
             y = ty
             f = j.value
@@ -849,32 +867,14 @@ def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter):
 #: The second start is considered only if its grid value is below (1 + SECOND_MARGIN) times
 #: the refined best.
 SECOND_MARGIN = 0.5
-#: ... and refined only if the minimum of its local quadratic model (:func:`_model_floor`)
-#: is below (1 + SECOND_CONTINUE) times the refined best.
+#: ... and its refinement stops once the minimum of its local quadratic model is at least
+#: (1 + SECOND_CONTINUE) times the refined best (:func:`_refine`'s ``cut_f``) ...
 SECOND_CONTINUE = 0.01
 
 
-#: ... and neither it nor its Newton target lies within SECOND_BASIN trust radii of the first
+#: ... or once it or a Newton target lies within SECOND_BASIN initial trust radii of the first
 #: start's result (the same basin).
 SECOND_BASIN = 1.0
-
-
-@jitable
-def _second_needed(x, y, j, xa, ya, fa, near):
-    """Gate of the second start at (x, y) (jet ``j``) given the first start's result
-    (xa, ya) with value fa: False when the unconstrained quadratic model has a positive
-    definite Hessian and either its minimum f − ½ gᵀH⁻¹g is above (1 + SECOND_CONTINUE) fa
-    or its minimiser lies within ``near`` of (xa, ya)."""
-    det = j.hess_xx * j.hess_yy - j.hess_xy * j.hess_xy
-    if not (j.hess_xx > 0.0 and det > 0.0):
-        return True
-    gx = j.grad_x
-    gy = j.grad_y
-    sx = -(j.hess_yy * gx - j.hess_xy * gy) / det
-    sy = -(j.hess_xx * gy - j.hess_xy * gx) / det
-    if j.value + 0.5 * (gx * sx + gy * sy) >= fa * (1.0 + SECOND_CONTINUE):
-        return False
-    return (x + sx - xa) ** 2 + (y + sy - ya) ** 2 > near * near
 
 
 @jitable
@@ -917,13 +917,16 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
     # bearing of η, the warm start (if given); all evaluated in one vectorised batch
     nd = n_dir
     ng = n_ring * nd
-    ca = np.cos(2.0 * np.pi / nd)
-    sa = np.sin(2.0 * np.pi / nd)
+    ch = np.cos(np.pi / nd)  # the stagger; rotations by recurrence (two trig calls)
+    sh = np.sin(np.pi / nd)
+    ca = ch * ch - sh * sh
+    sa = 2.0 * ch * sh
+    c0 = 1.0
+    s0 = 0.0
     spacing = 0.0
     for j in range(n_ring):
-        a0 = j * np.pi / nd
-        c0 = np.cos(a0)
-        s0 = np.sin(a0)
+        if j > 0:
+            c0, s0 = c0 * ch - s0 * sh, s0 * ch + c0 * sh
         dx = c0 * ex - s0 * ey
         dy = s0 * ex + c0 * ey
         fr = (j + 1) / n_ring
@@ -991,17 +994,15 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
     xa, ya, fa, ita = _refine(bx, by, plane_fast_jet(bx, by, c), radius, c, eta_x, eta_y, w,
                               rq, tol, max_iter)
     itb = 0
-    if b2f < fa * (1.0 + SECOND_MARGIN) and (b2x - xa) ** 2 + (b2y - ya) ** 2 > (
-            SECOND_BASIN * radius) ** 2:
-        # the second start: refined only if its local quadratic model comes close and does
-        # not lead into the first start's basin
-        jb = plane_fast_jet(b2x, b2y, c)
-        itb = 1
-        if _second_needed(b2x, b2y, jb, xa, ya, fa, SECOND_BASIN * radius):
-            xb, yb, fb, itb = _refine(b2x, b2y, jb, radius, c, eta_x, eta_y, w, rq, tol,
-                                      max_iter)
-            if fb < fa:
-                xa, ya, fa = xb, yb, fb
+    near = SECOND_BASIN * radius
+    if b2f < fa * (1.0 + SECOND_MARGIN) and (b2x - xa) ** 2 + (b2y - ya) ** 2 > near * near:
+        # the second start, abandoned once its local quadratic model cannot come within
+        # SECOND_CONTINUE of the first start's value or leads into its basin
+        xb, yb, fb, itb = _refine(b2x, b2y, plane_fast_jet(b2x, b2y, c), radius, c, eta_x,
+                                  eta_y, w, rq, tol, max_iter, fa * (1.0 + SECOND_CONTINUE),
+                                  xa, ya, near)
+        if fb < fa:
+            xa, ya, fa = xb, yb, fb
     return xa, ya, fa, ita + itb
 
 
