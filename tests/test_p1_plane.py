@@ -20,6 +20,7 @@ from uavisac.design.p1_plane import (
     empty_set_fallback,
     feasible_altitudes,
     plane_design_step,
+    plane_fast_jet,
     plane_fast_value,
     plane_p1_value,
     plane_policy_code,
@@ -113,6 +114,84 @@ def test_objective_forms_agree_with_numpy_oracle():
         f1 = plane_fast_value(x, y, plane_value_consts(h, xh, yh, hp, prior, alpha, k))
         assert f0 == pytest.approx(ref, rel=1e-9)
         assert f1 == pytest.approx(f0, rel=1e-10)
+
+
+def _d1(fn, x, y, dx, dy, h):
+    """Fourth-order central difference of fn along (dx, dy) with step h (fn vectorised)."""
+    s = np.array([-2.0, -1.0, 1.0, 2.0])
+    v = fn(x + s * h * dx, y + s * h * dy)
+    return (v[0] - 8.0 * v[1] + 8.0 * v[2] - v[3]) / (12.0 * h)
+
+
+def _jet_cases():
+    """(kind, x, y, h, xhat, yhat, h_prev, prior, alpha, k, step): random points of the
+    speed disc (0), next to the QoS circle (1), near the nadir (2; ρ = 1e-4 … 1e-2 m, the
+    azimuth weight → 0), at the closed loop's distances (3); every third with climbing
+    (H ≠ H_{n−1}: the Doppler's H v_z term), every sixth with a weak azimuth (a4 = 3)."""
+    rng = np.random.default_rng(11)
+    out = []
+    for i in range(60):
+        k = SystemParams(a4=3.0).constants() if i % 6 == 5 else K
+        ex, ey, xh, yh, hp, prior, alpha = _state(rng, k)
+        h = hp + rng.uniform(-1.0, 1.0) if i % 3 == 0 else hp
+        kind = i % 4
+        a = rng.uniform(0, 2 * np.pi)
+        if kind == 0:
+            x, y = ex + rng.uniform(-W, W), ey + rng.uniform(-W, W)
+        else:
+            r = {1: XC * (1 + rng.uniform(-1e-3, 1e-3)), 2: 10.0 ** rng.uniform(-4, -2),
+                 3: rng.uniform(5, 40)}[kind]
+            x, y = r * math.cos(a), r * math.sin(a)
+        rho = math.hypot(x, y)
+        step = 1e-2 * rho if rho < 1.0 else 1e-3 * rho
+        out.append((kind, x, y, h, xh, yh, hp, prior, alpha, k, step))
+    return out
+
+
+def test_exact_gradient_and_hessian_against_finite_differences():
+    """plane_fast_jet: f equals the NumPy oracle; ∇f equals fourth-order central differences
+    of the oracle f_numpy (independent code: 4 × 4 Jacobian rows, weights, np.linalg.inv);
+    ∇²f equals central differences of that (verified) gradient, both mixed partials."""
+    kinds = set()
+    for kind, x, y, h, xh, yh, hp, prior, alpha, k, st in _jet_cases():
+        c = plane_value_consts(h, xh, yh, hp, prior, alpha, k)
+        j = plane_fast_jet(x, y, c)
+
+        def f(u, v, h=h, xh=xh, yh=yh, hp=hp, prior=prior, alpha=alpha, k=k):
+            return f_numpy(u, v, h, xh, yh, hp, prior, alpha, k)
+
+        assert j.value == pytest.approx(float(f(x, y)), rel=1e-10)
+        gx = _d1(f, x, y, 1.0, 0.0, st)
+        gy = _d1(f, x, y, 0.0, 1.0, st)
+        gs = math.hypot(gx, gy)
+        assert abs(j.grad_x - gx) <= 1e-6 * gs and abs(j.grad_y - gy) <= 1e-6 * gs, (
+            kind, x, y, (j.grad_x, j.grad_y), (gx, gy))
+
+        def grad(u, v, i, c=c):
+            return np.array([plane_fast_jet(a, b, c)[i] for a, b in zip(u, v, strict=True)])
+
+        hxx = _d1(lambda u, v: grad(u, v, 1), x, y, 1.0, 0.0, st)
+        hxy = _d1(lambda u, v: grad(u, v, 1), x, y, 0.0, 1.0, st)
+        hyx = _d1(lambda u, v: grad(u, v, 2), x, y, 1.0, 0.0, st)
+        hyy = _d1(lambda u, v: grad(u, v, 2), x, y, 0.0, 1.0, st)
+        hs = max(abs(hxx), abs(hxy), abs(hyy))
+        for got, ref in ((j.hess_xx, hxx), (j.hess_xy, hxy), (j.hess_xy, hyx),
+                         (j.hess_yy, hyy)):
+            assert abs(got - ref) <= 1e-5 * hs, (kind, x, y, got, ref)
+        kinds.add(kind)
+    assert kinds == {0, 1, 2, 3}
+
+
+def test_jet_at_the_nadir_is_finite():
+    """At ρ = 0 (the azimuth carries nothing, f jumps) the jet is finite and its value is
+    plane_fast_value's."""
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        _, _, xh, yh, hp, prior, alpha = _state(rng)
+        c = plane_value_consts(hp, xh, yh, hp, prior, alpha, K)
+        j = plane_fast_jet(0.0, 0.0, c)
+        assert all(math.isfinite(v) for v in j)
+        assert j.value == pytest.approx(plane_fast_value(0.0, 0.0, c), rel=1e-12)
 
 
 # --------------------------------------------------------------------------- feasible set

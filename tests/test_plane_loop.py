@@ -48,12 +48,12 @@ def test_plane_trace_has_the_issue_columns_and_slot0_is_the_prior():
 
 
 @pytest.mark.parametrize("policy,rtol", [("right-above", 1e-9), ("fixed-angle", 1e-9),
-                                         ("proposed", 1e-4)])
+                                         ("proposed", 3e-7)])
 def test_plane_engine_trials_equal_simulate(policy, rtol):
     """Engine trial = simulate trial. The closed forms agree to rounding (1e-9, as in the
-    line geometry); ``proposed`` to the plane solver's step tolerance (1e-6 m with
-    finite-difference derivatives: compiled and NumPy arithmetic stop at points ~1e-6 m
-    apart), hence 1e-4 relative."""
+    line geometry); ``proposed`` to 3e-7 (measured 5.8e-8, designs within 4.7e-9 m: its
+    exact-derivative Newton ends on the optimum to ~1e-9 m, and the closed loop carries that
+    over 30 slots; with the earlier finite-difference derivatives and a 1e-6 m stop, 1e-4)."""
     scen = Scenario(geometry="plane", slots=30, object_turn_rate_dps=8.0)
     res = run_montecarlo(SystemParams(), scen, policy, 0.5, trials=70, seed=5,
                          trace_trials=(0, 69))

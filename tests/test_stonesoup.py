@@ -359,21 +359,23 @@ def _closed_loop_cached():
 
 
 def test_closed_loop_with_the_manager_reproduces_uavisacs_closed_loop():
-    """Designs equal uavisac's to within the (P1) solver's step tolerance (measured 3.9e-7 m
-    < 1e-6 m: the inputs differ in the last bits, Stone Soup's matrix-product prediction and
-    covariance-form update against uavisac's, and the Newton stop rounds that to a step);
-    the posteriors then agree to 6.5e-8 σ (1e-9 is out of reach for that reason)."""
+    """Designs equal uavisac's to 8e-9 m (measured 7.9e-10 m: the inputs differ in the last
+    bits, Stone Soup's matrix-product prediction and covariance-form update against
+    uavisac's, and the (P1) solver's exact-derivative Newton ends on the optimum to ~1e-9 m);
+    the posteriors then agree to 1e-9 σ and 3e-9 σσ (measured 7.5e-11 and 2.8e-10: 10×;
+    6.5e-8 σ with the earlier finite-difference Newton and its 1e-6 m stop)."""
     c, rows = _closed_loop_cached()
+    tol_m = 8e-9
     for n, d, _, pos, vel, (em, ec) in rows:
-        assert abs(d.x_m - c("design_x_m")[n]) < DEFAULT_TOL_M
-        assert abs(d.y_m - c("design_y_m")[n]) < DEFAULT_TOL_M
+        assert abs(d.x_m - c("design_x_m")[n]) < tol_m
+        assert abs(d.y_m - c("design_y_m")[n]) < tol_m
         assert d.qos_ok == bool(c("qos_ok")[n])
         np.testing.assert_allclose(pos, [c("uav_x_m")[n], c("uav_y_m")[n], c("altitude_m")[n]],
-                                   rtol=0, atol=DEFAULT_TOL_M)
+                                   rtol=0, atol=tol_m)
         # the platform reports its real velocity (Doppler), uavisac's v_A,n
         np.testing.assert_allclose(vel, [c("uav_vx_mps")[n], c("uav_vy_mps")[n],
-                                         c("uav_vz_mps")[n]], rtol=0, atol=DEFAULT_TOL_M / 0.2)
-        assert em < 1e-6 and ec < 1e-6, (n, em, ec)
+                                         c("uav_vz_mps")[n]], rtol=0, atol=tol_m / 0.2)
+        assert em < 1e-9 and ec < 3e-9, (n, em, ec)
 
 
 def test_reward_of_the_design_is_uavisacs_predicted_pcrb():

@@ -83,7 +83,7 @@ from uavisac.params import ParameterError
 from uavisac.sym4 import Sym4, sym4_matvec
 
 #: Directions of the star grid of :func:`solve_p1_plane` (per ring).
-DEFAULT_N_DIR = 5
+DEFAULT_N_DIR = 8
 #: Rings of the star grid (fractions 1/n, 2/n, …, 1 of the distance to the boundary).
 DEFAULT_N_RING = 2
 #: Batch limit of the Newton refinement per start (a narrow valley radial from ρ = 0, when
