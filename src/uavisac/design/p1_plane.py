@@ -35,20 +35,26 @@ in m, ``h_prev`` = H_{n−1} in m, ``prior_info`` = M_p⁻¹ as a :class:`uavisa
 (``uavisac.design.sp1.optimal_state(params, alpha).x_star_m``; the target of ``fixed-angle``, a
 special point of ``proposed``), ``k`` the :class:`uavisac.params.ModelConstants`, and
 (optional, NaN = none) the previous design (m) as a warm start of ``proposed``. The result's
-fields are in m; ``iterations`` counts the refinement's evaluation batches (0 for the closed
-forms and the empty-set fallback).
+fields are in m; ``iterations`` counts the refinement's objective-jet evaluations (0 for
+the closed forms and the empty-set fallback).
 
 Measured (``benchmarks/design_gaps_plane.py``, 4000 random prior states in each of 7
 settings: H = 30, 50, 80 m, γ_C = 0, 11, 12 bps/Hz, a4 = 3, climbing at 5 m/s; brute force: a
 dense grid and a compass search): ``proposed`` within 0.1 % of the brute-force optimum in
-100 % of the cases, worst gap ~1e-11. CPU time per call on this project's 2-core VM (under
-heavy load from other jobs): ~1.9 µs at a fixed altitude (the line geometry's ``proposed``:
-~0.23 µs in the same run, ~0.14 µs on a quiet machine), ~7 µs with climbing.
+100 % of the cases at a fixed altitude (worst gap ~1e-11) and 99.97 % with climbing (one case
+of 4000 at 1.7 %; 100 % with the earlier finite-difference solver). CPU time per call on
+this project's 2-core VM under load 4–7 from other jobs, on 3000 closed-loop states
+(``simulate``, plane ``proposed``), interleaved with the earlier finite-difference solver in
+one process: ~1.65 µs against ~2.27 µs (×0.73; 6.4 against 8.8 evaluations).
 
-The objective is evaluated in the solver by :func:`plane_fast_value` (2 × 2 block algebra,
-no square roots; tested equal to the reference :func:`plane_p1_value` on
-:mod:`uavisac.bounds.plane`), in vectorised batches of 8 points (:func:`plane_fast_values`):
-the grid, and each Newton trial together with its finite-difference stencil.
+The grid is evaluated by :func:`plane_fast_value` (2 × 2 block algebra, no square roots;
+tested equal to the reference :func:`plane_p1_value` on :mod:`uavisac.bounds.plane`) in
+vectorised batches of 8 points (:func:`plane_fast_values`); the Newton refinement by
+:func:`plane_fast_jet`, the value with its exact gradient and Hessian (tested against finite
+differences of an independent NumPy form). With exact derivatives the refinement converges
+quadratically and ends on the optimum to ~1e-9 m (a last Newton step below the 1e-6 m step
+tolerance is taken without evaluation), so that last-bit differences of the inputs (engine
+against ``simulate``, Stone Soup against uavisac) stay ~1e-9 m differences of the design.
 
 Policies (codes as in the line geometry):
 
@@ -86,8 +92,9 @@ from uavisac.sym4 import Sym4, sym4_matvec
 DEFAULT_N_DIR = 8
 #: Rings of the star grid (fractions 1/n, 2/n, …, 1 of the distance to the boundary).
 DEFAULT_N_RING = 2
-#: Batch limit of the Newton refinement per start (a narrow valley radial from ρ = 0, when
-#: the speed disc holds the origin, took 60 in the random cases of the tests; the median is 4).
+#: Evaluation limit of the Newton refinement per start (:func:`plane_fast_jet` calls; with the
+#: earlier finite-difference derivatives a narrow valley radial from ρ = 0, when the speed
+#: disc holds the origin, took 60 in the random cases of the tests).
 DEFAULT_MAX_ITER = 100
 #: Step tolerance of the Newton refinement, m: a Newton step this short is the last one,
 #: taken without a further evaluation (quadratic convergence: the error left is ~1e-12 m).
