@@ -37,7 +37,12 @@ from uavisac.model.motion import process_noise_cov, transition_matrix
 from uavisac.params import SystemParams
 
 __all__ = [
+    "GEOMETRIES",
     "SteadyState",
+    "plane_motion_matrices",
+    "plane_stationary_information",
+    "plane_steady_state_mse",
+    "plane_steady_state_weighted",
     "stationary_information",
     "steady_state",
     "steady_state_mse",
@@ -81,6 +86,9 @@ class SteadyState:
         Whether the DARE solution is a fixed point of the recursion (relative residual
         <= :data:`FIXED_POINT_RTOL`) and the refinement converged.
     message : str
+    geometry : str
+        ``line`` or ``plane`` (then x_ss_m is the ring radius ρ_ss and the PCRBs are block
+        traces).
     """
 
     x_ss_m: float
@@ -96,6 +104,7 @@ class SteadyState:
     evaluations: int
     converged: bool
     message: str
+    geometry: str = "line"
 
     def to_dict(self) -> dict[str, float | int | bool | str]:
         """All fields as a plain dict (the order of the fields above)."""
@@ -147,11 +156,24 @@ def steady_state_mse(j11, j12, j22, params: SystemParams):
     jm[:, 0, 0] = j11.ravel()
     jm[:, 0, 1] = jm[:, 1, 0] = j12.ravel()
     jm[:, 1, 1] = j22.ravel()
-    a = np.broadcast_to(transition_matrix(params.slot_s).T, (n, 2, 2)).copy()
+    m = _dare_posterior(jm, transition_matrix(params.slot_s),
+                        process_noise_cov(params.slot_s, params.process_noise))
+    return (m[:, 0, 0].reshape(shape), (0.5 * (m[:, 0, 1] + m[:, 1, 0])).reshape(shape),
+            m[:, 1, 1].reshape(shape))
+
+
+def _dare_posterior(jm: np.ndarray, g: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Fixed point M_ss = (P⁻¹ + J)⁻¹ of the recursion for a stack of information matrices.
+
+    The doubling iteration of :func:`steady_state_mse` for any state dimension: ``jm`` has
+    shape (n, d, d) (one constant J per entry), ``g`` and ``q`` are G and Q_s (d, d).
+    Returns M_ss, shape (n, d, d).
+    """
+    n, dim, _ = jm.shape
+    a = np.broadcast_to(g.T, (n, dim, dim)).copy()
     b = jm.copy()
-    c = np.broadcast_to(process_noise_cov(params.slot_s, params.process_noise),
-                        (n, 2, 2)).copy()
-    eye = np.eye(2)
+    c = np.broadcast_to(q, (n, dim, dim)).copy()
+    eye = np.eye(dim)
     for _ in range(SDA_MAX_ITER):
         w = eye + b @ c
         wa = np.linalg.solve(w, a)                       # W⁻¹ A
@@ -166,9 +188,7 @@ def steady_state_mse(j11, j12, j22, params: SystemParams):
             break
     p = 0.5 * (c + np.swapaxes(c, 1, 2))
     info = np.linalg.inv(p) + jm
-    m = np.linalg.inv(info)
-    return (m[:, 0, 0].reshape(shape), (0.5 * (m[:, 0, 1] + m[:, 1, 0])).reshape(shape),
-            m[:, 1, 1].reshape(shape))
+    return np.linalg.inv(info)
 
 
 def _fixed_point_residual(m, j, k) -> float:
@@ -185,7 +205,76 @@ def steady_state_weighted(x_m, alpha: float, params: SystemParams) -> np.ndarray
     return alpha * m11 + (1.0 - alpha) * m22
 
 
-def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyState:
+#: The plane geometry evaluates the ring at ρ >= this fraction of H (at ρ = 0 exactly the
+#: model's azimuth row is 0 and y would be unobservable; the limit ρ → 0⁺, which the
+#: direction-cosine update of errata E22 realises at the nadir, is finite and continuous).
+PLANE_MIN_RHO_REL = 1e-9
+
+
+def plane_stationary_information(rho_m, altitude_m: float, k) -> np.ndarray:
+    """Fisher information J(s) of a held ring position s = [ρ, 0, 0, 0] (plane geometry).
+
+    The plane's J (``uavisac.bounds.plane.plane_fisher_information``) at relative position
+    (ρ, 0), zero relative velocity, altitude H and v_z = 0. The ring |r| = ρ is
+    rotation-invariant (J at angle ψ is R(ψ) J Rᵀ(ψ), and so is the fixed point, whose
+    traces are unchanged), so the x-axis stands for every point of it.
+
+    Returns
+    -------
+    ndarray, shape (n, 4, 4)
+        One J per entry of ``rho_m`` (flattened), state order x, y, v_x, v_y.
+    """
+    from uavisac.bounds.plane import plane_fisher_information
+    from uavisac.sym4 import sym4_to_array
+
+    rho = np.atleast_1d(np.asarray(rho_m, dtype=float)).ravel()
+    floor = PLANE_MIN_RHO_REL * altitude_m
+    return np.stack([sym4_to_array(plane_fisher_information(max(float(r), floor), 0.0, 0.0,
+                                                            0.0, altitude_m, 0.0, k))
+                     for r in rho])
+
+
+def plane_motion_matrices(params: SystemParams) -> tuple[np.ndarray, np.ndarray]:
+    """G and Q_s of the plane state [x, y, v_x, v_y]: eq. ``SEmodel`` on each axis,
+    the two axes independent (G ⊗ I₂ and Q_s ⊗ I₂ in this state order)."""
+    eye = np.eye(2)
+    return (np.kron(transition_matrix(params.slot_s), eye),
+            np.kron(process_noise_cov(params.slot_s, params.process_noise), eye))
+
+
+def plane_steady_state_mse(rho_m, params: SystemParams) -> np.ndarray:
+    """Fixed point M_ss(ρ) (4 × 4, state order x, y, v_x, v_y) of a held ring position.
+
+    M = ((G M Gᵀ + Q_s)⁻¹ + J(ρ))⁻¹ with the plane's G, Q_s (:func:`plane_motion_matrices`)
+    and J (:func:`plane_stationary_information`), by the doubling algorithm of
+    :func:`steady_state_mse`. Zeros when process_noise = 0. Shape (n, 4, 4).
+    """
+    k = params.constants()
+    jm = plane_stationary_information(rho_m, params.altitude_m, k)
+    if params.process_noise == 0.0:
+        return np.zeros_like(jm)
+    g, q = plane_motion_matrices(params)
+    return _dare_posterior(jm, g, q)
+
+
+def plane_steady_state_weighted(rho_m, alpha: float, params: SystemParams) -> np.ndarray:
+    """b(ρ) = α (M_11 + M_22) + (1 − α)(M_33 + M_44) of the held ring ρ (array over ρ)."""
+    m = plane_steady_state_mse(rho_m, params)
+    b = alpha * (m[:, 0, 0] + m[:, 1, 1]) + (1.0 - alpha) * (m[:, 2, 2] + m[:, 3, 3])
+    return b.reshape(np.shape(rho_m))
+
+
+def _matrix_residual(m: np.ndarray, j: np.ndarray, g: np.ndarray, q: np.ndarray) -> float:
+    nxt = np.linalg.inv(np.linalg.inv(g @ m @ g.T + q) + j)
+    scale = np.sqrt(np.outer(np.diag(m), np.diag(m)))
+    return float(np.max(np.abs(nxt - m) / scale))
+
+
+GEOMETRIES = ("line", "plane")
+
+
+def steady_state(params: SystemParams, alpha: float | None = None,
+                 geometry: str = "line") -> SteadyState:
     """Best stationary relative position x_ss and its steady-state bound (issue 9).
 
     Global search: the weighted bound b(x) on :data:`N_GRID` points uniform in the
@@ -199,6 +288,12 @@ def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyStat
         System parameters (altitude, radar constants, slot, process noise, QoS threshold).
     alpha : float, optional
         Weight α in [0, 1]; defaults to ``params.alpha``.
+    geometry : {"line", "plane"}
+        ``line``: held x on the line, b = α M_11 + (1 − α) M_22 (:func:`steady_state_mse`).
+        ``plane``: held ring |r| = ρ, b = α (M_11 + M_22) + (1 − α)(M_33 + M_44)
+        (:func:`plane_steady_state_mse`, with the azimuth constant ``a4``); ``x_ss_m`` is
+        then the ring radius ρ_ss, the PCRBs are traces of the position / velocity blocks and
+        ``pcrb_cross_m2ps`` is the trace of the cross block.
 
     Returns
     -------
@@ -207,16 +302,22 @@ def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyStat
     Raises
     ------
     ParameterError
-        If ``alpha`` is not a number in [0, 1].
+        If ``alpha`` is not a number in [0, 1] or ``geometry`` is unknown.
     """
     from scipy.optimize import minimize_scalar
 
     from uavisac.design.sp1 import _check_alpha
+    from uavisac.params import ParameterError
 
+    if geometry not in GEOMETRIES:
+        raise ParameterError(f"parameter geometry={geometry!r} is unknown; allowed: "
+                             f"{', '.join(GEOMETRIES)}")
     a = params.alpha if alpha is None else _check_alpha(alpha)
     h = params.altitude_m
     k = params.constants()
     xc = k.qos_radius_m
+    plane = geometry == "plane"
+    weighted = plane_steady_state_weighted if plane else steady_state_weighted
     phi_lo = max(math.atan2(h, xc), math.radians(MIN_ELEVATION_DEG))
     phi = np.linspace(phi_lo, 0.5 * math.pi, N_GRID)
     xs = h * np.cos(phi) / np.sin(phi)
@@ -229,9 +330,9 @@ def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyStat
     def b(x):
         nonlocal evals
         evals += 1
-        return float(steady_state_weighted(x, a, params))
+        return float(weighted(x, a, params))
 
-    vals = steady_state_weighted(xs, a, params)
+    vals = weighted(xs, a, params)
     evals += xs.size
     i = int(np.argmin(vals))
     x_best, f_best = float(xs[i]), float(vals[i])
@@ -244,9 +345,17 @@ def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyStat
         refined = bool(res.success)
         if res.fun < f_best:
             x_best, f_best = float(res.x), float(res.fun)
-    j = stationary_information(x_best, k)
-    m = tuple(float(v) for v in steady_state_mse(*j, params))
-    resid = _fixed_point_residual(m, [float(v) for v in j], k) if params.process_noise else 0.0
+    if plane:
+        mm = plane_steady_state_mse(x_best, params)[0]
+        m = (mm[0, 0] + mm[1, 1], mm[0, 2] + mm[1, 3], mm[2, 2] + mm[3, 3])
+        g, q = plane_motion_matrices(params)
+        jm = plane_stationary_information(x_best, h, k)[0]
+        resid = _matrix_residual(mm, jm, g, q) if params.process_noise else 0.0
+    else:
+        j = stationary_information(x_best, k)
+        m = tuple(float(v) for v in steady_state_mse(*j, params))
+        resid = (_fixed_point_residual(m, [float(v) for v in j], k) if params.process_noise
+                 else 0.0)
     fixed = resid <= FIXED_POINT_RTOL
     qos_active = math.isfinite(xc) and x_best >= xc * (1.0 - 1e-9)
     msg = (f"grid of {N_GRID} elevations in [{math.degrees(phi_lo):.4g}, 90] deg + bounded "
@@ -257,10 +366,10 @@ def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyStat
     return SteadyState(
         x_ss_m=x_best,
         phi_ss_deg=math.degrees(math.atan2(h, x_best)),
-        pcrb_pos_m2=m[0],
-        pcrb_vel_m2ps2=m[2],
-        pcrb_weighted=a * m[0] + (1.0 - a) * m[2],
-        pcrb_cross_m2ps=m[1],
+        pcrb_pos_m2=float(m[0]),
+        pcrb_vel_m2ps2=float(m[2]),
+        pcrb_weighted=float(a * m[0] + (1.0 - a) * m[2]),
+        pcrb_cross_m2ps=float(m[1]),
         alpha=a,
         altitude_m=h,
         qos_radius_m=float(xc),
@@ -268,4 +377,5 @@ def steady_state(params: SystemParams, alpha: float | None = None) -> SteadyStat
         evaluations=evals,
         converged=bool(fixed and refined),
         message=msg,
+        geometry=geometry,
     )

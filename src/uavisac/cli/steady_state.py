@@ -16,22 +16,26 @@ def steady_state_command(
     altitude: float | None = ALTITUDE_OPTION,
     alpha: float | None = ALPHA_OPTION,
     param: list[str] | None = PARAM_OPTION,
+    geometry: str = typer.Option(
+        "line", "--geometry",
+        help="line (held x) or plane (held ring |r| = rho; uses a4)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Best held relative position x_ss and its steady-state PCRB (fixed point of the PCRB
-    recursion at v = 0), minimised over 0 <= x <= x_c.
+    recursion at v = 0), minimised over 0 <= x <= x_c (plane: over ring radii rho).
 
     rate_threshold_bps_hz defaults to 0 here (no QoS radius) unless given with --param.
     """
     from uavisac.bounds.steady_state import steady_state
 
     params = _sp1_params(param, altitude, alpha)
-    s = steady_state(params)
+    s = steady_state(params, geometry=geometry)
     if as_json:
         echo_json(s.to_dict(), JSON_KEYS)
         return
-    typer.echo(f"steady-state bound of a held relative position, H = {params.altitude_m:g} m, "
-               f"alpha = {s.alpha:g}")
+    held = "ring radius rho" if s.geometry == "plane" else "relative position"
+    typer.echo(f"steady-state bound of a held {held} ({s.geometry}), "
+               f"H = {params.altitude_m:g} m, alpha = {s.alpha:g}")
     typer.echo(f"  x_ss   = {s.x_ss_m:.6f} m")
     typer.echo(f"  phi_ss = {s.phi_ss_deg:.6f} deg")
     typer.echo(f"  PCRB_x = {s.pcrb_pos_m2:.6e} m^2")
