@@ -12,8 +12,12 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from uavisac.design.registry import PLANE_POLICIES, POLICIES
 from uavisac.params import ParameterError, SystemParams, parse_param_assignments, set_once
 from uavisac.simulation.scenario import Scenario, load_scenario_file
+
+#: Help of ``--policy`` (from the registry, so that a new policy shows up by itself).
+POLICY_HELP = (f"{', '.join(POLICIES)} (in the plane geometry: {', '.join(PLANE_POLICIES)}).")
 
 
 @dataclasses.dataclass(frozen=True)

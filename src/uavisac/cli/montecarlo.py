@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from uavisac.cli.common import resolve_run_inputs
+from uavisac.cli.common import POLICY_HELP, resolve_run_inputs
 from uavisac.cli.main import app
 from uavisac.cli.progress import ProgressBar
 from uavisac.params import ParameterError
@@ -46,7 +46,7 @@ def montecarlo_command(
                             "summary.json; traces.nc with --trace-trial)."),
     config: Path | None = typer.Option(None, "--config", help="Scenario TOML file."),
     policy: str | None = typer.Option(
-        None, "--policy", help="proposed, paper-sca, fixed-angle or right-above."),
+        None, "--policy", help=POLICY_HELP),
     alpha: float | None = typer.Option(None, "--alpha", help="Weight α in [0, 1] "
                                        "(= --param alpha=...)."),
     altitude: float | None = typer.Option(None, "--altitude", help="UAV altitude H, m "

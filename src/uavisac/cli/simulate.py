@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from uavisac.cli.common import resolve_run_inputs
+from uavisac.cli.common import POLICY_HELP, resolve_run_inputs
 from uavisac.cli.main import app
 
 #: Files a simulate run writes into its output directory.
@@ -21,7 +21,7 @@ def simulate_command(
                             "summary.json)."),
     config: Path | None = typer.Option(None, "--config", help="Scenario TOML file."),
     policy: str | None = typer.Option(
-        None, "--policy", help="proposed, paper-sca, fixed-angle or right-above."),
+        None, "--policy", help=POLICY_HELP),
     alpha: float | None = typer.Option(None, "--alpha", help="Weight α in [0, 1] "
                                        "(= --param alpha=...)."),
     altitude: float | None = typer.Option(None, "--altitude", help="UAV altitude H, m "
