@@ -216,3 +216,43 @@ def test_closed_loop_beats_the_myopic_design_at_alpha_0():
 
 def test_module_constants():
     assert receding.N_PASSES >= 1 and receding.STEER_FRACTIONS[0] == 0.0
+
+
+def test_warm_start_never_worse_and_writes_the_plan_flown():
+    # the warm start only adds a candidate: the plan's cost with it is never above the cost
+    # without it; the plan written back is the one flown (first step = the design), feasible
+    # step by step, and its cost (NumPy recursion) is the cost returned
+    rng = np.random.default_rng(21)
+    for h, alpha in ((50.0, 0.5), (100.0, 0.0), (30.0, 1.0), (150.0, 0.25)):
+        p = _params(altitude_m=h, horizon_slots=4)
+        k = p.constants()
+        xs = optimal_state(p, alpha).x_star_m
+        w = p.max_speed_mps * p.slot_s
+        for _ in range(6):
+            r, xhat, eta = _case(rng, p)
+            d = eta - xhat
+            cold = plan_receding(eta, xhat, *r, alpha, xs, k)
+            # a previous plan: a perturbed version of the cold one, one slot earlier
+            plan = np.full(receding.MAX_HORIZON, np.nan)
+            plan[1:5] = xhat + np.cumsum(rng.uniform(-0.5, 0.5, 4) * w + d)
+            plan[0] = xhat
+            warm = plan_receding(eta, xhat, *r, alpha, xs, k, plan)
+            assert warm[2] <= cold[2] * (1 + 1e-12)
+            assert plan[0] == warm[0]
+            prev = xhat
+            for x in plan[:4]:
+                assert abs(x - prev - d) <= w * (1 + 1e-12)
+                prev = x
+            ref = _reference_cost(plan[:4], xhat, r, alpha, p)[0]
+            assert warm[2] == pytest.approx(ref, rel=1e-9)
+
+
+def test_warm_start_none_or_nan_is_the_cold_search():
+    p = _params(altitude_m=60.0, horizon_slots=3)
+    k = p.constants()
+    rng = np.random.default_rng(2)
+    r, xhat, eta = _case(rng, p)
+    plan = np.full(receding.MAX_HORIZON, np.nan)
+    a = plan_receding(eta, xhat, *r, 0.5, 30.0, k)
+    b = plan_receding(eta, xhat, *r, 0.5, 30.0, k, plan)
+    assert a == b and np.isfinite(plan[:3]).all()

@@ -51,7 +51,7 @@ from uavisac.design.registry import (  # noqa: F401 (re-exported)
 
 
 @jitable
-def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k):
+def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k, plan=None):
     """Designed predicted relative position x̆_n of one slot.
 
     Parameters
@@ -74,6 +74,9 @@ def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k)
         Initial point of the paper's SCA (``paper-sca`` only), m, e.g. the previous design;
         NaN selects the projection of η.
     k : ModelConstants
+    plan : ndarray, optional
+        ``receding-horizon`` only: the carried plan (warm start, updated in place; see
+        :func:`uavisac.design.receding.plan_receding`); None: no warm start.
 
     Returns
     -------
@@ -105,6 +108,6 @@ def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k)
     if policy == 3:
         return _nearest(0.0, lo, hi), 0, True
     if policy == 4:
-        x, it, _ = plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k)
+        x, it, _ = plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan)
         return x, it, True
     return np.nan, 0, False

@@ -34,8 +34,12 @@ Search (:func:`plan_receding`), every plan feasible by construction:
    δ_i = x̆_i − x̆_{i−1}, whose speed limits form a box (:data:`N_PASSES` passes; a move of
    δ_i shifts the tail x̆_i..x̆_K; per coordinate a three-point parabola with a shrinking
    step, within the box and the QoS radius), accepting only decreases;
+   Before the refinement, the warm start: the previous slot's plan (carried by the caller in
+   ``plan``) shifted by one slot, its last position held, each step moved to the nearest
+   point of its (P1.k) interval;
 3. the ``fixed-angle`` plan of 1 is kept unless the refined plan is cheaper by more than
-   :data:`STEER_PREFERENCE` (a safeguard against track loss, see there).
+   :data:`STEER_PREFERENCE` (a safeguard against track loss, see there). The plan flown is
+   written back to ``plan`` for the next slot's warm start.
 
 Kernels (``uavisac._jit.jitable``): they run in ``simulate``, the Monte Carlo engine, sweeps
 and the real-time tracker.
@@ -56,6 +60,10 @@ from uavisac.design.p1 import (
 )
 from uavisac.design.p1 import nearest_point as _nearest
 from uavisac.estimation.ekf import inverse_2x2
+from uavisac.params import PARAM_SPECS
+
+#: Longest plan (the upper bound of ``horizon_slots``): the length of the carried plan.
+MAX_HORIZON = int(PARAM_SPECS["horizon_slots"].hi)
 
 #: Relative speeds |v̆| of the slow-approach candidate plans, as fractions of v_max (0 = hold).
 STEER_FRACTIONS = (0.0, 0.05, 0.15, 0.4)
@@ -213,7 +221,7 @@ def _shifted_cost(best, trial, n, t, prefix, args):
 
 
 @jitable
-def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
+def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan=None):
     """First step x̆_1 of the best K-slot plan found (see the module docstring).
 
     Parameters
@@ -230,6 +238,9 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
         SP1 optimum x* >= 0, m (target of the steering candidates, on the side sign(η)).
     k : ModelConstants
         ``k.horizon_slots`` = K, ``k.horizon_hold_slots`` = L.
+    plan : ndarray, shape (>= K,), optional
+        The carried plan x̆_1..x̆_K of the previous slot (warm start; ``plan[0]`` NaN: none),
+        overwritten with the plan flown now. None: no warm start, nothing written.
 
     Returns
     -------
@@ -277,6 +288,17 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
         rollout(trial[j - 1:], n - j + 1, trial[j - 1], target, np.inf, d, k)
         best_cost, _ = _keep_better(trial, best, n, best_cost, args)
     evals = len(STEER_FRACTIONS) + len(UAV_SPEED_FRACTIONS) + 1 + n
+    # warm start: the previous plan shifted by one slot (its last position held), each step
+    # moved to the nearest point of its interval
+    if plan is not None:
+        if plan[0] == plan[0]:
+            prev = xhat_prev
+            for i in range(n):
+                lo_i, hi_i, _ = feasible_interval(prev + d, k)
+                trial[i] = _nearest(plan[min(i + 1, n - 1)], lo_i, hi_i)
+                prev = trial[i]
+            best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+            evals += 1
     # coordinate descent on the relative displacements δ_i (a move shifts the tail x̆_i..x̆_K)
     # with three-point parabolas; slots before i are summarised by the planned posterior
     # (p11, p12, p22) after slot i − 1 and their cost pc
@@ -326,5 +348,10 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k):
             pc += alpha * p11 + beta * p22
         step /= STEP_SHRINK
     if steer_cost <= best_cost * (1.0 + STEER_PREFERENCE):
+        if plan is not None:
+            rollout(plan, n, _nearest(target, lo, hi), target, np.inf, d, k)
         return steer_x1, evals, steer_cost
+    if plan is not None:
+        for i in range(n):
+            plan[i] = best[i]
     return best[0], evals, best_cost

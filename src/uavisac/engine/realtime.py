@@ -27,6 +27,7 @@ import numpy as np
 
 from uavisac.bounds.pcrb import predicted_pcrb
 from uavisac.bounds.plane import plane_predicted_pcrb
+from uavisac.design.receding import MAX_HORIZON
 from uavisac.engine import _cache
 from uavisac.estimation.ekf import iekf_update
 from uavisac.estimation.ekf_plane import PlaneEstimate, plane_iekf_update_info
@@ -39,8 +40,9 @@ _cache.install()
 
 # state vector of the tracker
 (R_XHAT, R_VHAT, R_M11, R_M12, R_M22, R_UAV_POS, R_UAV_VEL,
- R_XP, R_VP, R_P11, R_P12, R_P22, R_PLANNED, R_SLOT) = range(14)
-N_RSTATE = 14
+ R_XP, R_VP, R_P11, R_P12, R_P22, R_PLANNED, R_SLOT, R_PLAN) = range(15)
+#: The receding-horizon plan (warm start) takes the last MAX_HORIZON entries from R_PLAN.
+N_RSTATE = R_PLAN + MAX_HORIZON
 # waypoint output
 (W_UAV_POS, W_UAV_VEL, W_DESIGN, W_ITERS, W_QOS_OK, W_PCRB_POS, W_PCRB_VEL) = range(7)
 N_WAYPOINT = 7
@@ -57,7 +59,7 @@ def _constants(c):
 def _plan(st, wp, policy, alpha, x_star, k):
     (xd, iters, qos_ok, uav_pos, uav_vel, xp, vp, p11, p12, p22, r11, r12, r22
      ) = plan_slot(st[R_XHAT], st[R_VHAT], st[R_M11], st[R_M12], st[R_M22], st[R_UAV_POS],
-                   st[R_UAV_VEL], policy, alpha, x_star, k)
+                   st[R_UAV_VEL], policy, alpha, x_star, k, st[R_PLAN:R_PLAN + MAX_HORIZON])
     st[R_UAV_POS] = uav_pos
     st[R_UAV_VEL] = uav_vel
     st[R_XP] = xp
@@ -195,6 +197,7 @@ class RealTimeTracker:
         self._c = np.array(params.constants(), dtype=float)
         self._st = np.zeros(N_RSTATE)
         self._st[[R_XHAT, R_VHAT]] = x0
+        self._st[R_PLAN] = np.nan
         self._st[[R_M11, R_M12, R_M22]] = P0[0, 0], P0[0, 1], P0[1, 1]
         self._st[R_UAV_POS] = uav_pos
         self._st[R_UAV_VEL] = uav_vel

@@ -24,6 +24,7 @@ import numpy as np
 from uavisac._jit import jitable
 from uavisac.bounds.pcrb import measurement_crb, predicted_pcrb
 from uavisac.design.policies import design_step
+from uavisac.design.receding import MAX_HORIZON
 from uavisac.estimation.ekf import ekf_predict, iekf_update, inverse_2x2
 from uavisac.model.communication import rate_bps_hz
 from uavisac.model.radar import measurement, noise_variances
@@ -36,8 +37,10 @@ from uavisac.simulation.schema import LINE_TRACE
 UPDATE_ITERATIONS = 2
 
 # ----------------------------------------------------------------------------- carried state
-S_OBJ_POS, S_OBJ_VEL, S_UAV_POS, S_UAV_VEL, S_XHAT, S_VHAT, S_M11, S_M12, S_M22 = range(9)
-N_STATE = 9
+S_OBJ_POS, S_OBJ_VEL, S_UAV_POS, S_UAV_VEL, S_XHAT, S_VHAT, S_M11, S_M12, S_M22, S_PLAN = range(10)
+#: Length of the carried state: the receding-horizon plan (warm start) takes the last
+#: ``design.receding.MAX_HORIZON`` entries from S_PLAN.
+N_STATE = S_PLAN + MAX_HORIZON
 
 #: Columns of one slot's output row (the trace columns of ``uavisac simulate``), declared in
 #: :data:`uavisac.simulation.schema.LINE_TRACE`.
@@ -97,6 +100,7 @@ def init_trial(S, out, tkey, obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p
     S[S_M11] = p0_11
     S[S_M12] = p0_12
     S[S_M22] = p0_22
+    S[S_PLAN] = np.nan
     out[:] = np.nan
     out[F_SLOT] = 0.0
     out[F_TIME] = 0.0
@@ -119,7 +123,8 @@ def init_trial(S, out, tkey, obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p
 
 
 @jitable
-def plan_slot(xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha, x_star, k):
+def plan_slot(xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha, x_star, k,
+              plan=None):
     """Steps 1-3 of a slot: prediction, design by the policy, fly (no truth, no measurement).
 
     Shared by :func:`closed_loop_slot` and the real-time tracker (``engine.realtime``).
@@ -133,6 +138,9 @@ def plan_slot(xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha
     policy : int
     alpha, x_star : float
     k : ModelConstants
+    plan : ndarray, optional
+        The carried receding-horizon plan (warm start, updated in place; ``plan[0]`` NaN:
+        none); unused by the other policies.
 
     Returns
     -------
@@ -151,7 +159,8 @@ def plan_slot(xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha
     r11, r12, r22 = inverse_2x2(p11, p12, p22)
     eta = x_keep + uav_vel_old * dt
     # 2. design
-    xd, iters, qos_ok = design_step(policy, eta, xhat, r11, r12, r22, alpha, x_star, x_keep, k)
+    xd, iters, qos_ok = design_step(policy, eta, xhat, r11, r12, r22, alpha, x_star, x_keep, k,
+                                    plan)
     # 3. fly
     uav_vel = (eta - xd) / dt
     uav_pos = uav_pos_old + uav_vel * dt
@@ -196,7 +205,7 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
     # 1.-3. prediction, design, fly
     (xd, iters, qos_ok, uav_pos, uav_vel, xp, vp, p11, p12, p22, r11, r12, r22
      ) = plan_slot(S[S_XHAT], S[S_VHAT], S[S_M11], S[S_M12], S[S_M22], S[S_UAV_POS],
-                   S[S_UAV_VEL], policy, alpha, x_star, k)
+                   S[S_UAV_VEL], policy, alpha, x_star, k, S[S_PLAN:S_PLAN + MAX_HORIZON])
     # 4. truth
     if traj_pos == traj_pos:
         obj_pos = traj_pos
