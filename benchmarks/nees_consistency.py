@@ -59,8 +59,8 @@ def main() -> None:
     se = trial_means.std(ddof=1) / math.sqrt(a.trials)
     lo, hi = nees_band(nees.size, dof=dof)
     n_eff = 2 * dof / (se**2) if se > 0 else float("inf")
-    print(f"{a.geometry} {a.policy} {' '.join(a.param)} alpha={a.alpha} trials={a.trials} slots {a.first_slot}.."
-          f"{a.slots} seed={a.seed}")
+    print(f"{a.geometry} {a.policy} {' '.join(a.param)} alpha={a.alpha} trials={a.trials} "
+          f"slots {a.first_slot}..{a.slots} seed={a.seed}")
     print(f"  pooled NEES {pooled:.4f} (dof {dof})")
     print(f"  naive iid band (trials x slots samples)  {lo:.4f} .. {hi:.4f}")
     print(f"  trial-cluster 95 % CI                    {pooled - 1.96 * se:.4f} .. "

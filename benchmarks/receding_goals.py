@@ -42,15 +42,18 @@ POLICIES = ("proposed", "fixed-angle", "receding-horizon")
 METRIC = "mean_pcrb_weighted_actual"
 
 
-def run(trials: int, batches: int, workers: int, out: Path, aggregate_only: bool = False
-        ) -> dict:
+def run(trials: int, batches: int, workers: int, out: Path, aggregate_only: bool = False,
+        altitudes_m: tuple[float, ...] = ALTITUDES_M, scenario: Path | None = None,
+        geometry: str = "line", alphas: tuple[float, ...] = ALPHAS) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     per = trials // batches
     whole, end = [], []
     t0 = time.perf_counter()
     for b in range(batches):
-        spec = parse_spec({"trials": per, "slots": 100, "seed": b, "grid": {
-            "altitude_m": list(ALTITUDES_M), "alpha": list(ALPHAS), "policy": list(POLICIES),
+        extra = {"scenario": str(scenario.resolve())} if scenario else {}
+        spec = parse_spec({"trials": per, "slots": 100, "seed": b, **extra,
+                           "geometry": geometry, "grid": {
+            "altitude_m": list(altitudes_m), "alpha": list(alphas), "policy": list(POLICIES),
             "rate_threshold_bps_hz": [0.0]}})
         store = out / f"batch{b}.zarr"
         if not aggregate_only:
@@ -65,15 +68,15 @@ def run(trials: int, batches: int, workers: int, out: Path, aggregate_only: bool
         print(f"batch {b + 1}/{batches} done, {time.perf_counter() - t0:.0f} s", flush=True)
     whole = np.array(whole)  # (batch, policy, H, α)
     end = np.array(end)
-    bnd = bounds(ALTITUDES_M, ALPHAS)
+    bnd = bounds(altitudes_m, alphas, geometry=geometry)
     m_all, se_all = whole.mean(0), whole.std(0, ddof=1) / np.sqrt(batches)
     m_end, se_end = end.mean(0), end.std(0, ddof=1) / np.sqrt(batches)
     pi = {p: i for i, p in enumerate(POLICIES)}
     env = np.minimum(m_all[pi["proposed"]], m_all[pi["fixed-angle"]])
     rh = pi["receding-horizon"]
     rows = []
-    for i, h in enumerate(ALTITUDES_M):
-        for j, a in enumerate(ALPHAS):
+    for i, h in enumerate(altitudes_m):
+        for j, a in enumerate(alphas):
             row = {"altitude_m": h, "alpha": a, "bound": bnd[i, j]}
             for p, k in pi.items():
                 row[f"{p}_all"] = m_all[k, i, j]
@@ -116,8 +119,19 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("results/receding_goals"))
     ap.add_argument("--aggregate-only", action="store_true",
                     help="only read the batch stores already in --out (e.g. after a stop)")
+    ap.add_argument("--altitudes", type=float, nargs="+", default=list(ALTITUDES_M),
+                    metavar="H_M", help="altitudes of the grid, m (default: all nine)")
+    ap.add_argument("--scenario", type=Path, default=None,
+                    help="scenario file (e.g. examples/bounded_speed.toml: the object's speed "
+                    "reverts to 10 m/s and never outruns the UAV); slots, seed, policy and "
+                    "alpha come from the sweep")
+    ap.add_argument("--alphas", type=float, nargs="+", default=list(ALPHAS), metavar="A")
+    ap.add_argument("--geometry", default="line",
+                    help="line (default) or plane (bound: a held ring, `steady-state "
+                    "--geometry plane`)")
     a = ap.parse_args()
-    run(a.trials, a.batches, a.workers, a.out, a.aggregate_only)
+    run(a.trials, a.batches, a.workers, a.out, a.aggregate_only, tuple(a.altitudes),
+        a.scenario, a.geometry, tuple(a.alphas))
 
 
 if __name__ == "__main__":

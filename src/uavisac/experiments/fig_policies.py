@@ -27,11 +27,12 @@ POLICY_ORDER = ("proposed", "paper-sca", "fixed-angle", "right-above", "receding
 
 def sweep_spec(altitudes_m: Sequence[float] = ALTITUDES_M, alphas: Sequence[float] = ALPHAS,
                policies: Sequence[str] = POLICY_ORDER, trials: int = 256, slots: int = 100,
-               seed: int = 0):
+               seed: int = 0, geometry: str = "line"):
     """The sweep behind the figure (a :class:`uavisac.sweep.SweepSpec`)."""
     from uavisac.sweep import parse_spec
 
-    return parse_spec({"trials": trials, "slots": slots, "seed": seed, "grid": {
+    return parse_spec({"trials": trials, "slots": slots, "seed": seed, "geometry": geometry,
+                       "grid": {
         "altitude_m": [float(h) for h in altitudes_m],
         "alpha": [float(a) for a in alphas],
         "policy": list(policies),
@@ -39,13 +40,16 @@ def sweep_spec(altitudes_m: Sequence[float] = ALTITUDES_M, alphas: Sequence[floa
     }})
 
 
-def bounds(altitudes_m: Sequence[float], alphas: Sequence[float], base=None) -> np.ndarray:
-    """Steady-state bounds b(x_ss), shape (len(altitudes_m), len(alphas))."""
+def bounds(altitudes_m: Sequence[float], alphas: Sequence[float], base=None,
+           geometry: str = "line") -> np.ndarray:
+    """Steady-state bounds b(x_ss) (plane: of a held ring), shape (len(altitudes_m),
+    len(alphas))."""
     from uavisac.bounds.steady_state import steady_state
     from uavisac.params import SystemParams
 
     base = base if base is not None else SystemParams(rate_threshold_bps_hz=0.0)
-    return np.array([[steady_state(base.replace(altitude_m=float(h)), float(a)).pcrb_weighted
+    return np.array([[steady_state(base.replace(altitude_m=float(h)), float(a),
+                                   geometry).pcrb_weighted
                       for a in alphas] for h in altitudes_m])
 
 
