@@ -293,6 +293,21 @@ class PlaneObjectiveJet(NamedTuple):
 NADIR_REL = 1e-20
 
 
+class _ScalarJets(NamedTuple):
+    """The functions of s = ρ² in J and their s-derivatives (:func:`_scalar_jets`)."""
+
+    p: float
+    at: float
+    at1: float
+    at2: float
+    psi: float
+    psi1: float
+    psi2: float
+    beta: float
+    beta1: float
+    beta2: float
+
+
 @jitable
 def _scalar_jets(s, h2, k1, k2, k3, k4):
     """Functions of s = ρ² in J (p = 1/(s + H²)): the isotropic azimuth weight
@@ -317,8 +332,8 @@ def _scalar_jets(s, h2, k1, k2, k3, k4):
         psi = chi * i_s + k2 * p3
         psi1 = (chi1 - chi * i_s) * i_s - 3.0 * k2 * p4
         psi2 = (chi2 - 2.0 * (chi1 - chi * i_s) * i_s) * i_s + 12.0 * k2 * p5
-    return (p, k4 * p3, -3.0 * k4 * p4, 12.0 * k4 * p5, psi, psi1, psi2,
-            k3 * p3, -3.0 * k3 * p4, 12.0 * k3 * p5)
+    return _ScalarJets(p, k4 * p3, -3.0 * k4 * p4, 12.0 * k4 * p5, psi, psi1, psi2,
+                       k3 * p3, -3.0 * k3 * p4, 12.0 * k3 * p5)
 
 
 @jitable(inline="always")
