@@ -43,9 +43,9 @@ settings: H = 30, 50, 80 m, γ_C = 0, 11, 12 bps/Hz, a4 = 3, climbing at 5 m/s; 
 dense grid and a compass search): ``proposed`` within 0.1 % of the brute-force optimum in
 100 % of the cases at a fixed altitude (worst gap ~1e-11) and 99.97 % with climbing (one case
 of 4000 at 1.7 %; 100 % with the earlier finite-difference solver). CPU time per call on
-this project's 2-core VM under load 4–7 from other jobs, on 3000 closed-loop states
-(``simulate``, plane ``proposed``), interleaved with the earlier finite-difference solver in
-one process: ~1.65 µs against ~2.27 µs (×0.73; 6.4 against 8.8 evaluations).
+this project's 2-core VM (load 1.3), on 3000 closed-loop states (``simulate``, plane
+``proposed``), interleaved with the earlier finite-difference solver in one process:
+~1.70 µs against ~2.36 µs (×0.72; 6.4 against 8.8 evaluations).
 
 The grid is evaluated by :func:`plane_fast_value` (2 × 2 block algebra, no square roots;
 tested equal to the reference :func:`plane_p1_value` on :mod:`uavisac.bounds.plane`) in
