@@ -13,7 +13,7 @@ POLICIES: dict[str, int] = {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "ri
                             "receding-horizon": 4}
 
 #: Policies the plane geometry runs (the paper's SCA is a 1-D method).
-PLANE_POLICIES: tuple[str, ...] = ("proposed", "fixed-angle", "right-above")
+PLANE_POLICIES: tuple[str, ...] = ("proposed", "fixed-angle", "right-above", "receding-horizon")
 
 
 def policy_code(name: str) -> int:

@@ -27,6 +27,7 @@ import numpy as np
 
 from uavisac.bounds.pcrb import predicted_pcrb
 from uavisac.bounds.plane import plane_predicted_pcrb
+from uavisac.design.receding_plane import PLAN_LEN
 from uavisac.engine import _cache
 from uavisac.estimation.ekf import iekf_update
 from uavisac.estimation.ekf_plane import PlaneEstimate, plane_iekf_update_info
@@ -275,11 +276,12 @@ __all__ = ["Estimate", "RealTimeTracker", "Waypoint"]
 
 # ------------------------------------------------------------------------ plane geometry
 # state vector of the plane tracker: posterior (4 + 10), UAV (x, y, vx, vy, h), prediction
-# (4 + 10), M_p^-1 (10), previous design (2), planned flag, slot, the slot's vz
+# (4 + 10), M_p^-1 (10), previous design (2), planned flag, slot, the slot's vz, the
+# receding-horizon plan (PLAN_LEN)
 (PR_EST, PR_UAV_X, PR_UAV_Y, PR_UAV_VX, PR_UAV_VY, PR_UAV_H, PR_PRED, PR_INFO, PR_PREV_X,
- PR_PREV_Y, PR_PLANNED, PR_SLOT, PR_UAV_VZ) = (0, 14, 15, 16, 17, 18, 19, 33, 43, 44, 45, 46,
-                                               47)
-N_PRSTATE = 48
+ PR_PREV_Y, PR_PLANNED, PR_SLOT, PR_UAV_VZ, PR_PLAN) = (0, 14, 15, 16, 17, 18, 19, 33, 43, 44,
+                                                        45, 46, 47, 48)
+N_PRSTATE = PR_PLAN + PLAN_LEN
 # waypoint of the plane tracker
 (PW_UAV_X, PW_UAV_Y, PW_UAV_VX, PW_UAV_VY, PW_UAV_H, PW_UAV_VZ, PW_DES_X, PW_DES_Y, PW_ITERS,
  PW_QOS_OK, PW_PCRB_POS, PW_PCRB_VEL) = range(12)
@@ -317,7 +319,8 @@ def _store_est(st, i0, e):
 def _plane_plan(st, wp, policy, alpha, x_star, k):
     dt = k.slot_s
     pl = plane_plan_slot(_load_est(st, PR_EST), st[PR_UAV_VX], st[PR_UAV_VY], st[PR_UAV_H],
-                         st[PR_PREV_X], st[PR_PREV_Y], policy, alpha, x_star, k)
+                         st[PR_PREV_X], st[PR_PREV_Y], st[PR_PLAN:PR_PLAN + PLAN_LEN], policy,
+                         alpha, x_star, k)
     st[PR_UAV_X] += pl.uav_vx_mps * dt
     st[PR_UAV_Y] += pl.uav_vy_mps * dt
     st[PR_UAV_VX] = pl.uav_vx_mps
@@ -445,14 +448,14 @@ class PlaneRealTimeTracker:
     def __init__(self, params: SystemParams, policy: str, alpha: float | None, s0, P0,
                  uav_xy, uav_vxy, altitude_m: float | None = None):
         from uavisac.design.registry import check_plane_policy, policy_code
-        from uavisac.simulation.setup import fixed_angle_target, resolve_alpha
+        from uavisac.simulation.setup import policy_target, resolve_alpha
 
         check_plane_policy(policy)
         self.params = params
         self.policy = policy
         self._code = policy_code(policy)
         self.alpha = resolve_alpha(params, alpha)
-        self._x_star = fixed_angle_target(params, self.alpha) if policy == "fixed-angle" else 0.0
+        self._x_star = policy_target(params, self.alpha, policy)
         s0 = np.asarray(s0, dtype=float).reshape(-1)
         P0 = np.asarray(P0, dtype=float)
         if s0.shape != (4,) or not np.all(np.isfinite(s0)):

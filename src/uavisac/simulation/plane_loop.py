@@ -5,7 +5,8 @@ The slot is the line geometry's (:mod:`uavisac.simulation.closed_loop`) with vec
 
 1. prediction M_p = G M Gᵀ + Q_s per axis and prior information M_p⁻¹;
    η = r̂ + v̂ΔT + v_{A,n−1}ΔT (the relative position if the UAV hovers);
-2. design (r̆_n, H̆_n) by the policy (:func:`uavisac.design.p1_plane.plane_design_step`) under
+2. design (r̆_n, H̆_n) by the policy (:func:`uavisac.design.receding_plane.plane_policy_step`:
+   ``receding-horizon`` or :func:`uavisac.design.p1_plane.plane_design_step`) under
    the speed disc, the QoS disc and the climb limits; v̆_n = (r̆_n − r̂_{n−1})/ΔT;
 3. fly: v_{A,n} = (η − r̆_n)/ΔT, r_{A,n} = r_{A,n−1} + v_{A,n}ΔT, v_z,n = (H̆_n − H_{n−1})/ΔT;
 4. truth: the object moves by the CV model with process noise on each axis, on a
@@ -30,7 +31,7 @@ import numpy as np
 
 from uavisac._jit import jitable
 from uavisac.bounds.plane import plane_predicted_pcrb
-from uavisac.design.p1_plane import plane_design_step
+from uavisac.design.receding_plane import PLAN_LEN, plane_policy_step
 from uavisac.estimation.ekf_plane import PlaneEstimate, plane_ekf_predict, plane_iekf_update_info
 from uavisac.model.communication import rate_from_distance
 from uavisac.model.plane import plane_measurement, plane_noise_variances, wrap_angle_scalar
@@ -47,10 +48,11 @@ PLANE_UPDATE_ITERATIONS = 3
 
 # ----------------------------------------------------------------------------- carried state
 (Q_OBJ_X, Q_OBJ_Y, Q_OBJ_VX, Q_OBJ_VY, Q_UAV_X, Q_UAV_Y, Q_UAV_VX, Q_UAV_VY, Q_UAV_H,
- Q_X, Q_Y, Q_VX, Q_VY, Q_M, Q_PREV_X, Q_PREV_Y) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
-                                                   13, 23, 24)
-#: Length of the carried state (the covariance takes the 10 entries from Q_M).
-NP_STATE = 25
+ Q_X, Q_Y, Q_VX, Q_VY, Q_M, Q_PREV_X, Q_PREV_Y, Q_PLAN) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+                                                           11, 12, 13, 23, 24, 25)
+#: Length of the carried state (the covariance takes the 10 entries from Q_M; the
+#: receding-horizon plan, ``receding_plane.PLAN_LEN`` entries, those from Q_PLAN).
+NP_STATE = Q_PLAN + PLAN_LEN
 
 _i = PLANE_TRACE.index
 PF_SLOT, PF_TIME, PF_ALT = _i("slot"), _i("time_s"), _i("altitude_m")
@@ -168,6 +170,7 @@ def init_plane_trial(S, out, tkey, init, k):
     _store_sym4(S, Q_M, cov)
     S[Q_PREV_X] = np.nan
     S[Q_PREV_Y] = np.nan
+    S[Q_PLAN] = np.nan
     out[:] = np.nan
     out[PF_SLOT] = 0.0
     out[PF_TIME] = 0.0
@@ -198,7 +201,7 @@ def init_plane_trial(S, out, tkey, init, k):
 
 
 @jitable
-def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, policy, alpha,
+def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, plan, policy, alpha,
                     x_star, k):
     """Steps 1–3 of a plane slot: prediction, design by the policy, fly.
 
@@ -214,6 +217,9 @@ def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, policy, 
         The UAV's altitude in the previous slot, m.
     prev_x, prev_y : float
         The previous design (warm start; NaN for none), m.
+    plan : ndarray, shape (PLAN_LEN,)
+        The carried receding-horizon plan (warm start, updated in place; ``plan[0]`` NaN:
+        none); unused by the other policies.
     policy : int
     alpha, x_star : float
     k : ModelConstants
@@ -231,8 +237,8 @@ def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, policy, 
     eta_x = keep.x_m + uav_vx_old * dt
     eta_y = keep.y_m + uav_vy_old * dt
     # 2. design
-    d = plane_design_step(policy, eta_x, eta_y, est.x_m, est.y_m, h_old, info, alpha, x_star,
-                          k, prev_x, prev_y)
+    d = plane_policy_step(policy, eta_x, eta_y, est.x_m, est.y_m, h_old, info, alpha, x_star,
+                          k, prev_x, prev_y, plan)
     # 3. fly
     uvx = (eta_x - d.x_m) / dt
     uvy = (eta_y - d.y_m) / dt
@@ -307,7 +313,7 @@ def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, l
     h_old = S[Q_UAV_H]
     # 1.-3. prediction, design, fly
     pl = plane_plan_slot(est, S[Q_UAV_VX], S[Q_UAV_VY], h_old, S[Q_PREV_X], S[Q_PREV_Y],
-                         policy, alpha, x_star, k)
+                         S[Q_PLAN:Q_PLAN + PLAN_LEN], policy, alpha, x_star, k)
     ux = S[Q_UAV_X] + pl.uav_vx_mps * dt
     uy = S[Q_UAV_Y] + pl.uav_vy_mps * dt
     h = pl.altitude_m

@@ -1,0 +1,44 @@
+"""One step of the PCRB recursion in the plane geometry (beside the line's
+:func:`uavisac.bounds.pcrb.pcrb_recursion_step`).
+
+    M⁺ = ((G M Gᵀ + Q_s)⁻¹ + J)⁻¹,
+
+with the prediction of eq. ``SEmodel`` on each horizontal axis without control
+(:func:`uavisac.estimation.ekf_plane.plane_ekf_predict`) and the 4 × 4 measurement Fisher
+information J of the next slot (:func:`uavisac.bounds.plane.plane_fisher_information`,
+evaluated by the caller at the planned geometry). Kept out of :mod:`uavisac.bounds.plane`,
+which the plane filter imports (the prediction lives in the filter module).
+"""
+
+from __future__ import annotations
+
+from uavisac._jit import jitable
+from uavisac.estimation.ekf_plane import PlaneEstimate, plane_ekf_predict
+from uavisac.sym4 import sym4_add, sym4_inverse
+
+
+@jitable
+def plane_pcrb_recursion_step(m, j, k):
+    """M⁺ = ((G M Gᵀ + Q_s)⁻¹ + J)⁻¹ for the plane state s = [x, y, v_x, v_y].
+
+    Parameters
+    ----------
+    m : Sym4
+        MSE matrix of the previous slot (m², m²/s, m²/s²), positive definite.
+    j : Sym4
+        Fisher information of the next slot (m⁻², m⁻¹(m/s)⁻¹, (m/s)⁻²), positive
+        semi-definite.
+    k : ModelConstants
+        Uses slot_s and process_noise.
+
+    Returns
+    -------
+    Sym4
+        M⁺ (certainty equivalent: with J at a planned state, the predicted MSE M̆ of the
+        planned slot, eq. ``formu::PCRB``).
+    """
+    pred = plane_ekf_predict(PlaneEstimate(0.0, 0.0, 0.0, 0.0, m), 0.0, 0.0, 0.0, 0.0, k)
+    return sym4_inverse(sym4_add(sym4_inverse(pred.cov), j))
+
+
+__all__ = ["plane_pcrb_recursion_step"]

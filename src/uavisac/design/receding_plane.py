@@ -1,0 +1,493 @@
+"""Receding-horizon trajectory design in the plane geometry (issues 8 and 9).
+
+The plane counterpart of :mod:`uavisac.design.receding` (read that first: same structure,
+same constants). Each slot the policy plans K = ``horizon_slots`` relative positions
+r̆_1..r̆_K (2-D vectors) and minimises the sum of their weighted predicted PCRBs,
+
+    C(r̆_1..r̆_K) = Σ_k α ([M̆_k]_11 + [M̆_k]_22) + (1 − α) ([M̆_k]_33 + [M̆_k]_44),
+
+through the certainty-equivalent 4 × 4 recursion
+
+    M̆_1 = (M_p⁻¹ + J(r̆_1, v̆_1))⁻¹,   M̆_{k+1} = ((G M̆_k Gᵀ + Q_s)⁻¹ + J(r̆_{k+1}, v̆_{k+1}))⁻¹
+
+(:func:`uavisac.bounds.plane_recursion.plane_pcrb_recursion_step`, J of
+:func:`uavisac.bounds.plane.plane_fisher_information`), v̆_k = (r̆_k − r̆_{k−1})/ΔT,
+r̆_0 = r̂_{n−1}, then the terminal cost of the line: L = ``horizon_hold_slots`` slots holding
+r̆_K (v̆ = 0), the first :data:`~uavisac.design.receding.HOLD_EXPLICIT` by the recursion, the
+others at the value of the last. The object's velocity estimate, d = η − r̂_{n−1} = v_obj ΔT
+per slot, is held over the horizon, so step k's feasible set is
+
+    |r̆_k − r̆_{k−1} − d| <= v_max ΔT  (speed disc),   |r̆_k| <= x_c(H̆)  (QoS disc)
+
+(step 1: the feasible set of (P1) in the plane, :mod:`uavisac.design.p1_plane`). A step
+whose QoS disc is out of reach takes the point of its speed disc nearest to the QoS region
+(``p1_plane.empty_set_fallback``), as every policy does.
+
+Altitude: when climbing is allowed the plan holds the altitude of the closed-form policies
+(H̆ = H_{n−1}, unless the feasible set is empty there: then the nearest feasible lower one;
+``plane_design_step`` of ``right-above``) for all K slots; v̆_z = (H̆ − H_{n−1})/ΔT in slot 1,
+0 after. Choosing H̆ by the myopic solver would tie the plan to that solver's step tolerance
+(its compiled and NumPy runs stop ~1e-6 m apart), which would cost the engine = simulate
+agreement to rounding.
+
+Search (:func:`plan_receding_plane`), every plan feasible by construction:
+
+1. candidate plans (:func:`rollout_plane`): approach the fixed-angle target
+   x*·e (e: the bearing of r̂_{n−1}, as ``fixed-angle``) at the relative speeds
+   ``receding.STEER_FRACTIONS`` of v_max (0: hold r̂_{n−1}); the myopic (P1) step of
+   ``proposed`` (``p1_plane.solve_p1_plane``) then hold, if :data:`MYOPIC_CANDIDATE`;
+   the ``fixed-angle`` plan (full speed to x*·e, then hold); hold for j = 1..K−1 slots,
+   then full speed to x*·e;
+2. the warm start: the previous slot's plan shifted by one slot (its last position held
+   once more), each step re-projected onto this slot's feasible sets (the plan is carried
+   across slots in the caller's ``plan`` buffer: the plane slot state, the real-time
+   tracker);
+3. the best of these is refined by coordinate descent on the 2-D displacements
+   δ_i = r̆_i − r̆_{i−1} along e and e⟂ (a move of δ_i shifts the tail r̆_i..r̆_K; per
+   coordinate a three-point parabola with a shrinking step, inside the line's intersection
+   with the step's speed disc and every tail point's QoS disc), accepting only decreases;
+4. the ``fixed-angle`` plan is kept unless the refined plan is cheaper by more than
+   ``receding.STEER_PREFERENCE`` (the line's safeguard against track loss).
+
+Kernels (``uavisac._jit.jitable``): they run in ``simulate``, the Monte Carlo engine, sweeps
+and the real-time tracker.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from uavisac._jit import jitable
+from uavisac.bounds.plane import plane_fisher_information
+from uavisac.bounds.plane_recursion import plane_pcrb_recursion_step
+from uavisac.design.p1_plane import (
+    DEFAULT_MAX_ITER,
+    DEFAULT_N_DIR,
+    DEFAULT_N_RING,
+    DEFAULT_TOL_M,
+    PlaneDesign,
+    _bearing,
+    empty_set_fallback,
+    plane_design_step,
+    plane_qos_radius,
+    project_feasible,
+    solve_p1_plane,
+)
+from uavisac.design.receding import (
+    FIRST_STEP,
+    HOLD_EXPLICIT,
+    N_PASSES,
+    STEER_FRACTIONS,
+    STEP_SHRINK,
+)
+from uavisac.params import PARAM_SPECS
+from uavisac.sym4 import sym4_add, sym4_inverse
+
+#: Policy code of ``receding-horizon`` (``design.registry.POLICIES``).
+RECEDING_CODE = 4
+#: Longest plan (the upper bound of ``horizon_slots``).
+MAX_HORIZON = int(PARAM_SPECS["horizon_slots"].hi)
+#: Length of the carried plan buffer: (x̆_k, y̆_k) pairs, x̆_1 = NaN for none.
+PLAN_LEN = 2 * MAX_HORIZON
+#: The ``fixed-angle`` plan is kept unless the best plan found is cheaper by more than this
+#: fraction (the line's ``receding.STEER_PREFERENCE`` is 0.05).
+PLANE_STEER_PREFERENCE = 0.0
+#: Whether the myopic (P1) step of ``proposed`` then hold is a candidate plan.
+MYOPIC_CANDIDATE = True
+#: Shift end points within SNAP · v_max ΔT of 0 are taken as 0 in the coordinate descent
+#: (a boundary end point carries a rounding error of ~sqrt(1e-16) relative; see there).
+SNAP = 1e-6
+#: Index of the altitude-holding closed-form policy whose altitude the plan uses
+#: (``right-above``: H̆ = H_{n−1} unless infeasible).
+_HOLD_ALTITUDE_POLICY = 3
+
+
+class RecedingPlanePlan(NamedTuple):
+    """Result of :func:`plan_receding_plane`.
+
+    Attributes
+    ----------
+    x_m, y_m : float
+        First planned relative position r̆_1 (what the UAV flies), m.
+    altitude_m : float
+        Altitude H̆ of the plan, m.
+    evaluations : int
+        Plan-cost evaluations (the measured search cost; 0 for an empty feasible set).
+    qos_ok : bool
+        False when the QoS region was out of reach (r̆_1 is then the fallback point).
+    cost : float
+        Cost C of the plan chosen (NaN for an empty feasible set).
+    """
+
+    x_m: float
+    y_m: float
+    altitude_m: float
+    evaluations: int
+    qos_ok: bool
+    cost: float
+
+
+@jitable
+def _plan_step(first, m, prior_info, x, y, x_prev, y_prev, h, vz, k):
+    """Predicted MSE (Sym4) after the planned slot at r̆ = (x, y), v̆ = (r̆ − r̆_prev)/ΔT.
+
+    ``first``: the slot right after the filter's prediction, with prior information
+    ``prior_info``; else one recursion step from the planned posterior ``m``.
+    """
+    idt = 1.0 / k.slot_s
+    j = plane_fisher_information(x, y, (x - x_prev) * idt, (y - y_prev) * idt, h, vz, k)
+    if first:
+        return sym4_inverse(sym4_add(prior_info, j))
+    return plane_pcrb_recursion_step(m, j, k)
+
+
+@jitable(inline="always")
+def _weighted(m, alpha):
+    """α (M_11 + M_22) + (1 − α)(M_33 + M_44)."""
+    return alpha * (m.m00 + m.m11) + (1.0 - alpha) * (m.m22 + m.m33)
+
+
+@jitable
+def _suffix_cost(xs, ys, n, i, m, args):
+    """Cost of slots i..n−1 of the plan (xs, ys) and of the terminal hold, from the planned
+    posterior ``m`` after slot i − 1 (i = 0: from the prior; ``m`` unused)."""
+    xhat, yhat, info, h, vz1, alpha, k = args
+    cost = 0.0
+    xp = xhat if i == 0 else xs[i - 1]
+    yp = yhat if i == 0 else ys[i - 1]
+    for s in range(i, n):
+        m = _plan_step(s == 0, m, info, xs[s], ys[s], xp, yp, h, vz1 if s == 0 else 0.0, k)
+        cost += _weighted(m, alpha)
+        xp = xs[s]
+        yp = ys[s]
+    n_hold = int(k.horizon_hold_slots)
+    if n_hold > 0:
+        j = plane_fisher_information(xp, yp, 0.0, 0.0, h, 0.0, k)
+        b = 0.0
+        for _ in range(min(n_hold, HOLD_EXPLICIT)):
+            m = plane_pcrb_recursion_step(m, j, k)
+            b = _weighted(m, alpha)
+            cost += b
+        if n_hold > HOLD_EXPLICIT:
+            cost += (n_hold - HOLD_EXPLICIT) * b
+    return cost
+
+
+@jitable
+def plane_plan_cost(xs, ys, n, xhat, yhat, prior_info, h, vz, alpha, k):
+    """Cost C of a plane plan: the sum of its weighted predicted PCRBs (module docstring).
+
+    Parameters
+    ----------
+    xs, ys : ndarray
+        Planned relative positions r̆_1..r̆_n, m (the first ``n`` entries are read).
+    n : int
+        Planned slots K >= 1.
+    xhat, yhat : float
+        Position estimate r̂_{n−1} = r̆_0, m.
+    prior_info : Sym4
+        Prior information M_p⁻¹ of the first planned slot.
+    h : float
+        Altitude H̆ of the plan, m.
+    vz : float
+        Vertical speed of the first planned slot, m/s (0 after).
+    alpha : float
+        Weight α of the position bound.
+    k : ModelConstants
+
+    Returns
+    -------
+    cost : float
+        Σ α tr M̆_pos + (1 − α) tr M̆_vel over the K + L slots (mixed m² and m²/s²).
+    """
+    return _suffix_cost(xs, ys, n, 0, prior_info, (xhat, yhat, prior_info, h, vz, alpha, k))
+
+
+@jitable
+def _toward(px, py, tx, ty, step):
+    """The point from p toward t by at most ``step`` (t itself if nearer)."""
+    dx = tx - px
+    dy = ty - py
+    dist = np.sqrt(dx * dx + dy * dy)
+    if dist <= step:
+        return tx, ty
+    s = step / dist
+    return px + dx * s, py + dy * s
+
+
+@jitable
+def project_step(px, py, cx, cy, w, rq, k):
+    """Nearest point to p of a plan step's feasible set: the speed disc |q − c| <= w
+    (c = r̆_{k−1} + d) and the QoS disc |q| <= rq; when the QoS disc is out of reach, the
+    speed disc's point nearest to it (``p1_plane.empty_set_fallback``)."""
+    if rq < np.inf and not np.sqrt(cx * cx + cy * cy) - w <= rq:
+        return empty_set_fallback(cx, cy, k)
+    return project_feasible(px, py, cx, cy, w, rq)
+
+
+@jitable
+def rollout_plane(xs, ys, i0, n, tx, ty, step_m, dx, dy, w, rq, k):
+    """Fill steps i0 + 1 .. n − 1 of a plan from step i0: toward the target (tx, ty) by at
+    most ``step_m`` per slot, each step projected onto its feasible set
+    (:func:`project_step`, speed disc centred at r̆_{k−1} + d, d = (dx, dy)).
+    ``step_m = 0`` holds the relative position; ``inf`` goes straight for the target."""
+    for i in range(i0 + 1, n):
+        px, py = _toward(xs[i - 1], ys[i - 1], tx, ty, step_m)
+        xs[i], ys[i] = project_step(px, py, xs[i - 1] + dx, ys[i - 1] + dy, w, rq, k)
+
+
+@jitable
+def _line_disc(px, py, ux, uy, cx, cy, r):
+    """Interval of t with |p + t u − c| <= r (|u| = 1); r = inf: the whole line."""
+    if not r < np.inf:
+        return -np.inf, np.inf
+    ox = px - cx
+    oy = py - cy
+    b = ux * ox + uy * oy
+    disc = b * b - (ox * ox + oy * oy - r * r)
+    if disc < 0.0:
+        disc = 0.0
+    s = np.sqrt(disc)
+    return -b - s, -b + s
+
+
+@jitable
+def _shift_interval(xs, ys, n, i, ux, uy, xhat, yhat, dx, dy, w, rq):
+    """Shifts t of the plan's tail r̆_i..r̆_K by t u allowed by the speed disc of slot i
+    (|r̆_i + t u − r̆_{i−1} − d| <= w; later slots keep their displacements) and the QoS
+    disc of every tail point."""
+    cx = (xhat if i == 0 else xs[i - 1]) + dx
+    cy = (yhat if i == 0 else ys[i - 1]) + dy
+    lo, hi = _line_disc(xs[i], ys[i], ux, uy, cx, cy, w)
+    if rq < np.inf:
+        for j in range(i, n):
+            a, b = _line_disc(xs[j], ys[j], ux, uy, 0.0, 0.0, rq)
+            lo = max(lo, a)
+            hi = min(hi, b)
+    return lo, hi
+
+
+@jitable
+def _keep_better(tx, ty, bx, by, n, best_cost, args):
+    """Cost f of the plan (tx, ty); copied to (bx, by) if f < best_cost. (new best, f)."""
+    f = _suffix_cost(tx, ty, n, 0, args[2], args)
+    if f < best_cost:
+        for i in range(n):
+            bx[i] = tx[i]
+            by[i] = ty[i]
+        return f, f
+    return best_cost, f
+
+
+@jitable
+def _shifted_cost(bx, by, tx, ty, n, i, t, ux, uy, pm, pc, args):
+    """Cost of the plan (bx, by) with its tail r̆_i..r̆_K shifted by t u (written into
+    (tx, ty)), from the planned posterior ``pm`` after slot i − 1 and the cost ``pc`` of the
+    slots before i."""
+    for j in range(i):
+        tx[j] = bx[j]
+        ty[j] = by[j]
+    for j in range(i, n):
+        tx[j] = bx[j] + t * ux
+        ty[j] = by[j] + t * uy
+    return pc + _suffix_cost(tx, ty, n, i, pm, args)
+
+
+@jitable
+def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, plan, k):
+    """The best K-slot plane plan found (module docstring); its first step is flown.
+
+    Parameters
+    ----------
+    eta_x, eta_y : float
+        η_{n−1} = r̂_{n−1} + v̂_{n−1} ΔT + v_{A,n−1} ΔT, m.
+    xhat, yhat : float
+        Position estimate r̂_{n−1}, m.
+    h_prev : float
+        Altitude H_{n−1}, m.
+    prior_info : Sym4
+        Prior information M_p⁻¹ (positive definite).
+    alpha : float
+        Weight α.
+    x_star : float
+        The line geometry's x* of (SP1) >= 0, m (the target distance of the steering plans).
+    plan : ndarray, shape (>= 2 K,)
+        The previous slot's plan as (x̆_k, y̆_k) pairs (``plan[0]`` NaN: none), the warm
+        start; overwritten with the plan chosen (``plan[0]`` = NaN when the feasible set is
+        empty).
+    k : ModelConstants
+        ``k.horizon_slots`` = K, ``k.horizon_hold_slots`` = L.
+
+    Returns
+    -------
+    RecedingPlanePlan
+    """
+    n = int(k.horizon_slots)
+    w = k.max_speed_mps * k.slot_s
+    d0 = plane_design_step(_HOLD_ALTITUDE_POLICY, eta_x, eta_y, xhat, yhat, h_prev,
+                           prior_info, alpha, x_star, k, np.nan, np.nan)
+    h = d0.altitude_m
+    if not d0.qos_ok:
+        plan[0] = np.nan
+        return RecedingPlanePlan(d0.x_m, d0.y_m, h, 0, False, np.nan)
+    vz1 = (h - h_prev) / k.slot_s
+    rq = plane_qos_radius(h, k)
+    dx = eta_x - xhat
+    dy = eta_y - yhat
+    ex, ey = _bearing(xhat, yhat, eta_x, eta_y)
+    tgx = x_star * ex
+    tgy = x_star * ey
+    args = (xhat, yhat, prior_info, h, vz1, alpha, k)
+    bx = np.empty(n)
+    by = np.empty(n)
+    tx = np.empty(n)
+    ty = np.empty(n)
+    sx = np.empty(n)
+    sy = np.empty(n)
+    evals = 0
+    best_cost = np.inf
+    # 1. candidates: approach x*·e at relative speeds u (u = 0: hold)
+    for frac in STEER_FRACTIONS:
+        u = frac * w
+        px, py = _toward(xhat, yhat, tgx, tgy, u)
+        tx[0], ty[0] = project_step(px, py, eta_x, eta_y, w, rq, k)
+        rollout_plane(tx, ty, 0, n, tgx, tgy, u, dx, dy, w, rq, k)
+        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
+        evals += 1
+    # the myopic (P1) step of ``proposed``, then hold
+    if MYOPIC_CANDIDATE:
+        s = solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star,
+                           np.nan, np.nan, DEFAULT_N_DIR, DEFAULT_N_RING, DEFAULT_TOL_M,
+                           DEFAULT_MAX_ITER, k)
+        tx[0], ty[0] = project_step(s.x_m, s.y_m, eta_x, eta_y, w, rq, k)
+        rollout_plane(tx, ty, 0, n, tgx, tgy, 0.0, dx, dy, w, rq, k)
+        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
+        evals += 1
+    # the ``fixed-angle`` plan: full speed to x*·e and hold it
+    sx[0], sy[0] = project_step(tgx, tgy, eta_x, eta_y, w, rq, k)
+    rollout_plane(sx, sy, 0, n, tgx, tgy, np.inf, dx, dy, w, rq, k)
+    best_cost, steer_cost = _keep_better(sx, sy, bx, by, n, best_cost, args)
+    evals += 1
+    # hold (as near as reachable) for j slots, then full speed to x*·e
+    hx, hy = project_step(xhat, yhat, eta_x, eta_y, w, rq, k)
+    for j in range(1, n):
+        tx[0] = hx
+        ty[0] = hy
+        rollout_plane(tx, ty, 0, j, tgx, tgy, 0.0, dx, dy, w, rq, k)
+        rollout_plane(tx, ty, j - 1, n, tgx, tgy, np.inf, dx, dy, w, rq, k)
+        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
+        evals += 1
+    # 2. warm start: the previous plan shifted by one slot, re-projected step by step
+    if plan[0] == plan[0]:
+        for i in range(n):
+            q = i + 1 if i + 1 < n else n - 1
+            cx = (xhat if i == 0 else tx[i - 1]) + dx
+            cy = (yhat if i == 0 else ty[i - 1]) + dy
+            tx[i], ty[i] = project_step(plan[2 * q], plan[2 * q + 1], cx, cy, w, rq, k)
+        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
+        evals += 1
+    # 3. coordinate descent on the displacements δ_i along e and e⟂ (a move shifts the tail
+    # r̆_i..r̆_K); slots before i are summarised by the planned posterior pm and cost pc
+    step = FIRST_STEP * w
+    snap = SNAP * w
+    for _ in range(N_PASSES):
+        pm = prior_info
+        pc = 0.0
+        for i in range(n):
+            for axis in range(2):
+                ux = ex if axis == 0 else -ey
+                uy = ey if axis == 0 else ex
+                ta, tb = _shift_interval(bx, by, n, i, ux, uy, xhat, yhat, dx, dy, w, rq)
+                ta = max(ta, -step)
+                tb = min(tb, step)
+                # end points within SNAP of 0 are 0 (an end point on a disc boundary is
+                # known only to ~sqrt(rounding), which must not decide branches); a point
+                # outside a disc (a fallback step) is left alone
+                if ta > -snap:
+                    if ta > snap:
+                        continue
+                    ta = 0.0
+                if tb < snap:
+                    if tb < -snap:
+                        continue
+                    tb = 0.0
+                if not tb > ta:
+                    continue
+                fa = np.inf
+                fb = np.inf
+                if ta < 0.0:
+                    fa = _shifted_cost(bx, by, tx, ty, n, i, ta, ux, uy, pm, pc, args)
+                    evals += 1
+                if tb > 0.0:
+                    fb = _shifted_cost(bx, by, tx, ty, n, i, tb, ux, uy, pm, pc, args)
+                    evals += 1
+                tn = 0.0
+                fn = best_cost
+                if fa < fn:
+                    tn = ta
+                    fn = fa
+                if fb < fn:
+                    tn = tb
+                    fn = fb
+                # vertex of the parabola through (ta, fa), (0, f0), (tb, fb)
+                if ta < 0.0 and tb > 0.0:
+                    ga = (best_cost - fb) * (-ta)
+                    gb = (best_cost - fa) * (-tb)
+                    den = ga - gb
+                    if den != 0.0:
+                        yv = 0.5 * (ta * ga - tb * gb) / den
+                        if yv > ta and yv < tb and yv != 0.0:
+                            fy = _shifted_cost(bx, by, tx, ty, n, i, yv, ux, uy, pm, pc, args)
+                            evals += 1
+                            if fy < fn:
+                                tn = yv
+                                fn = fy
+                if tn != 0.0:
+                    for j in range(i, n):
+                        bx[j] += tn * ux
+                        by[j] += tn * uy
+                best_cost = fn
+            xp = xhat if i == 0 else bx[i - 1]
+            yp = yhat if i == 0 else by[i - 1]
+            pm = _plan_step(i == 0, pm, prior_info, bx[i], by[i], xp, yp, h,
+                            vz1 if i == 0 else 0.0, k)
+            pc += _weighted(pm, alpha)
+        step /= STEP_SHRINK
+    # 4. the fixed-angle plan unless the best is cheaper by more than STEER_PREFERENCE
+    cost = best_cost
+    if steer_cost <= best_cost * (1.0 + PLANE_STEER_PREFERENCE):
+        cost = steer_cost
+        for i in range(n):
+            bx[i] = sx[i]
+            by[i] = sy[i]
+    for i in range(n):
+        plan[2 * i] = bx[i]
+        plan[2 * i + 1] = by[i]
+    return RecedingPlanePlan(bx[0], by[0], h, evals, True, cost)
+
+
+@jitable
+def plane_policy_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k,
+                      prev_x, prev_y, plan):
+    """Designed state of one plane slot for every plane policy: ``receding-horizon``
+    (:func:`plan_receding_plane`, with the carried ``plan`` buffer) and the others of
+    :func:`uavisac.design.p1_plane.plane_design_step` (same arguments; ``plan`` unused).
+
+    Returns
+    -------
+    PlaneDesign
+        ``iterations``: the plan-cost evaluations for ``receding-horizon``.
+    """
+    if policy == RECEDING_CODE:
+        r = plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star,
+                                plan, k)
+        return PlaneDesign(r.x_m, r.y_m, r.altitude_m, r.evaluations, r.qos_ok)
+    return plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha,
+                             x_star, k, prev_x, prev_y)
+
+
+__all__ = ["MAX_HORIZON", "MYOPIC_CANDIDATE", "PLAN_LEN", "RECEDING_CODE", "RecedingPlanePlan",
+           "plan_receding_plane", "plane_plan_cost", "plane_policy_step", "project_step",
+           "rollout_plane"]
