@@ -78,7 +78,6 @@ from uavisac.design.p1_plane import (
 from uavisac.design.receding import (
     FIRST_STEP,
     HOLD_EXPLICIT,
-    N_PASSES,
     STEER_FRACTIONS,
     STEP_SHRINK,
 )
@@ -94,6 +93,8 @@ PLAN_LEN = 2 * MAX_HORIZON
 #: The ``fixed-angle`` plan is kept unless the best plan found is cheaper by more than this
 #: fraction (the line's ``receding.STEER_PREFERENCE`` is 0.05).
 PLANE_STEER_PREFERENCE = 0.0
+#: Coordinate-descent passes over the plan (the line's ``receding.N_PASSES`` is 3).
+PLANE_N_PASSES = 3
 #: Whether the myopic (P1) step of ``proposed`` then hold is a candidate plan.
 MYOPIC_CANDIDATE = True
 #: Shift end points within SNAP · v_max ΔT of 0 are taken as 0 in the coordinate descent
@@ -282,17 +283,74 @@ def _keep_better(tx, ty, bx, by, n, best_cost, args):
 
 
 @jitable
-def _shifted_cost(bx, by, tx, ty, n, i, t, ux, uy, pm, pc, args):
-    """Cost of the plan (bx, by) with its tail r̆_i..r̆_K shifted by t u (written into
-    (tx, ty)), from the planned posterior ``pm`` after slot i − 1 and the cost ``pc`` of the
-    slots before i."""
+def _shift(t, mode, vx, vy):
+    """Tail shift of coordinate value t: mode 0 the line t (vx, vy); mode 1 the rotation of
+    the offset (vx, vy) = δ_i − d by the angle t about the speed disc's centre."""
+    if mode == 0:
+        return t * vx, t * vy
+    c = np.cos(t) - 1.0
+    s = np.sin(t)
+    return c * vx - s * vy, s * vx + c * vy
+
+
+@jitable
+def _shifted_cost(bx, by, tx, ty, n, i, t, mode, vx, vy, rq, pm, pc, args):
+    """Cost of the plan (bx, by) with its tail r̆_i..r̆_K shifted by :func:`_shift` (written
+    into (tx, ty)), from the planned posterior ``pm`` after slot i − 1 and the cost ``pc``
+    of the slots before i; +inf if a rotated tail leaves the QoS disc."""
+    sx, sy = _shift(t, mode, vx, vy)
     for j in range(i):
         tx[j] = bx[j]
         ty[j] = by[j]
     for j in range(i, n):
-        tx[j] = bx[j] + t * ux
-        ty[j] = by[j] + t * uy
+        tx[j] = bx[j] + sx
+        ty[j] = by[j] + sy
+        if mode == 1 and rq < np.inf and tx[j] * tx[j] + ty[j] * ty[j] > rq * rq:
+            return np.inf
     return pc + _suffix_cost(tx, ty, n, i, pm, args)
+
+
+@jitable
+def _coordinate(bx, by, tx, ty, n, i, mode, vx, vy, ta, tb, best_cost, rq, pm, pc, args):
+    """One coordinate step: the costs at the ends ta < 0 < tb (either may be 0: not tried)
+    and at the vertex of the parabola through them and t = 0; the plan moves to the best
+    (only decreases). Returns (new best cost, evaluations)."""
+    evals = 0
+    fa = np.inf
+    fb = np.inf
+    if ta < 0.0:
+        fa = _shifted_cost(bx, by, tx, ty, n, i, ta, mode, vx, vy, rq, pm, pc, args)
+        evals += 1
+    if tb > 0.0:
+        fb = _shifted_cost(bx, by, tx, ty, n, i, tb, mode, vx, vy, rq, pm, pc, args)
+        evals += 1
+    tn = 0.0
+    fn = best_cost
+    if fa < fn:
+        tn = ta
+        fn = fa
+    if fb < fn:
+        tn = tb
+        fn = fb
+    # vertex of the parabola through (ta, fa), (0, f0), (tb, fb)
+    if ta < 0.0 and tb > 0.0 and fa < np.inf and fb < np.inf:
+        ga = (best_cost - fb) * (-ta)
+        gb = (best_cost - fa) * (-tb)
+        den = ga - gb
+        if den != 0.0:
+            yv = 0.5 * (ta * ga - tb * gb) / den
+            if yv > ta and yv < tb and yv != 0.0:
+                fy = _shifted_cost(bx, by, tx, ty, n, i, yv, mode, vx, vy, rq, pm, pc, args)
+                evals += 1
+                if fy < fn:
+                    tn = yv
+                    fn = fy
+    if tn != 0.0:
+        sx, sy = _shift(tn, mode, vx, vy)
+        for j in range(i, n):
+            bx[j] += sx
+            by[j] += sy
+    return fn, evals
 
 
 @jitable
@@ -388,67 +446,51 @@ def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_s
             tx[i], ty[i] = project_step(plan[2 * q], plan[2 * q + 1], cx, cy, w, rq, k)
         best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
         evals += 1
-    # 3. coordinate descent on the displacements δ_i along e and e⟂ (a move shifts the tail
-    # r̆_i..r̆_K); slots before i are summarised by the planned posterior pm and cost pc
+    # 3. coordinate descent on the displacements δ_i (a move shifts the tail r̆_i..r̆_K):
+    # radially (the line through the speed disc's centre c_i = r̆_{i−1} + d) and around c_i
+    # (the angle of δ_i − d: slides along the speed boundary, where a plan's steps often
+    # sit); slots before i are summarised by the planned posterior pm and its cost pc
     step = FIRST_STEP * w
     snap = SNAP * w
-    for _ in range(N_PASSES):
+    for _ in range(PLANE_N_PASSES):
         pm = prior_info
         pc = 0.0
         for i in range(n):
-            for axis in range(2):
-                ux = ex if axis == 0 else -ey
-                uy = ey if axis == 0 else ex
-                ta, tb = _shift_interval(bx, by, n, i, ux, uy, xhat, yhat, dx, dy, w, rq)
-                ta = max(ta, -step)
-                tb = min(tb, step)
-                # end points within SNAP of 0 are 0 (an end point on a disc boundary is
-                # known only to ~sqrt(rounding), which must not decide branches); a point
-                # outside a disc (a fallback step) is left alone
-                if ta > -snap:
-                    if ta > snap:
-                        continue
-                    ta = 0.0
-                if tb < snap:
-                    if tb < -snap:
-                        continue
-                    tb = 0.0
-                if not tb > ta:
-                    continue
-                fa = np.inf
-                fb = np.inf
-                if ta < 0.0:
-                    fa = _shifted_cost(bx, by, tx, ty, n, i, ta, ux, uy, pm, pc, args)
-                    evals += 1
-                if tb > 0.0:
-                    fb = _shifted_cost(bx, by, tx, ty, n, i, tb, ux, uy, pm, pc, args)
-                    evals += 1
-                tn = 0.0
-                fn = best_cost
-                if fa < fn:
-                    tn = ta
-                    fn = fa
-                if fb < fn:
-                    tn = tb
-                    fn = fb
-                # vertex of the parabola through (ta, fa), (0, f0), (tb, fb)
-                if ta < 0.0 and tb > 0.0:
-                    ga = (best_cost - fb) * (-ta)
-                    gb = (best_cost - fa) * (-tb)
-                    den = ga - gb
-                    if den != 0.0:
-                        yv = 0.5 * (ta * ga - tb * gb) / den
-                        if yv > ta and yv < tb and yv != 0.0:
-                            fy = _shifted_cost(bx, by, tx, ty, n, i, yv, ux, uy, pm, pc, args)
-                            evals += 1
-                            if fy < fn:
-                                tn = yv
-                                fn = fy
-                if tn != 0.0:
-                    for j in range(i, n):
-                        bx[j] += tn * ux
-                        by[j] += tn * uy
-                best_cost = fn
+            cx = (xhat if i == 0 else bx[i - 1]) + dx
+            cy = (yhat if i == 0 else by[i - 1]) + dy
+            ox = bx[i] - cx
+            oy = by[i] - cy
+            r0 = np.sqrt(ox * ox + oy * oy)
+            ux = ex
+            uy = ey
+            if r0 > snap:
+                ux = ox / r0
+                uy = oy / r0
+            ta, tb = _shift_interval(bx, by, n, i, ux, uy, xhat, yhat, dx, dy, w, rq)
+            ta = max(ta, -step)
+            tb = min(tb, step)
+            # end points within SNAP of 0 are 0 (an end point on a disc boundary is known
+            # only to ~sqrt(rounding), which must not decide branches); a point outside a
+            # disc (a fallback step) is left alone
+            ok = True
+            if ta > -snap:
+                ok = ta <= snap
+                ta = 0.0
+            if tb < snap:
+                ok = ok and tb >= -snap
+                tb = 0.0
+            if ok and tb > ta:
+                best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 0, ux, uy, ta, tb,
+                                            best_cost, rq, pm, pc, args)
+                evals += ev
+            ox = bx[i] - cx
+            oy = by[i] - cy
+            r0 = np.sqrt(ox * ox + oy * oy)
+            if r0 > snap and ok:
+                ang = min(step / r0, np.pi)
+                best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 1, ox, oy, -ang, ang,
+                                            best_cost, rq, pm, pc, args)
+                evals += ev
             xp = xhat if i == 0 else bx[i - 1]
             yp = yhat if i == 0 else by[i - 1]
             pm = _plan_step(i == 0, pm, prior_info, bx[i], by[i], xp, yp, h,
