@@ -96,7 +96,7 @@ PLANE_STEER_PREFERENCE = 0.0
 #: Coordinate-descent passes over the plan (the line's ``receding.N_PASSES`` is 3).
 PLANE_N_PASSES = 3
 #: Whether the myopic (P1) step of ``proposed`` then hold is a candidate plan.
-MYOPIC_CANDIDATE = True
+MYOPIC_CANDIDATE = False
 #: Shift end points within SNAP · v_max ΔT of 0 are taken as 0 in the coordinate descent
 #: (a boundary end point carries a rounding error of ~sqrt(1e-16) relative; see there).
 SNAP = 1e-6
