@@ -2,9 +2,12 @@
 
 1. engine throughput (trial-steps/s, compiled loops only, all cores) of the line geometry's
    ``proposed`` (target stays >= 5e6/s) and of the plane's ``proposed`` (target >= 1e6/s),
-   ``fixed-angle`` and ``right-above``, and the plane's ``proposed`` with climbing;
+   ``fixed-angle``, ``right-above`` and ``receding-horizon`` (issue 9's target for the
+   policy, measured in the line: >= 2e5/s; run with 1/8 of the trials, its plan-cost
+   evaluations per slot printed), and the plane's ``proposed`` with climbing;
 2. the plane real-time tracker, µs per slot (``PlaneRealTimeTracker.step``, target <= 50 µs),
-   beside the line tracker;
+   with ``proposed`` and ``receding-horizon`` (driven by the measurements of a ``proposed``
+   trace), beside the line tracker;
 3. the cold compile time of the engine (both geometries in one loop), in a child process
    with an empty numba cache.
 
@@ -35,6 +38,7 @@ CASES = (
     ("plane proposed", "plane", "proposed", {}),
     ("plane fixed-angle", "plane", "fixed-angle", {}),
     ("plane right-above", "plane", "right-above", {}),
+    ("plane receding-horizon", "plane", "receding-horizon", {}),
     ("plane proposed, climbing", "plane", "proposed",
      {"max_climb_mps": 5.0, "min_altitude_m": 20.0, "max_altitude_m": 150.0}),
 )
@@ -42,13 +46,19 @@ CASES = (
 
 def bench_engine(trials, slots, repeats):
     out = {}
+    evals = {}
     for label, geometry, policy, changes in CASES:
         p = SystemParams(**changes)
         scen = Scenario(geometry=geometry, slots=slots)
         run_montecarlo(p, scen, policy, 0.5, trials=64, slots=5)  # compile / load
-        rates = [run_montecarlo(p, scen, policy, 0.5, trials=trials, seed=r).trial_steps_per_s
-                 for r in range(repeats)]
-        out[label] = statistics.median(rates)
+        n = trials // 8 if policy == "receding-horizon" else trials
+        runs = [run_montecarlo(p, scen, policy, 0.5, trials=n, seed=r) for r in range(repeats)]
+        out[label] = statistics.median(r.trial_steps_per_s for r in runs)
+        if policy == "receding-horizon":
+            evals[label] = float(runs[0].stats["mean_design_iters"][1:].mean())
+    out["plane receding-horizon / plane proposed"] = (out["plane receding-horizon"]
+                                                      / out["plane proposed"])
+    out["plan-cost evaluations per slot"] = evals
     return out
 
 
@@ -57,7 +67,8 @@ def bench_trackers(slots, repeats):
     out = {}
     line = simulate(p, Scenario(slots=slots), "proposed", 0.5, seed=1)
     plane = simulate(p, Scenario(geometry="plane", slots=slots), "proposed", 0.5, seed=1)
-    for label in ("line", "plane"):
+    for label in ("line", "plane", "plane receding-horizon"):
+        policy = "receding-horizon" if label == "plane receding-horizon" else "proposed"
         ts = []
         for _ in range(repeats):
             if label == "line":
@@ -70,7 +81,7 @@ def bench_trackers(slots, repeats):
             else:
                 c = plane.column
                 trk = PlaneRealTimeTracker(
-                    p, "proposed", 0.5, [c("est_x_m")[0], c("est_y_m")[0], c("est_vx_mps")[0],
+                    p, policy, 0.5, [c("est_x_m")[0], c("est_y_m")[0], c("est_vx_mps")[0],
                                          c("est_vy_mps")[0]], np.eye(4),
                     (c("uav_x_m")[0], c("uav_y_m")[0]), (c("uav_vx_mps")[0], 0.0))
                 ys = [(c("meas_elev_rad")[n], c("meas_azim_rad")[n], c("meas_delay_s")[n],

@@ -95,6 +95,8 @@ PLAN_LEN = 2 * MAX_HORIZON
 PLANE_STEER_PREFERENCE = 0.0
 #: Coordinate-descent passes over the plan (the line's ``receding.N_PASSES`` is 3).
 PLANE_N_PASSES = 3
+#: Whether the coordinate descent also turns and scales all the tail's offsets at once.
+JOINT_MOVES = False
 #: Whether the myopic (P1) step of ``proposed`` then hold is a candidate plan.
 MYOPIC_CANDIDATE = False
 #: Shift end points within SNAP · v_max ΔT of 0 are taken as 0 in the coordinate descent
@@ -294,19 +296,45 @@ def _shift(t, mode, vx, vy):
 
 
 @jitable
-def _shifted_cost(bx, by, tx, ty, n, i, t, mode, vx, vy, rq, pm, pc, args):
-    """Cost of the plan (bx, by) with its tail r̆_i..r̆_K shifted by :func:`_shift` (written
-    into (tx, ty)), from the planned posterior ``pm`` after slot i − 1 and the cost ``pc``
-    of the slots before i; +inf if a rotated tail leaves the QoS disc."""
-    sx, sy = _shift(t, mode, vx, vy)
+def _trial_plan(bx, by, tx, ty, n, i, t, mode, vx, vy, rq, args):
+    """Write into (tx, ty) the plan (bx, by) moved by the coordinate value t from slot i on:
+    mode 0, 1 shift the tail r̆_i..r̆_K by :func:`_shift`; mode 2 rotates every tail offset
+    δ_j − d (j >= i) by the angle t, mode 3 scales them by 1 + t (the tail's heading and
+    speed). False if a moved point leaves the QoS disc (modes 1-3; mode 0's interval keeps
+    it inside)."""
+    xhat, yhat, _, _, _, _, k = args
     for j in range(i):
         tx[j] = bx[j]
         ty[j] = by[j]
-    for j in range(i, n):
-        tx[j] = bx[j] + sx
-        ty[j] = by[j] + sy
-        if mode == 1 and rq < np.inf and tx[j] * tx[j] + ty[j] * ty[j] > rq * rq:
-            return np.inf
+    if mode < 2:
+        sx, sy = _shift(t, mode, vx, vy)
+        for j in range(i, n):
+            tx[j] = bx[j] + sx
+            ty[j] = by[j] + sy
+    else:
+        dx = vx
+        dy = vy
+        c = np.cos(t) if mode == 2 else 1.0 + t
+        s = np.sin(t) if mode == 2 else 0.0
+        for j in range(i, n):
+            ox = bx[j] - (xhat if j == 0 else bx[j - 1]) - dx
+            oy = by[j] - (yhat if j == 0 else by[j - 1]) - dy
+            tx[j] = (xhat if j == 0 else tx[j - 1]) + dx + c * ox - s * oy
+            ty[j] = (yhat if j == 0 else ty[j - 1]) + dy + s * ox + c * oy
+    if mode > 0 and rq < np.inf:
+        for j in range(i, n):
+            if tx[j] * tx[j] + ty[j] * ty[j] > rq * rq:
+                return False
+    return True
+
+
+@jitable
+def _shifted_cost(bx, by, tx, ty, n, i, t, mode, vx, vy, rq, pm, pc, args):
+    """Cost of the plan (bx, by) moved by :func:`_trial_plan` (written into (tx, ty)), from
+    the planned posterior ``pm`` after slot i − 1 and the cost ``pc`` of the slots before
+    i; +inf if a moved point leaves the QoS disc."""
+    if not _trial_plan(bx, by, tx, ty, n, i, t, mode, vx, vy, rq, args):
+        return np.inf
     return pc + _suffix_cost(tx, ty, n, i, pm, args)
 
 
@@ -346,10 +374,10 @@ def _coordinate(bx, by, tx, ty, n, i, mode, vx, vy, ta, tb, best_cost, rq, pm, p
                     tn = yv
                     fn = fy
     if tn != 0.0:
-        sx, sy = _shift(tn, mode, vx, vy)
+        _trial_plan(bx, by, tx, ty, n, i, tn, mode, vx, vy, rq, args)
         for j in range(i, n):
-            bx[j] += sx
-            by[j] += sy
+            bx[j] = tx[j]
+            by[j] = ty[j]
     return fn, evals
 
 
@@ -491,6 +519,25 @@ def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_s
                 best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 1, ox, oy, -ang, ang,
                                             best_cost, rq, pm, pc, args)
                 evals += ev
+            if JOINT_MOVES and ok:
+                # the tail's heading and speed: rotate / scale every offset δ_j − d, j >= i
+                top = 0.0
+                for j in range(i, n):
+                    qx = bx[j] - (xhat if j == 0 else bx[j - 1]) - dx
+                    qy = by[j] - (yhat if j == 0 else by[j - 1]) - dy
+                    top = max(top, np.sqrt(qx * qx + qy * qy))
+                if top > snap:
+                    ang = min(step / top, np.pi)
+                    best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 2, dx, dy, -ang, ang,
+                                                best_cost, rq, pm, pc, args)
+                    evals += ev
+                    sa = max(-1.0, -step / top)
+                    sb = min(w / top - 1.0, step / top)
+                    if sb < snap / top:
+                        sb = 0.0
+                    best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 3, dx, dy, sa, sb,
+                                                best_cost, rq, pm, pc, args)
+                    evals += ev
             xp = xhat if i == 0 else bx[i - 1]
             yp = yhat if i == 0 else by[i - 1]
             pm = _plan_step(i == 0, pm, prior_info, bx[i], by[i], xp, yp, h,
