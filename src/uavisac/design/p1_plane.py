@@ -877,7 +877,7 @@ def plane_policy_code(name: str) -> int:
         raise ParameterError(
             "policy 'paper-sca' is not defined in the plane geometry (the paper's SCA is a "
             "1-D method of the line geometry); allowed in the plane: proposed, fixed-angle, "
-            "right-above"
+            "right-above, receding-horizon"
         )
     return code
 

@@ -772,6 +772,11 @@ class UavisacDesignManager(SensorManager):
         if self.params is None:
             self.params = SystemParams()
         self._code = plane_policy_code(self.policy)
+        if self.policy == "receding-horizon":
+            raise ParameterError(
+                "policy 'receding-horizon' is not available in the Stone Soup sensor manager "
+                "(its plan is carried in uavisac's slot state); allowed: proposed, "
+                "fixed-angle, right-above")
         self.alpha = resolve_alpha(self.params, self.alpha)
         self._x_star = (fixed_angle_target(self.params, self.alpha)
                         if self.policy == "fixed-angle" else 0.0)
