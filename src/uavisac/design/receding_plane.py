@@ -112,16 +112,14 @@ from uavisac.design.p1_plane import (
 from uavisac.design.receding import (
     FIRST_STEP,
     HOLD_EXPLICIT,
+    MAX_HORIZON,
     STEER_FRACTIONS,
     STEP_SHRINK,
 )
-from uavisac.params import PARAM_SPECS
 from uavisac.sym4 import sym4_add, sym4_inverse
 
 #: Policy code of ``receding-horizon`` (``design.registry.POLICIES``).
 RECEDING_CODE = 4
-#: Longest plan (the upper bound of ``horizon_slots``).
-MAX_HORIZON = int(PARAM_SPECS["horizon_slots"].hi)
 #: Length of the carried plan buffer: (x̆_k, y̆_k) pairs, x̆_1 = NaN for none.
 PLAN_LEN = 2 * MAX_HORIZON
 #: The ``fixed-angle`` plan is kept unless the best plan found is cheaper by more than this
