@@ -412,6 +412,26 @@ def test_geometry_axis_sweep_equals_engine(cluster, tmp_path):
         parse_spec({"trials": 4, "geometry": "plane", "grid": {"policy": ["paper-sca"]}})
 
 
+def test_plane_receding_horizon_sweep_equals_engine(cluster, tmp_path):
+    """A sweep spec with geometry plane and the receding-horizon policy runs; each point is
+    the engine's run (bit for bit)."""
+    from uavisac.engine.montecarlo import run_montecarlo
+    from uavisac.params import SystemParams
+    from uavisac.simulation.scenario import Scenario
+
+    spec = parse_spec({"trials": 64, "slots": 8, "seed": 3, "geometry": "plane",
+                       "grid": {"policy": ["receding-horizon"], "alpha": [0.0, 0.5]}})
+    report = run_sweep(spec, tmp_path / "rh.zarr", client=cluster)
+    assert report.computed == 2
+    ds = open_sweep(tmp_path / "rh.zarr")
+    for a in (0.0, 0.5):
+        ref = run_montecarlo(SystemParams(), Scenario(geometry="plane", slots=8),
+                             "receding-horizon", a, trials=64, seed=3)
+        got = ds["mean_pcrb_weighted_actual"].sel(policy="receding-horizon", alpha=a).values
+        np.testing.assert_array_equal(got, ref.stats["mean_pcrb_weighted_actual"].values)
+        assert float(ds["mean_design_iters"].sel(policy="receding-horizon", alpha=a)[1]) > 0
+
+
 def test_fig_policies_small(cluster, tmp_path, monkeypatch):
     import csv
 

@@ -609,6 +609,6 @@ def plane_policy_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
                              x_star, k, prev_x, prev_y)
 
 
-__all__ = ["MAX_HORIZON", "MYOPIC_CANDIDATE", "PLAN_LEN", "RECEDING_CODE", "RecedingPlanePlan",
+__all__ = ["MYOPIC_CANDIDATE", "PLAN_LEN", "RECEDING_CODE", "RecedingPlanePlan",
            "plan_receding_plane", "plane_plan_cost", "plane_policy_step", "project_step",
            "rollout_plane"]
