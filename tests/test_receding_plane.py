@@ -112,16 +112,14 @@ def _case(rng, p):
     return info, xhat, yhat, xhat + dr * math.cos(dth), yhat + dr * math.sin(dth)
 
 
-@numba.njit(error_model="numpy", cache=False)
-def _plan_compiled(ex, ey, xh, yh, hp, info, alpha, xs, plan, k):
-    return rp.plan_receding_plane(ex, ey, xh, yh, hp, info, alpha, xs, plan, k)
-
-
 def _plan(p, info, xhat, yhat, eta_x, eta_y, alpha, plan=None):
-    """The policy's plan (compiled): (result, plan array (K, 2))."""
+    """The policy's plan (the kernel run by NumPy, as ``simulate`` runs it; the compiled
+    engine is compared with ``simulate`` below): (result, plan array (K, 2))."""
     buf = np.full(rp.PLAN_LEN, np.nan) if plan is None else plan
-    r = _plan_compiled(eta_x, eta_y, xhat, yhat, p.altitude_m, sym4_from_array(info), alpha,
-                       optimal_state(p, alpha).x_star_m, buf, p.constants())
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r = rp.plan_receding_plane(eta_x, eta_y, xhat, yhat, p.altitude_m,
+                                   sym4_from_array(info), alpha,
+                                   optimal_state(p, alpha).x_star_m, buf, p.constants())
     return r, buf[:2 * p.horizon_slots].reshape(-1, 2)
 
 
