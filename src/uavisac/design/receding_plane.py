@@ -66,7 +66,10 @@ Measured (13 Dec 2026, the project's 2-vCPU VM shared with other jobs, load 3–
 - closed loop, plane reference scenario with γ_C = 0, 100 slots, 4 batches × 256 trials
   (batch-means standard errors ≤ 0.14 %), mean weighted actual PCRB of ``receding-horizon``
   divided by min(``proposed``, ``fixed-angle``): 0.920 (H = 50 m, α = 0.5), 0.983
-  (100, 0), 0.858 (50, 1), 0.980 (100, 0.5), 0.890 (30, 0). With the line's preference of
+  (100, 0), 0.858 (50, 1), 0.980 (100, 0.5), 0.890 (30, 0); in a second run 0.886 (20, 0),
+  1.0007 (20, 1; all three policies within their 1.1 % standard errors there), 0.714
+  (150, 0), 0.238 (150, 1), 0.521 (200, 0.5) (the myopic ``proposed`` falls far behind at
+  altitude). With the line's preference of
   0.05 the policy flew ``fixed-angle`` at (30, 0): 1.019, above the 1 % goal, and was
   2–6 % worse elsewhere; without it the mean NEES stays 4.04–4.08 (no track loss, 512
   trials). The myopic candidate changed no ratio beyond its standard error; the joint
