@@ -275,13 +275,16 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600:.3g} hours"
 
 
-def engine_is_compiled() -> bool | None:
-    """Whether numba's on-disk cache holds the Monte Carlo engine (None if unknown)."""
+def engine_is_compiled(geometry: str = "line") -> bool | None:
+    """Whether numba's on-disk cache holds the Monte Carlo engine's loop of ``geometry``
+    (None if unknown)."""
     try:
-        from uavisac.engine.montecarlo import _run_chunk
+        from uavisac.engine.montecarlo import CHUNK_LOOPS
+        from uavisac.simulation.setup import GEOMETRY_CODES
 
-        impl = _run_chunk._cache._impl
-        index = _run_chunk._cache._cache_file._index_path
+        loop = CHUNK_LOOPS[GEOMETRY_CODES[geometry]]
+        impl = loop._cache._impl
+        index = loop._cache._cache_file._index_path
         return bool(os.path.exists(index)) and impl is not None
     except Exception:  # noqa: BLE001 - numba internals: say nothing when unsure
         return None

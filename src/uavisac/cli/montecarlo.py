@@ -114,7 +114,7 @@ def montecarlo_command(
         _note(f"resuming at trial {start} of {trials}")
     if note and not quiet:
         _note(note)
-    if not quiet and checks.engine_is_compiled() is False:
+    if not quiet and checks.engine_is_compiled(inputs.scenario.geometry) is False:
         _note("compiling the Monte Carlo engine (once after installation or an update, "
               "about 7 s)")
     show = not quiet and sys.stderr.isatty()

@@ -38,6 +38,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from uavisac._jit import jitable
 from uavisac.engine import _cache
 from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.closed_loop import (
@@ -129,7 +130,7 @@ STATS_UNITS = STATS.units
 
 
 # ------------------------------------------------------------------------------ kernels
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@jitable(inline="always")
 def _accumulate(acc, out, gamma, vmax):
     ep = out[F_EST_POS] - out[F_REL_POS]
     ev = out[F_EST_VEL] - out[F_REL_VEL]
@@ -159,7 +160,7 @@ def _accumulate(acc, out, gamma, vmax):
         acc[A_OUTRUN] += 1.0
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@jitable(inline="always")
 def _accumulate_plane(acc, out, gamma, vmax):
     """The per-slot sums of a plane row: squared errors and errors as Euclidean norms,
     ρ for the relative distance, block traces for the covariances."""
@@ -198,8 +199,6 @@ def _accumulate_plane(acc, out, gamma, vmax):
 #: Geometry codes (``simulation.setup.GEOMETRY_CODES``).
 GEOM_LINE = 0
 GEOM_PLANE = 1
-_N_OUT = max(N_FIELDS, NP_FIELDS)
-_N_S = max(N_STATE, NP_STATE)
 
 
 #: LLVM fast-math flags of the trial loop: only 'contract' (fused multiply-add). Fuller sets
@@ -211,54 +210,85 @@ _N_S = max(N_STATE, NP_STATE)
 FASTMATH = {"contract"}
 
 
-@numba.njit(parallel=True, cache=True, error_model="numpy", fastmath=FASTMATH)
-def _run_chunk(first_trial, n_trials, n_slots, key, geometry, policy, alpha, x_star, lq11,
-               lq21, lq22, truth, k, init, gamma, path, block_sums, trace_ids, traces):
-    """Trials first_trial .. first_trial + n_trials − 1 (first_trial a multiple of BLOCK).
+# One slot of each geometry with the arguments of the trial loop (adapters, inlined: the
+# equations are the slot kernels of simulation.closed_loop / simulation.plane_loop). They
+# and the accumulators are plain module functions (``jitable``), so that the closures of
+# :func:`_trial_loop` pickle by reference: numba's cache key hashes the closure cells, and a
+# dispatcher would pickle with a per-process id (a cache miss in every new process).
+@jitable(inline="always")
+def _line_init(S, out, tkey, init, k):
+    init_trial(S, out, tkey, init[0], init[1], init[2], init[3], init[4], init[5], init[6], k)
 
-    ``block_sums[b]`` receives the per-slot sums of block b of the chunk (trial order);
-    ``traces[j]`` the full trace of trial ``trace_ids[j]`` if it is in the chunk.
-    ``geometry``: GEOM_LINE or GEOM_PLANE. ``init``: the initial truth
-    (``RunSetup.init``) followed by (p0_11, p0_12, p0_22); ``path`` the object's given path
-    (``RunSetup.path``; NaN rows: the truth model).
+
+@jitable(inline="always")
+def _line_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k, path):
+    closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k, path[n, 0],
+                     path[n, 1], truth)
+
+
+@jitable(inline="always")
+def _plane_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k, path):
+    plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k,
+                           path[n, 0], path[n, 1], path[n, 2], path[n, 3])
+
+
+def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out):
+    """The engine's chunk loop for one geometry, compiled on its own (``name``).
+
+    The loop is written once; each geometry gets its own compiled function with its init,
+    slot and accumulator kernels inlined, so no geometry branch sits in the trial loop (one
+    function holding both slots was slower for the line and compiled both geometries on
+    every first use; see ``benchmarks/bench_line_side_by_side.py``).
     """
-    n_blocks = (n_trials + BLOCK - 1) // BLOCK
-    nf = traces.shape[2]
-    for b in numba.prange(n_blocks):
-        S = np.empty(_N_S)
-        out = np.empty(_N_OUT)
-        acc = block_sums[b]
-        acc[:, :] = 0.0
-        lo = b * BLOCK
-        hi = min(lo + BLOCK, n_trials)
-        for i in range(lo, hi):
-            trial = first_trial + i
-            tkey = trial_key(key, np.uint64(trial))
-            tr = -1
-            for j in range(trace_ids.size):
-                if trace_ids[j] == trial:
-                    tr = j
-            if geometry == GEOM_LINE:
-                init_trial(S, out, tkey, init[0], init[1], init[2], init[3], init[4],
-                           init[5], init[6], k)
-                _accumulate(acc[0], out, gamma, k.max_speed_mps)
-            else:
-                init_plane_trial(S, out, tkey, init, k)
-                _accumulate_plane(acc[0], out, gamma, k.max_speed_mps)
-            if tr >= 0:
-                traces[tr, 0, :] = out[:nf]
-            for n in range(1, n_slots + 1):
-                if geometry == GEOM_LINE:
-                    closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21,
-                                     lq22, k, path[n, 0], path[n, 1], truth)
-                    _accumulate(acc[n], out, gamma, k.max_speed_mps)
-                else:
-                    plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11,
-                                           lq21, lq22, truth, k, path[n, 0],
-                                           path[n, 1], path[n, 2], path[n, 3])
-                    _accumulate_plane(acc[n], out, gamma, k.max_speed_mps)
+
+    def run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11, lq21,
+                  lq22, truth, k, init, gamma, path, block_sums, trace_ids, traces):
+        n_blocks = (n_trials + BLOCK - 1) // BLOCK
+        nf = traces.shape[2]
+        for b in numba.prange(n_blocks):
+            S = np.empty(n_state)
+            out = np.empty(n_out)
+            acc = block_sums[b]
+            acc[:, :] = 0.0
+            lo = b * BLOCK
+            hi = min(lo + BLOCK, n_trials)
+            for i in range(lo, hi):
+                trial = first_trial + i
+                tkey = trial_key(key, np.uint64(trial))
+                tr = -1
+                for j in range(trace_ids.size):
+                    if trace_ids[j] == trial:
+                        tr = j
+                init_slot(S, out, tkey, init, k)
+                accumulate(acc[0], out, gamma, k.max_speed_mps)
                 if tr >= 0:
-                    traces[tr, n, :] = out[:nf]
+                    traces[tr, 0, :] = out[:nf]
+                for n in range(1, n_slots + 1):
+                    run_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth,
+                             k, path)
+                    accumulate(acc[n], out, gamma, k.max_speed_mps)
+                    if tr >= 0:
+                        traces[tr, n, :] = out[:nf]
+
+    run_chunk.__name__ = run_chunk.__qualname__ = name  # its own on-disk cache files
+    run_chunk.__doc__ = f"""{name}: trials first_trial .. first_trial + n_trials − 1.
+
+    first_trial is a multiple of BLOCK. ``block_sums[b]`` receives the per-slot sums of
+    block b of the chunk (trial order); ``traces[j]`` the full trace of trial
+    ``trace_ids[j]`` if it is in the chunk. ``init``: the initial truth (``RunSetup.init``)
+    followed by (p0_11, p0_12, p0_22); ``path`` the object's given path (``RunSetup.path``;
+    NaN rows: the truth model).
+    """
+    return numba.njit(parallel=True, cache=True, error_model="numpy",
+                      fastmath=FASTMATH)(run_chunk)
+
+
+_run_line_chunk = _trial_loop("_run_line_chunk", _line_init, _line_slot, _accumulate,
+                              N_STATE, N_FIELDS)
+_run_plane_chunk = _trial_loop("_run_plane_chunk", init_plane_trial, _plane_slot,
+                               _accumulate_plane, NP_STATE, NP_FIELDS)
+#: The compiled chunk loop of each geometry code.
+CHUNK_LOOPS = {GEOM_LINE: _run_line_chunk, GEOM_PLANE: _run_plane_chunk}
 
 
 # ------------------------------------------------------------------------------- result
@@ -543,8 +573,9 @@ def run_montecarlo(
     n_chunk_blocks = chunk_n // BLOCK
     block_sums = np.zeros((n_chunk_blocks, n_slots + 1, N_ACC))
     totals = np.zeros((n_slots + 1, N_ACC))
-    args = (run.geometry_code, run.code, float(alpha), float(run.x_star), lq11, lq21, lq22,
-            run.truth, k, init, float(gamma), run.path)
+    args = (run.code, float(alpha), float(run.x_star), lq11, lq21, lq22, run.truth, k, init,
+            float(gamma), run.path)
+    run_chunk = CHUNK_LOOPS[run.geometry_code]
 
     start = 0
     if checkpoint is not None:
@@ -554,7 +585,7 @@ def run_montecarlo(
         numba.set_num_threads(threads)
     try:
         t0 = time.perf_counter()
-        _run_chunk(0, 0, n_slots, key, *args, block_sums, trace_ids, traces)  # compile/load
+        run_chunk(0, 0, n_slots, key, *args, block_sums, trace_ids, traces)  # compile/load
         compile_s = time.perf_counter() - t0
         total_steps = trials * n_slots
         if progress is not None and start:
@@ -562,7 +593,7 @@ def run_montecarlo(
         t0 = time.perf_counter()
         for first in range(start, trials, chunk_n):
             n = min(chunk_n, trials - first)
-            _run_chunk(first, n, n_slots, key, *args, block_sums, trace_ids, traces)
+            run_chunk(first, n, n_slots, key, *args, block_sums, trace_ids, traces)
             for b in range((n + BLOCK - 1) // BLOCK):
                 totals += block_sums[b]
             if checkpoint is not None:
