@@ -7,11 +7,11 @@ import math
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
+import lightness
 from uavisac.cli.main import main
 from uavisac.params import PARAM_SPECS, SystemParams
 
@@ -110,14 +110,23 @@ def test_bad_input_exit_2_one_line(args, needle):
     assert "Traceback" not in r.stderr + r.stdout
 
 
-def test_subprocess_fast_and_valid_json():
-    t = time.perf_counter()
+def test_subprocess_light_and_valid_json():
+    """optimal-state stays quick (~0.5 s with interpreter start) by what it does not do: it
+    imports no plotting, array-store, cluster or engine stack and compiles no numba code
+    (no wall-clock threshold: speed targets live in benchmarks/)."""
     r = _run(["optimal-state", "--json"])
-    elapsed = time.perf_counter() - t
     assert r.returncode == 0 and r.stderr == ""
     d = json.loads(r.stdout)
     assert list(d)[:6] == KEYS
-    assert elapsed < 2.0  # includes interpreter start; the command itself is ~0.5 s
+    got = lightness.report(
+        "import contextlib, io\n"
+        "from uavisac.cli.main import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        main(['optimal-state', '--json'])\n"
+        "    except SystemExit as e:\n"
+        "        assert not e.code, e.code\n")
+    assert got == {"heavy": [], "compiled": []}
 
 
 def test_entry_point_script():

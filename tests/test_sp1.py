@@ -9,8 +9,6 @@ derivations of the closed forms and of the coefficients of eq. ``rhocof``.
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import mpmath as mp
 import numpy as np
@@ -18,6 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import lightness
 from uavisac.bounds import crb_pos, crb_vel
 from uavisac.design import sp1
 from uavisac.design.sp1 import OptimalState, optimal_state
@@ -431,16 +430,16 @@ def test_bad_alpha_raises_parameter_error(bad):
         optimal_state(SystemParams(), bad)
 
 
-def test_fast_and_light_import():
-    code = ("import sys, time; t = time.perf_counter(); "
-            "from uavisac.design.sp1 import optimal_state; from uavisac.params import "
-            "SystemParams; s = optimal_state(SystemParams(), 0.3); "
-            "print(time.perf_counter() - t, 'scipy' in sys.modules, "
-            "'matplotlib' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.split()
-    assert float(out[0]) < 1.0
-    assert out[2] == "False"  # matplotlib never; scipy only comes in through numba
+def test_light_import():
+    """SP1 stays quick by what it does not do (no wall-clock threshold: speed targets live
+    in benchmarks/): no plotting, array-store, cluster or engine import, no numba
+    compilation (its kernels run as plain Python), and no scipy import of its own (scipy
+    only comes in through numba)."""
+    got = lightness.report("from uavisac.design.sp1 import optimal_state\n"
+                           "from uavisac.params import SystemParams\n"
+                           "s = optimal_state(SystemParams(), 0.3)\n"
+                           "assert 0 < s.x_star_m < 100, s\n")
+    assert got == {"heavy": [], "compiled": []}
     src = open(sp1.__file__, encoding="utf-8").read()
     assert "import scipy" not in src and "from scipy" not in src
     assert "matplotlib" not in src.split('"""', 2)[2]
