@@ -236,9 +236,10 @@ def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out):
     """The engine's chunk loop for one geometry, compiled on its own (``name``).
 
     The loop is written once; each geometry gets its own compiled function with its init,
-    slot and accumulator kernels inlined, so no geometry branch sits in the trial loop (one
-    function holding both slots was slower for the line and compiled both geometries on
-    every first use; see ``benchmarks/bench_line_side_by_side.py``).
+    slot and accumulator kernels inlined, so no geometry branch sits in the trial loop and a
+    run compiles only its own geometry (one function holding both slots compiled both on
+    every first use, ~2x the line's cold compile; it was not measurably slower per
+    trial-step, ``benchmarks/bench_line_side_by_side.py``).
     """
 
     def run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11, lq21,
