@@ -1,7 +1,8 @@
 """Plane-geometry benchmarks beside the line geometry, side by side in one run (medians).
 
 1. engine throughput (trial-steps/s, compiled loops only, all cores) of the line geometry's
-   ``proposed`` (target stays >= 5e6/s) and of the plane's ``proposed`` (target >= 1e6/s),
+   ``proposed`` (target stays >= 5e6/s) and ``receding-horizon`` (>= 2e5/s), and of the
+   plane's ``proposed`` (target >= 1e6/s),
    ``fixed-angle``, ``right-above`` and ``receding-horizon`` (issue 9's target for the
    policy, measured in the line: >= 2e5/s; run with 1/8 of the trials, its plan-cost
    evaluations per slot printed), and the plane's ``proposed`` with climbing;
@@ -35,6 +36,7 @@ from uavisac.simulation.simulator import simulate
 
 CASES = (
     ("line proposed", "line", "proposed", {}),
+    ("line receding-horizon", "line", "receding-horizon", {}),
     ("plane proposed", "plane", "proposed", {}),
     ("plane fixed-angle", "plane", "fixed-angle", {}),
     ("plane right-above", "plane", "right-above", {}),
@@ -56,8 +58,9 @@ def bench_engine(trials, slots, repeats):
         out[label] = statistics.median(r.trial_steps_per_s for r in runs)
         if policy == "receding-horizon":
             evals[label] = float(runs[0].stats["mean_design_iters"][1:].mean())
-    out["plane receding-horizon / plane proposed"] = (out["plane receding-horizon"]
-                                                      / out["plane proposed"])
+    for g in ("line", "plane"):
+        out[f"{g} receding-horizon / {g} proposed"] = (out[f"{g} receding-horizon"]
+                                                       / out[f"{g} proposed"])
     out["plan-cost evaluations per slot"] = evals
     return out
 
