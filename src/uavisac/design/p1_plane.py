@@ -66,6 +66,9 @@ paper-sca      1     not defined in the plane (refused by :func:`plane_policy_co
 fixed-angle    2     the feasible point nearest to x* along the bearing of r̂_{n−1} (bearing of
                      η if r̂_{n−1} = 0, +x if both are 0)
 right-above    3     the feasible point nearest to ρ = 0
+receding-      4     K-slot plan through the 4 × 4 PCRB recursion, warm-started from the
+horizon              previous plan (:mod:`uavisac.design.receding_plane`, which dispatches
+                     the other codes here)
 =============  ====  ========================================================================
 
 The closed-form policies hold the altitude (H̆ = H_{n−1}) when climbing is allowed, unless
