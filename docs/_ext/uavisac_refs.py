@@ -52,26 +52,18 @@ def same_object(target: str, candidates) -> str | None:
 
 def canonical_name(target: str) -> str | None:
     """The defining ``module.qualname`` of the object named ``target``, or None."""
-    parts = target.split(".")
-    for i in range(len(parts) - 1, 0, -1):
-        try:
-            obj = importlib.import_module(".".join(parts[:i]))
-        except ImportError:
-            continue
-        try:
-            for attr in parts[i:]:
-                obj = getattr(obj, attr)
-        except AttributeError:
-            return None
-        obj = getattr(obj, "py_func", obj)  # a numba dispatcher: its Python function
-        module = getattr(obj, "__module__", None)
-        qualname = getattr(obj, "__qualname__", None)
-        if isinstance(obj, type(importlib)):
-            return obj.__name__
-        if not module or not qualname:
-            return None
-        return f"{module}.{qualname}"
-    return None
+    try:
+        obj = _lookup(target)
+    except LookupError:
+        return None
+    obj = getattr(obj, "py_func", obj)  # a numba dispatcher: its Python function
+    if isinstance(obj, type(importlib)):
+        return obj.__name__
+    module = getattr(obj, "__module__", None)
+    qualname = getattr(obj, "__qualname__", None)
+    if not module or not qualname:
+        return None
+    return f"{module}.{qualname}"
 
 
 def resolve(app, env, node, contnode):

@@ -195,6 +195,21 @@ def _shift_interval(xs, n, i, xhat_prev, d_m, k):
     return lo, hi
 
 
+@jitable(inline="always")
+def parabola_vertex(ta, fa, f0, tb, fb):
+    """Vertex of the parabola through (ta, fa), (0, f0), (tb, fb), ta < 0 < tb: the trial
+    shift of the coordinate descent (both geometries); NaN when it is not inside (ta, tb) or
+    is 0."""
+    ga = (f0 - fb) * (-ta)
+    gb = (f0 - fa) * (-tb)
+    den = ga - gb
+    if den != 0.0:
+        y = 0.5 * (ta * ga - tb * gb) / den
+        if y > ta and y < tb and y != 0.0:
+            return y
+    return np.nan
+
+
 @jitable
 def _keep_better(trial, best, n, best_cost, args):
     """Cost f of the plan ``trial``; copied to ``best`` if f < best_cost. (new best, f)."""
@@ -326,19 +341,14 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan=None):
                 if fb < fn:
                     tn = tb
                     fn = fb
-                # vertex of the parabola through (ta, fa), (0, f0), (tb, fb)
                 if ta < 0.0 and tb > 0.0:
-                    ga = (best_cost - fb) * (-ta)
-                    gb = (best_cost - fa) * (-tb)
-                    den = ga - gb
-                    if den != 0.0:
-                        y = 0.5 * (ta * ga - tb * gb) / den
-                        if y > ta and y < tb and y != 0.0:
-                            fy = _shifted_cost(best, trial, n, y, prefix, args)
-                            evals += 1
-                            if fy < fn:
-                                tn = y
-                                fn = fy
+                    y = parabola_vertex(ta, fa, best_cost, tb, fb)
+                    if y == y:
+                        fy = _shifted_cost(best, trial, n, y, prefix, args)
+                        evals += 1
+                        if fy < fn:
+                            tn = y
+                            fn = fy
                 if tn != 0.0:
                     for j in range(i, n):
                         best[j] += tn

@@ -118,6 +118,7 @@ from uavisac.design.receding import (
     MAX_HORIZON,
     STEER_FRACTIONS,
     STEP_SHRINK,
+    parabola_vertex,
 )
 from uavisac.sym4 import sym4_add, sym4_inverse
 
@@ -395,19 +396,14 @@ def _coordinate(bx, by, tx, ty, n, i, mode, vx, vy, ta, tb, best_cost, rq, pm, p
     if fb < fn:
         tn = tb
         fn = fb
-    # vertex of the parabola through (ta, fa), (0, f0), (tb, fb)
     if ta < 0.0 and tb > 0.0 and fa < np.inf and fb < np.inf:
-        ga = (best_cost - fb) * (-ta)
-        gb = (best_cost - fa) * (-tb)
-        den = ga - gb
-        if den != 0.0:
-            yv = 0.5 * (ta * ga - tb * gb) / den
-            if yv > ta and yv < tb and yv != 0.0:
-                fy = _shifted_cost(bx, by, tx, ty, n, i, yv, mode, vx, vy, rq, pm, pc, args)
-                evals += 1
-                if fy < fn:
-                    tn = yv
-                    fn = fy
+        yv = parabola_vertex(ta, fa, best_cost, tb, fb)
+        if yv == yv:
+            fy = _shifted_cost(bx, by, tx, ty, n, i, yv, mode, vx, vy, rq, pm, pc, args)
+            evals += 1
+            if fy < fn:
+                tn = yv
+                fn = fy
     if tn != 0.0:
         _trial_plan(bx, by, tx, ty, n, i, tn, mode, vx, vy, rq, args)
         for j in range(i, n):
