@@ -115,8 +115,8 @@ def montecarlo_command(
     if note and not quiet:
         _note(note)
     if not quiet and checks.engine_is_compiled(inputs.scenario.geometry) is False:
-        _note("compiling the Monte Carlo engine (once after installation or an update, "
-              "about 7 s)")
+        _note("compiling the Monte Carlo engine for this geometry (once after installation "
+              "or an update, 15-60 s)")
     show = not quiet and sys.stderr.isatty()
     kwargs = dict(params=inputs.params, scenario=inputs.scenario, policy=inputs.policy,
                   alpha=inputs.alpha, trials=trials, seed=inputs.seed,

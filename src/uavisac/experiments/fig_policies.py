@@ -27,12 +27,11 @@ POLICY_ORDER = ("proposed", "paper-sca", "fixed-angle", "right-above", "receding
 
 def sweep_spec(altitudes_m: Sequence[float] = ALTITUDES_M, alphas: Sequence[float] = ALPHAS,
                policies: Sequence[str] = POLICY_ORDER, trials: int = 256, slots: int = 100,
-               seed: int = 0, geometry: str = "line"):
+               seed: int = 0):
     """The sweep behind the figure (a :class:`uavisac.sweep.SweepSpec`)."""
     from uavisac.sweep import parse_spec
 
-    return parse_spec({"trials": trials, "slots": slots, "seed": seed, "geometry": geometry,
-                       "grid": {
+    return parse_spec({"trials": trials, "slots": slots, "seed": seed, "grid": {
         "altitude_m": [float(h) for h in altitudes_m],
         "alpha": [float(a) for a in alphas],
         "policy": list(policies),
