@@ -23,6 +23,7 @@ from uavisac.bounds.pcrb import fisher_information
 from uavisac.bounds.plane import (
     plane_fisher_from_terms,
     plane_fisher_information,
+    plane_pcrb_from_information,
     plane_predicted_pcrb,
 )
 from uavisac.model.plane import (
@@ -249,14 +250,39 @@ def test_fisher_equals_numpy_HT_W_H_from_finite_differences(x, y, vx, vy, h, vz)
 @settings(max_examples=150, deadline=None)
 @given(coord, coord, speed, speed, alt, vz_s, st.integers(0, 2**32 - 1))
 def test_predicted_pcrb_equals_numpy_inverse(x, y, vx, vy, h, vz, seed):
+    """Both forms of the bound against numpy.linalg.inv of M_p⁻¹ + J: the 4 × 4 Cholesky
+    form within 64 ε cond(M_p⁻¹ + J); the 2 × 2 block form (which inverts the prior's
+    velocity block and its Schur complement, then Z) within 64 ε max(cond(M_p⁻¹ + J),
+    cond(M_p⁻¹))."""
     prior = _random_spd(np.random.default_rng(seed), cond=1e4)
+    info = np.linalg.inv(prior)
     J = sym4_to_array(plane_fisher_information(x, y, vx, vy, h, vz, K))
-    Mb = np.linalg.inv(np.linalg.inv(prior) + J)
-    pp, pv = plane_predicted_pcrb(x, y, vx, vy, h, vz, sym4_from_array(np.linalg.inv(prior)), K)
-    cond = np.linalg.cond(np.linalg.inv(prior) + J)
-    tol = 64 * EPS * cond
-    assert abs(pp - (Mb[0, 0] + Mb[1, 1])) <= tol * (Mb[0, 0] + Mb[1, 1])
-    assert abs(pv - (Mb[2, 2] + Mb[3, 3])) <= tol * (Mb[2, 2] + Mb[3, 3])
+    Mb = np.linalg.inv(info + J)
+    ref = (Mb[0, 0] + Mb[1, 1], Mb[2, 2] + Mb[3, 3])
+    cond = np.linalg.cond(info + J)
+    chol = plane_pcrb_from_information(sym4_from_array(info), sym4_from_array(J))
+    blocks = plane_predicted_pcrb(x, y, vx, vy, h, vz, sym4_from_array(info), K)
+    for got, tol in ((chol, 64 * EPS * cond),
+                     (blocks, 64 * EPS * max(cond, np.linalg.cond(info)))):
+        for g, r in zip(got, ref, strict=True):
+            assert abs(g - r) <= tol * r
+
+
+def test_pcrb_block_form_at_the_nadir_and_with_climbing():
+    """The block form's branch-free nadir convention (u = (1, 0), no azimuth at ρ = 0) and
+    the H v_z Doppler term: equal to the Cholesky form of the kernel's own J there (both
+    within their error bounds, ε times the condition numbers)."""
+    rng = np.random.default_rng(5)
+    for i in range(40):
+        info = np.linalg.inv(_random_spd(rng, cond=1e3))
+        x, y = (0.0, 0.0) if i % 2 == 0 else rng.uniform(-30, 30, 2)
+        vx, vy, vz = rng.uniform(-10, 10, 3)
+        h = rng.uniform(20, 150)
+        J = plane_fisher_information(x, y, vx, vy, h, vz, K)
+        ref = plane_pcrb_from_information(sym4_from_array(info), J)
+        got = plane_predicted_pcrb(x, y, vx, vy, h, vz, sym4_from_array(info), K)
+        cond = max(np.linalg.cond(info + sym4_to_array(J)), np.linalg.cond(info))
+        np.testing.assert_allclose(got, ref, rtol=128 * EPS * cond)
 
 
 # ============================================================ 3. reduction to the line

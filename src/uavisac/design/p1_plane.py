@@ -86,7 +86,12 @@ from typing import NamedTuple
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.bounds.plane import plane_predicted_pcrb
+from uavisac.bounds.plane import (
+    plane_fisher_information,
+    plane_pcrb_blocks,
+    plane_pcrb_from_information,
+    plane_prior_blocks,
+)
 from uavisac.model.communication import qos_radius_from_gain
 from uavisac.params import ParameterError
 from uavisac.sym4 import Sym4, sym4_matvec
@@ -143,7 +148,10 @@ class PlaneP1Solution(NamedTuple):
 # ------------------------------------------------------------------------------ objective
 @jitable
 def plane_p1_value(x, y, h, xhat, yhat, h_prev, prior_info, alpha, k):
-    """Objective f(r̆, H̆) of (P1) in the plane (module docstring), a mix of m² and m²/s².
+    """Objective f(r̆, H̆) of (P1) in the plane (module docstring), a mix of m² and m²/s²:
+    the reference form (J by :func:`uavisac.bounds.plane.plane_fisher_information`, M̆ by
+    the 4 × 4 Cholesky factorisation of
+    :func:`uavisac.bounds.plane.plane_pcrb_from_information`).
 
     Parameters
     ----------
@@ -162,103 +170,31 @@ def plane_p1_value(x, y, h, xhat, yhat, h_prev, prior_info, alpha, k):
     k : ModelConstants
     """
     idt = 1.0 / k.slot_s
-    pos, vel = plane_predicted_pcrb(x, y, (x - xhat) * idt, (y - yhat) * idt, h,
-                                    (h - h_prev) * idt, prior_info, k)
+    pos, vel = plane_pcrb_from_information(
+        prior_info, plane_fisher_information(x, y, (x - xhat) * idt, (y - yhat) * idt, h,
+                                             (h - h_prev) * idt, k))
     return alpha * pos + (1.0 - alpha) * vel
 
 
 @jitable
 def plane_value_consts(h, xhat, yhat, h_prev, prior_info, alpha, k):
-    """Slot constants of :func:`plane_fast_value` at altitude h (hoisted out of the grid and
-    the refinement).
-
-    From the prior blocks P_pp, P_pv = Y, P_vv of M_p⁻¹: S = P_vv⁻¹, T0 = Y S and the Schur
-    complement Z0 = P_pp − T0 Yᵀ; with the measurement constants K1 = H⁴/c1,
-    K2 = 4/(c² c2), K3 = 4 f_c²/(c² c3), K4 = 1/c4 (c_i = ``var_scale_i``).
-    """
-    cc = k.c_mps * k.c_mps
-    h2 = h * h
+    """Slot constants of :func:`plane_fast_value` and :func:`plane_fast_jet` at altitude h
+    (hoisted out of the grid and the refinement): the prior blocks
+    (:func:`uavisac.bounds.plane.plane_prior_blocks`), H v̆_z, r̂_{n−1}, 1/ΔT and α."""
     idt = 1.0 / k.slot_s
-    k1 = h2 * h2 / k.var_scale_1
-    k2 = 4.0 / (cc * k.var_scale_2)
-    k3 = 4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3)
-    k4 = 1.0 / k.var_scale_4
-    p = prior_info
-    idet = 1.0 / (p.m22 * p.m33 - p.m23 * p.m23)
-    s00 = p.m33 * idet
-    s01 = -p.m23 * idet
-    s11 = p.m22 * idet
-    t00 = p.m02 * s00 + p.m03 * s01
-    t01 = p.m02 * s01 + p.m03 * s11
-    t10 = p.m12 * s00 + p.m13 * s01
-    t11 = p.m12 * s01 + p.m13 * s11
-    z00 = p.m00 - (t00 * p.m02 + t01 * p.m03)
-    z01 = p.m01 - (t00 * p.m12 + t01 * p.m13)
-    z11 = p.m11 - (t10 * p.m12 + t11 * p.m13)
-    return (h2, h * (h - h_prev) * idt, xhat, yhat, idt, k1, k2, k3, k4, s00, s01, s11,
-            t00, t01, t10, t11, z00, z01, z11, alpha)
+    return (plane_prior_blocks(h, prior_info, k), h * (h - h_prev) * idt, xhat, yhat, idt,
+            alpha)
 
 
 @jitable(inline="always")
 def plane_fast_value(x, y, c):
     """f(r̆) of (P1) in the plane with the slot constants ``c`` of :func:`plane_value_consts`:
-    the value of :func:`plane_p1_value` (to rounding; tested) by 2 × 2 block algebra in
-    place of the 4 × 4 Cholesky inverse, without square roots.
-
-    With p = 1/d², the information of :func:`uavisac.bounds.plane.plane_fisher_information`
-    is J = [[A + β n nᵀ, β n rᵀ], [β r nᵀ, β r rᵀ]]: Doppler β = K3 p³, n = v̆ − g p r,
-    g = r·v̆ + H v̆_z; elevation, delay and azimuth A = a_u u uᵀ + a_t t tᵀ (u = r/ρ,
-    t ⟂ u), a_u = K1 p⁵ + K2 ρ² p³, a_t = K4 p³ (at ρ = 0: u = (1, 0), a_t = 0). With the
-    constants S, T0, Z0 of :func:`plane_value_consts`, s = S r, γ = rᵀ s,
-    β' = β/(1 + β γ) and e = n − T0 r, the velocity block V = P_vv + β r rᵀ has
-    V⁻¹ = S − β' s sᵀ (Sherman–Morrison), T = (P_pv + β n rᵀ) V⁻¹ = T0 + β' e sᵀ and the
-    Schur complement of V is Z = Z0 + A + β' e eᵀ (the rank-1 Doppler terms combine
-    without cancellation). Then M̆_pp = Z⁻¹, M̆_vv = V⁻¹ + Tᵀ Z⁻¹ T and
-
-        f = [α tr Z + (1 − α) ⟨adj Z, T Tᵀ⟩] / det Z + (1 − α) (tr S − β' sᵀ s).
-    """
-    (h2, hvz, xh, yh, idt, k1, k2, k3, k4, s00, s01, s11, t00, t01, t10, t11, z00, z01,
-     z11, alpha) = c
-    rho2 = x * x + y * y
-    p = 1.0 / (rho2 + h2)
-    p3 = p * p * p
-    au = k1 * p3 * p * p + k2 * rho2 * p3
-    if rho2 > 0.0:
-        at = k4 * p3
-        ir = 1.0 / rho2
-        xx = x * x * ir
-        yy = y * y * ir
-        a00 = au * xx + at * yy
-        a11 = au * yy + at * xx
-        a01 = (au - at) * x * y * ir
-    else:
-        a00 = au
-        a11 = 0.0
-        a01 = 0.0
-    vx = (x - xh) * idt
-    vy = (y - yh) * idt
-    g = (x * vx + y * vy + hvz) * p
-    beta = k3 * p3
-    sx = s00 * x + s01 * y
-    sy = s01 * x + s11 * y
-    bp = beta / (1.0 + beta * (x * sx + y * sy))
-    ex = vx - g * x - (t00 * x + t01 * y)
-    ey = vy - g * y - (t10 * x + t11 * y)
-    w00 = z00 + a00 + bp * ex * ex
-    w01 = z01 + a01 + bp * ex * ey
-    w11 = z11 + a11 + bp * ey * ey
-    bex = bp * ex
-    bey = bp * ey
-    u00 = t00 + bex * sx
-    u01 = t01 + bex * sy
-    u10 = t10 + bey * sx
-    u11 = t11 + bey * sy
-    q00 = u00 * u00 + u01 * u01
-    q01 = u00 * u10 + u01 * u11
-    q11 = u10 * u10 + u11 * u11
-    beta_v = 1.0 - alpha
-    num = alpha * (w00 + w11) + beta_v * (w11 * q00 - 2.0 * w01 * q01 + w00 * q11)
-    return num / (w00 * w11 - w01 * w01) + beta_v * (s00 + s11 - bp * (sx * sx + sy * sy))
+    α PCRB_r + (1 − α) PCRB_v by the block algebra of
+    :func:`uavisac.bounds.plane.plane_pcrb_blocks` at v̆ = (r̆ − r̂_{n−1})/ΔT (equal to the
+    reference :func:`plane_p1_value` to rounding; tested)."""
+    b, hvz, xh, yh, idt, alpha = c
+    pos, vel = plane_pcrb_blocks(x, y, (x - xh) * idt, (y - yh) * idt, hvz, b)
+    return alpha * pos + (1.0 - alpha) * vel
 
 
 @jitable
@@ -377,22 +313,22 @@ def plane_fast_jet(x, y, c):
 
     J = [[A, 0], [0, 0]] + β q qᵀ with A = a_t I + ψ r rᵀ (elevation, azimuth, delay;
     :func:`_scalar_jets`) and the Doppler vector q = (n, r), n = v̆ − m r, m = g p,
-    g = r·v̆ + H v̆_z (the form of :func:`plane_fast_value`: the weights of
+    g = r·v̆ + H v̆_z (the form of :func:`uavisac.bounds.plane.plane_pcrb_blocks`: the weights of
     :func:`uavisac.model.plane.plane_information_weights` times the outer products of the
     Jacobian rows of :func:`uavisac.model.plane.plane_jacobian_terms`); its derivatives by
     the product rule: J_a = [[A_a, 0], [0, 0]] + q γ_aᵀ + γ_a qᵀ with γ_a = β q_a + β_a q/2,
     J_ab = [[A_ab, 0], [0, 0]] + β_ab q qᵀ + β_a (q_b qᵀ + q q_bᵀ) + β_b (q_a qᵀ + q q_aᵀ)
     + β (q_ab qᵀ + q q_abᵀ + q_a q_bᵀ + q_b q_aᵀ), q_a = (n_a, e_a), q_ab = (n_ab, 0); the
     traces are taken term by term (2 × 2 blocks and rank-one pieces; no 4 × 4 products).
-    M̆ by the 2 × 2 block algebra of :func:`plane_fast_value`. At the nadir
+    M̆ by the 2 × 2 block algebra of :func:`uavisac.bounds.plane.plane_pcrb_blocks`. At the nadir
     (ρ² <= :data:`NADIR_REL` H²) A is taken as constant.
 
     Returns
     -------
     PlaneObjectiveJet
     """
-    (h2, hvz, xh, yh, idt, k1, k2, k3, k4, s00, s01, s11, t00, t01, t10, t11, z00, z01,
-     z11, alpha) = c
+    bl, hvz, xh, yh, idt, alpha = c
+    (h2, k1, k2, k3, k4, s00, s01, s11, t00, t01, t10, t11, z00, z01, z11) = bl
     s = x * x + y * y
     p, at, at1, at2, psi, psi1, psi2, beta, beta1, beta2 = _scalar_jets(s, h2, k1, k2, k3, k4)
     # position block A and the Doppler vector q = (n, r)

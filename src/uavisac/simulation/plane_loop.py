@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.bounds.plane import plane_predicted_pcrb
+from uavisac.bounds.plane import plane_pcrb_blocks, plane_prior_blocks
 from uavisac.design.receding_plane import PLAN_LEN, plane_policy_step
 from uavisac.estimation.ekf_plane import PlaneEstimate, plane_ekf_predict, plane_iekf_update_info
 from uavisac.model.communication import rate_from_distance
@@ -343,9 +343,9 @@ def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, l
     post = plane_iekf_update_info(pred, pl.prior_info, y_e, y_a, y_d, y_m, h, vz,
                                   PLANE_UPDATE_ITERATIONS, k)
     # 7. bounds
-    pp, pv = plane_predicted_pcrb(pred.x_m, pred.y_m, pred.vx_mps, pred.vy_mps, h, vz,
-                                  pl.prior_info, k)
-    ap, av = plane_predicted_pcrb(x, y, vx, vy, h, vz, pl.prior_info, k)
+    blocks = plane_prior_blocks(h, pl.prior_info, k)
+    pp, pv = plane_pcrb_blocks(pred.x_m, pred.y_m, pred.vx_mps, pred.vy_mps, h * vz, blocks)
+    ap, av = plane_pcrb_blocks(x, y, vx, vy, h * vz, blocks)
 
     S[Q_OBJ_X] = ox
     S[Q_OBJ_Y] = oy
