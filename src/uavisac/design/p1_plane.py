@@ -52,9 +52,11 @@ tested equal to the reference :func:`plane_p1_value` on :mod:`uavisac.bounds.pla
 vectorised batches of 8 points (:func:`plane_fast_values`); the Newton refinement by
 :func:`plane_fast_jet`, the value with its exact gradient and Hessian (tested against finite
 differences of an independent NumPy form). With exact derivatives the refinement converges
-quadratically and ends on the optimum to ~1e-9 m (a last Newton step below the 1e-6 m step
-tolerance is taken without evaluation), so that last-bit differences of the inputs (engine
-against ``simulate``, Stone Soup against uavisac) stay ~1e-9 m differences of the design.
+quadratically and ends on the optimum to ~1e-8 m (a last Newton step below the 1e-4 m step
+tolerance is taken without evaluation; on 2970 closed-loop states the designs are within
+1.2e-8 m of those with a 1e-6 m tolerance, 1.9e-9 m at the 99th percentile, for 0.44 fewer
+jets per slot), so that last-bit differences of the inputs (engine against ``simulate``,
+Stone Soup against uavisac) stay small differences of the design.
 
 Policies (codes as in the line geometry):
 
@@ -105,8 +107,8 @@ DEFAULT_N_RING = 2
 #: disc holds the origin, took 60 in the random cases of the tests).
 DEFAULT_MAX_ITER = 100
 #: Step tolerance of the Newton refinement, m: a Newton step this short is the last one,
-#: taken without a further evaluation (quadratic convergence: the error left is ~1e-12 m).
-DEFAULT_TOL_M = 1e-6
+#: taken without a further evaluation (quadratic convergence: the error left is ~1e-8 m).
+DEFAULT_TOL_M = 1e-4
 #: Altitudes of the outer grid over H̆ when climbing (end points included; H_{n−1} is added):
 #: 3 and 5 both gave 100 % within 0.1 % on 1000 random climbing cases, 7.5 vs 10.3 µs.
 DEFAULT_N_ALT = 3
@@ -686,10 +688,13 @@ NEWTON_NOISE_REL = 1e-13
 @jitable
 def _arc_step(x, y, qx, qy, r, gx, gy, hxx, hxy, hyy, radius):
     """Newton step along the circle |p − q| = r through (x, y) for the gradient g and Hessian
-    of f: with p(θ) = q + r (cos θ, sin θ), f_θ = r g·τ and f_θθ = r² τᵀ H τ − r g·n (n the
-    outward normal, τ the tangent). Limited to arc length ``radius``; steepest descent along
-    the arc when f_θθ <= 0. Returns (x', y', predicted decrease, whether the step is the
-    untruncated Newton step)."""
+    of f. The circle is parametrised as p(t) = q + r (n + t τ)/√(1 + t²) (n the outward
+    normal at (x, y), τ the tangent; t = tan of the angle turned), which has the derivatives
+    of the angle parametrisation at t = 0, p' = r τ, p'' = −r n, so f_t = r g·τ and
+    f_tt = r² τᵀ H τ − r g·n: the Newton step in t is that in the angle, and a square root
+    replaces a sine and cosine. Limited to |t| <= ``radius``/r (the arc is at most
+    ``radius`` long); steepest descent along the arc when f_tt <= 0. Returns (x', y',
+    predicted decrease, whether the step is the untruncated Newton step)."""
     nx = (x - qx) / r
     ny = (y - qy) / r
     tx = -ny
@@ -710,9 +715,8 @@ def _arc_step(x, y, qx, qy, r, gx, gy, hxx, hxy, hyy, radius):
     elif th < -lim:
         th = -lim
         newton = False
-    c = np.cos(th)
-    s = np.sin(th)
-    return qx + r * (nx * c + tx * s), qy + r * (ny * c + ty * s), pred, newton
+    c = 1.0 / np.sqrt(1.0 + th * th)
+    return qx + r * (nx + tx * th) * c, qy + r * (ny + ty * th) * c, pred, newton
 
 
 #: A point is on a constraint circle when its squared distance to the centre is within this
@@ -981,8 +985,25 @@ def _refine_at_altitude(h, x0, y0, eta_x, eta_y, xhat, yhat, h_prev, prior_info,
 
 
 @jitable
+def grid_scratch_length(n_dir, n_ring):
+    """Length of the work arrays of :func:`solve_p1_plane` for an n_dir × n_ring star grid:
+    the grid, the centre and up to four special points, rounded up to a multiple of
+    :data:`BATCH`."""
+    m = ((n_dir * n_ring + 5 + BATCH - 1) // BATCH) * BATCH
+    return m if m > BATCH else BATCH
+
+
+@jitable
+def plane_design_scratch(n_dir=DEFAULT_N_DIR, n_ring=DEFAULT_N_RING):
+    """Work arrays (xs, ys, fs) of :func:`solve_p1_plane`: three separate arrays (slices of
+    one buffer may alias, which stops LLVM vectorising the grid's values)."""
+    m = grid_scratch_length(n_dir, n_ring)
+    return np.empty(m), np.empty(m), np.empty(m)
+
+
+@jitable
 def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, prev_x, prev_y,
-                   n_dir, n_ring, tol, max_iter, k):
+                   n_dir, n_ring, tol, max_iter, k, scratch=None):
     """Global solver of (P1) in the plane (module docstring).
 
     At a fixed altitude: f on a star grid over the feasible set (``n_dir`` rays from an
@@ -1017,6 +1038,10 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
     max_iter : int
         Derivative evaluations per refinement.
     k : ModelConstants
+    scratch : tuple of three ndarray, optional
+        Work arrays of the grid (:func:`plane_design_scratch`, each of length >=
+        :func:`grid_scratch_length` (n_dir, n_ring)); allocated here when omitted (the
+        engine passes one per thread to spare the allocations of every slot).
 
     Returns
     -------
@@ -1028,13 +1053,10 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
         return PlaneP1Solution(px, py, hl, 0, False,
                                plane_p1_value(px, py, hl, xhat, yhat, h_prev, prior_info,
                                               alpha, k))
-    m = ((n_dir * n_ring + 5 + BATCH - 1) // BATCH) * BATCH
-    if m < BATCH:
-        m = BATCH
-    # three separate arrays: slices of one buffer may alias, which stops LLVM vectorising
-    xs = np.empty(m)
-    ys = np.empty(m)
-    fs = np.empty(m)
+    if scratch is None:
+        xs, ys, fs = plane_design_scratch(n_dir, n_ring)
+    else:
+        xs, ys, fs = scratch
     if not hu > hl:
         x, y, f, it = _solve_at_altitude(hl, eta_x, eta_y, xhat, yhat, h_prev, prior_info,
                                          alpha, x_star, prev_x, prev_y, n_dir, n_ring, tol,
@@ -1133,7 +1155,7 @@ def _closed_form_altitude(eta_x, eta_y, h_prev, k):
 
 @jitable
 def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k,
-                      prev_x=np.nan, prev_y=np.nan):
+                      prev_x=np.nan, prev_y=np.nan, scratch=None):
     """Designed state of one slot in the plane (see the module docstring for the policies).
 
     Parameters
@@ -1155,6 +1177,8 @@ def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
     k : ModelConstants
     prev_x, prev_y : float, optional
         Previous design (warm start of ``proposed``), m; NaN (default) for none.
+    scratch : tuple of three ndarray, optional
+        Work arrays of ``proposed`` (:func:`plane_design_scratch`); allocated when omitted.
 
     Returns
     -------
@@ -1164,7 +1188,7 @@ def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
     if policy == 0:
         s = solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star,
                            prev_x, prev_y, DEFAULT_N_DIR, DEFAULT_N_RING, DEFAULT_TOL_M,
-                           DEFAULT_MAX_ITER, k)
+                           DEFAULT_MAX_ITER, k, scratch)
         return PlaneDesign(s.x_m, s.y_m, s.altitude_m, s.iterations, s.qos_ok)
     if policy == 2 or policy == 3:
         h, ok = _closed_form_altitude(eta_x, eta_y, h_prev, k)
@@ -1185,5 +1209,6 @@ def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
 
 __all__ = ["DEFAULT_MAX_ITER", "DEFAULT_N_ALT", "DEFAULT_N_DIR", "DEFAULT_N_RING",
            "DEFAULT_TOL_M", "PlaneDesign", "PlaneP1Solution", "altitude_range",
-           "empty_set_fallback", "feasible_altitudes", "plane_design_step", "plane_p1_value",
-           "plane_policy_code", "plane_qos_radius", "project_feasible", "solve_p1_plane"]
+           "empty_set_fallback", "feasible_altitudes", "grid_scratch_length",
+           "plane_design_scratch", "plane_design_step", "plane_p1_value", "plane_policy_code",
+           "plane_qos_radius", "project_feasible", "solve_p1_plane"]

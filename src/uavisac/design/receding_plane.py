@@ -590,10 +590,11 @@ def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_s
 
 @jitable
 def plane_policy_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k,
-                      prev_x, prev_y, plan):
+                      prev_x, prev_y, plan, scratch=None):
     """Designed state of one plane slot for every plane policy: ``receding-horizon``
     (:func:`plan_receding_plane`, with the carried ``plan`` buffer) and the others of
-    :func:`uavisac.design.p1_plane.plane_design_step` (same arguments; ``plan`` unused).
+    :func:`uavisac.design.p1_plane.plane_design_step` (same arguments, and its ``scratch``;
+    ``plan`` unused).
 
     Returns
     -------
@@ -605,7 +606,7 @@ def plane_policy_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
                                 plan, k)
         return PlaneDesign(r.x_m, r.y_m, r.altitude_m, r.evaluations, r.qos_ok)
     return plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha,
-                             x_star, k, prev_x, prev_y)
+                             x_star, k, prev_x, prev_y, scratch)
 
 
 __all__ = ["MYOPIC_CANDIDATE", "PLAN_LEN", "RECEDING_CODE", "RecedingPlanePlan",

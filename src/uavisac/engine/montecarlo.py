@@ -39,6 +39,7 @@ import numba
 import numpy as np
 
 from uavisac._jit import jitable
+from uavisac.design.p1_plane import plane_design_scratch
 from uavisac.engine import _cache
 from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.closed_loop import (
@@ -221,25 +222,34 @@ def _line_init(S, out, tkey, init, k):
 
 
 @jitable(inline="always")
-def _line_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k, path):
+def _line_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k, path,
+               scratch):
     closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k, path[n, 0],
                      path[n, 1], truth)
 
 
 @jitable(inline="always")
-def _plane_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k, path):
+def _plane_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k, path,
+                scratch):
     plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k,
-                           path[n, 0], path[n, 1], path[n, 2], path[n, 3])
+                           path[n, 0], path[n, 1], path[n, 2], path[n, 3], scratch)
 
 
-def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out):
+@jitable(inline="always")
+def _no_scratch():
+    """The line slot's work arrays: none."""
+    return ()
+
+
+def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out, new_scratch):
     """The engine's chunk loop for one geometry, compiled on its own (``name``).
 
     The loop is written once; each geometry gets its own compiled function with its init,
     slot and accumulator kernels inlined, so no geometry branch sits in the trial loop and a
     run compiles only its own geometry (one function holding both slots compiled both on
     every first use, ~2x the line's cold compile; it was not measurably slower per
-    trial-step, ``benchmarks/bench_line_side_by_side.py``).
+    trial-step, ``benchmarks/bench_line_side_by_side.py``). ``new_scratch()`` makes the slot's
+    work arrays once per block of trials (the plane design's grid: no allocation per slot).
     """
 
     def run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11, lq21,
@@ -249,6 +259,7 @@ def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out):
         for b in numba.prange(n_blocks):
             S = np.empty(n_state)
             out = np.empty(n_out)
+            scratch = new_scratch()
             acc = block_sums[b]
             acc[:, :] = 0.0
             lo = b * BLOCK
@@ -266,7 +277,7 @@ def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out):
                     traces[tr, 0, :] = out[:nf]
                 for n in range(1, n_slots + 1):
                     run_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth,
-                             k, path)
+                             k, path, scratch)
                     accumulate(acc[n], out, gamma, k.max_speed_mps)
                     if tr >= 0:
                         traces[tr, n, :] = out[:nf]
@@ -285,9 +296,9 @@ def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out):
 
 
 _run_line_chunk = _trial_loop("_run_line_chunk", _line_init, _line_slot, _accumulate,
-                              N_STATE, N_FIELDS)
+                              N_STATE, N_FIELDS, _no_scratch)
 _run_plane_chunk = _trial_loop("_run_plane_chunk", init_plane_trial, _plane_slot,
-                               _accumulate_plane, NP_STATE, NP_FIELDS)
+                               _accumulate_plane, NP_STATE, NP_FIELDS, plane_design_scratch)
 #: The compiled chunk loop of each geometry code.
 CHUNK_LOOPS = {GEOM_LINE: _run_line_chunk, GEOM_PLANE: _run_plane_chunk}
 

@@ -202,7 +202,7 @@ def init_plane_trial(S, out, tkey, init, k):
 
 @jitable
 def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, plan, policy, alpha,
-                    x_star, k):
+                    x_star, k, scratch=None):
     """Steps 1–3 of a plane slot: prediction, design by the policy, fly.
 
     Shared by :func:`plane_closed_loop_slot` and the real-time tracker.
@@ -223,6 +223,9 @@ def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, plan, po
     policy : int
     alpha, x_star : float
     k : ModelConstants
+    scratch : tuple of three ndarray, optional
+        Work arrays of the design (``design.p1_plane.plane_design_scratch``; allocated
+        there when omitted).
 
     Returns
     -------
@@ -238,7 +241,7 @@ def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, plan, po
     eta_y = keep.y_m + uav_vy_old * dt
     # 2. design
     d = plane_policy_step(policy, eta_x, eta_y, est.x_m, est.y_m, h_old, info, alpha, x_star,
-                          k, prev_x, prev_y, plan)
+                          k, prev_x, prev_y, plan, scratch)
     # 3. fly
     uvx = (eta_x - d.x_m) / dt
     uvy = (eta_y - d.y_m) / dt
@@ -286,7 +289,7 @@ def plane_truth_step(px, py, vx, vy, truth, lq11, lq21, lq22, tkey, n, dt):
 
 @jitable
 def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22,
-                           truth, k, path_x, path_y, path_vx, path_vy):
+                           truth, k, path_x, path_y, path_vx, path_vy, scratch=None):
     """Advance one plane trial by slot ``n`` >= 1 (design, fly, truth, measure, EKF, bounds).
 
     Parameters
@@ -307,13 +310,15 @@ def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, l
     k : ModelConstants
     path_x, path_y, path_vx, path_vy : float
         The object's given state at slot n, or NaN to move it by the truth model.
+    scratch : tuple of three ndarray, optional
+        Work arrays of the design (:func:`plane_plan_slot`).
     """
     dt = k.slot_s
     est = PlaneEstimate(S[Q_X], S[Q_Y], S[Q_VX], S[Q_VY], load_cov(S))
     h_old = S[Q_UAV_H]
     # 1.-3. prediction, design, fly
     pl = plane_plan_slot(est, S[Q_UAV_VX], S[Q_UAV_VY], h_old, S[Q_PREV_X], S[Q_PREV_Y],
-                         S[Q_PLAN:Q_PLAN + PLAN_LEN], policy, alpha, x_star, k)
+                         S[Q_PLAN:Q_PLAN + PLAN_LEN], policy, alpha, x_star, k, scratch)
     ux = S[Q_UAV_X] + pl.uav_vx_mps * dt
     uy = S[Q_UAV_Y] + pl.uav_vy_mps * dt
     h = pl.altitude_m
