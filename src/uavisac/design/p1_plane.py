@@ -743,8 +743,13 @@ def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter, cut_f=np.inf
     further evaluation, unless it is below :data:`POLISH_MIN_M`: quadratic convergence
     leaves an error ~ tol² there), when the radius falls below ``tol`` or after
     ``max_iter`` evaluations. A second start is abandoned early (the ``cut_*`` arguments):
-    when a Newton step's model minimum f − pred is at least ``cut_f``, or its target lies
-    within ``cut_r`` of (cut_x, cut_y) (the basin of the first start's result). Returns
+    when the minimum f − pred of the local quadratic model (positive definite, along the
+    circle on a constraint; also when the step to it is truncated by the trust radius or the
+    projection) is at least ``cut_f``, or an untruncated Newton step's target lies within
+    ``cut_r`` of (cut_x, cut_y) (the basin of the first start's result). On the 2970
+    closed-loop states of the module docstring the truncated-step cut spares 0.38 of the
+    second start's 2.1 jets; on 120 000 random prior states (six settings of
+    ``benchmarks/design_gaps_plane.py``) no design changed by more than 1e-9. Returns
     (x, y, f, iterations): iterations counts the evaluations, the one at the start included.
     """
     f = j.value
@@ -803,8 +808,8 @@ def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter, cut_f=np.inf
             newton = False  # the projection changed the step (beyond rounding)
         tx = px
         ty = py
-        if newton and (f - pred >= cut_f
-                       or (tx - cut_x) ** 2 + (ty - cut_y) ** 2 <= cut_r * cut_r):
+        if ((pred < np.inf and f - pred >= cut_f)
+                or (newton and (tx - cut_x) ** 2 + (ty - cut_y) ** 2 <= cut_r * cut_r)):
             break
         dx = tx - x
         dy = ty - y
