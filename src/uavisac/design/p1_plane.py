@@ -658,20 +658,15 @@ def _bearing(ax, ay, bx, by):
     return 1.0, 0.0
 
 
-@jitable
+@jitable(inline="always")
 def _exit_distance(cx, cy, dx, dy, qx, qy, r):
     """Distance t >= 0 at which the ray c + t d (|d| = 1, c inside) leaves |p − q| <= r."""
     ox = cx - qx
     oy = cy - qy
     b = dx * ox + dy * oy
     cc = ox * ox + oy * oy - r * r
-    disc = b * b - cc
-    if disc < 0.0:
-        disc = 0.0
-    t = -b + np.sqrt(disc)
-    if t < 0.0:
-        t = 0.0
-    return t
+    # branch-free (it is inlined into a vectorised loop)
+    return max(-b + np.sqrt(max(b * b - cc, 0.0)), 0.0)
 
 
 # -------------------------------------------------------------------------------- solver
@@ -899,20 +894,27 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
             c0, s0 = c0 * ch - s0 * sh, s0 * ch + c0 * sh
         dx = c0 * ex - s0 * ey
         dy = s0 * ex + c0 * ey
-        fr = (j + 1) / n_ring
         for i in range(nd):
-            tm = _exit_distance(cx, cy, dx, dy, eta_x, eta_y, w)
-            if rq < np.inf:
-                t2 = _exit_distance(cx, cy, dx, dy, 0.0, 0.0, rq)
-                if t2 < tm:
-                    tm = t2
-            if tm > spacing:
-                spacing = tm
-            xs[j * nd + i] = cx + fr * tm * dx
-            ys[j * nd + i] = cy + fr * tm * dy
+            xs[j * nd + i] = dx
+            ys[j * nd + i] = dy
             nx = ca * dx - sa * dy
             dy = sa * dx + ca * dy
             dx = nx
+    # the distances to the boundary along the rays: one loop without a recurrence, which
+    # LLVM vectorises (with rq = inf the QoS exit distance is inf, so no branch is needed)
+    for q in range(ng):
+        tm = _exit_distance(cx, cy, xs[q], ys[q], eta_x, eta_y, w)
+        t2 = _exit_distance(cx, cy, xs[q], ys[q], 0.0, 0.0, rq)
+        fs[q] = t2 if t2 < tm else tm
+    for j in range(n_ring):
+        fr = (j + 1) / n_ring
+        for i in range(nd):
+            q = j * nd + i
+            tm = fs[q]
+            if tm > spacing:
+                spacing = tm
+            xs[q] = cx + fr * tm * xs[q]
+            ys[q] = cy + fr * tm * ys[q]
     spacing = spacing / n_ring
     xs[ng] = cx
     ys[ng] = cy
