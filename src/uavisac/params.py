@@ -253,6 +253,33 @@ class ModelConstants(NamedTuple):
     horizon_hold_slots: float
 
 
+class LineConstants(NamedTuple):
+    """The fields of :class:`ModelConstants` that the line geometry's kernels read, with
+    the same names, meanings and values (:meth:`SystemParams.line_constants`).
+
+    The line geometry's runs (``simulation.setup.prepare_run``: ``simulate``, the engine)
+    pass this shorter tuple: a named tuple is copied into every kernel call that is not
+    inlined, and the plane's seven extra fields made the line's trial-step ~4 % slower
+    (measured side by side in one process, the sums bit for bit equal). Attributes: as
+    :class:`ModelConstants`.
+    """
+
+    altitude_m: float
+    carrier_hz: float
+    c_mps: float
+    var_scale_1: float
+    var_scale_2: float
+    var_scale_3: float
+    snr_const_m2: float
+    qos_radius_m: float
+    slot_s: float
+    process_noise: float
+    max_speed_mps: float
+    alpha: float
+    horizon_slots: float
+    horizon_hold_slots: float
+
+
 def dbm_to_w(p_dbm: float) -> float:
     """Convert a power in dBm to watts."""
     return 10.0 ** ((p_dbm - 30.0) / 10.0)
@@ -477,6 +504,12 @@ class SystemParams:
             horizon_slots=float(self.horizon_slots),
             horizon_hold_slots=float(self.horizon_hold_slots),
         )
+
+    def line_constants(self) -> LineConstants:
+        """The line geometry's constants (:class:`LineConstants`: the fields of
+        :meth:`constants` that its kernels read)."""
+        k = self.constants()
+        return LineConstants(*(getattr(k, f) for f in LineConstants._fields))
 
 
 def _check_declarations() -> None:

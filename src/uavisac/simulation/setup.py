@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from uavisac.params import ModelConstants, ParameterError, SystemParams
+from uavisac.params import LineConstants, ModelConstants, ParameterError, SystemParams
 from uavisac.simulation.scenario import Scenario
 
 
@@ -107,7 +107,8 @@ class RunSetup:
     seed : int
     key : numpy.uint64
         The run's random key (``simulation.random.run_key``).
-    k : ModelConstants
+    k : ModelConstants or LineConstants
+        The kernels' constants (:class:`~uavisac.params.LineConstants` for the line geometry).
     x_star : float
         SP1 optimum x* (m) for ``fixed-angle``, else 0.
     lq : tuple of float
@@ -132,7 +133,7 @@ class RunSetup:
     alpha: float
     seed: int
     key: np.uint64
-    k: ModelConstants
+    k: ModelConstants | LineConstants
     x_star: float
     lq: tuple[float, float, float]
     init: np.ndarray
@@ -179,7 +180,8 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy: 
     return RunSetup(
         params=params, scenario=scenario, geometry=geometry,
         geometry_code=GEOMETRY_CODES[geometry], policy=policy, code=code, alpha=alpha,
-        seed=int(seed), key=key, k=params.constants(), x_star=x_star,
+        seed=int(seed), key=key,
+        k=params.line_constants() if geometry == "line" else params.constants(), x_star=x_star,
         lq=process_noise_chol(params), init=init,
         p0=np.array([p0[0, 0], p0[0, 1], p0[1, 1]]), path=path,
         truth=truth_model(scenario, params, init),
