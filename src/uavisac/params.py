@@ -253,31 +253,21 @@ class ModelConstants(NamedTuple):
     horizon_hold_slots: float
 
 
-class LineConstants(NamedTuple):
-    """The fields of :class:`ModelConstants` that the line geometry's kernels read, with
-    the same names, meanings and values (:meth:`SystemParams.line_constants`).
+#: The fields of :class:`ModelConstants` that only the plane geometry's kernels read.
+PLANE_ONLY_FIELDS = ("var_scale_4", "qos_gain", "min_altitude_m", "max_altitude_m",
+                     "max_climb_mps")
 
-    The line geometry's runs (``simulation.setup.prepare_run``: ``simulate``, the engine)
-    pass this shorter tuple: a named tuple is copied into every kernel call that is not
-    inlined, and the plane's seven extra fields made the line's trial-step ~4 % slower
-    (measured side by side in one process, the sums bit for bit equal). Attributes: as
-    :class:`ModelConstants`.
-    """
+LineConstants = NamedTuple("LineConstants", [(f, float) for f in ModelConstants._fields
+                                             if f not in PLANE_ONLY_FIELDS])
+LineConstants.__doc__ = """The fields of :class:`ModelConstants` that the line geometry's
+kernels read (all but :data:`PLANE_ONLY_FIELDS`), with the same names, meanings and values
+(:meth:`SystemParams.line_constants`).
 
-    altitude_m: float
-    carrier_hz: float
-    c_mps: float
-    var_scale_1: float
-    var_scale_2: float
-    var_scale_3: float
-    snr_const_m2: float
-    qos_radius_m: float
-    slot_s: float
-    process_noise: float
-    max_speed_mps: float
-    alpha: float
-    horizon_slots: float
-    horizon_hold_slots: float
+The line geometry's runs (``simulation.setup.prepare_run``: ``simulate``, the engine) pass
+this shorter tuple: a named tuple is copied into every kernel call that is not inlined, and
+the plane's five extra fields made the line's trial-step ~4 % slower (measured side by side
+in one process, the sums bit for bit equal). Attributes: as :class:`ModelConstants`.
+"""
 
 
 def dbm_to_w(p_dbm: float) -> float:

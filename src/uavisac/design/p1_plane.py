@@ -42,10 +42,14 @@ Measured (``benchmarks/design_gaps_plane.py``, 4000 random prior states in each 
 settings: H = 30, 50, 80 m, γ_C = 0, 11, 12 bps/Hz, a4 = 3, climbing at 5 m/s; brute force: a
 dense grid and a compass search): ``proposed`` within 0.1 % of the brute-force optimum in
 100 % of the cases at a fixed altitude (worst gap ~1e-11) and 99.97 % with climbing (one case
-of 4000 at 1.7 %; 100 % with the earlier finite-difference solver). CPU time per call on
-this project's 2-core VM (load 1.3), on 3000 closed-loop states (``simulate``, plane
-``proposed``), interleaved with the earlier finite-difference solver in one process:
-~1.70 µs against ~2.36 µs (×0.72; 6.4 against 8.8 evaluations).
+of 4000 at 1.7 %; 100 % with the earlier finite-difference solver; re-run after the changes
+of 13 Dec 2026 below: the same). CPU time per call on this project's 2-core VM, on 2970
+closed-loop states (``simulate``, plane ``proposed``), interleaved in one process: the
+finite-difference solver ~2.36 µs, the exact-derivative one of commit dd6ed32 ~1.70 µs (6.5
+jet evaluations), this one ~1.26 µs (×0.88–0.90 of dd6ed32 side by side, 5.7 evaluations;
+the engine passes the grid's work arrays, which spares another ~50 ns): the step
+tolerance 1e-4 m, the second start's quadratic-model cut on truncated steps, arc steps
+without sine and cosine, and the boundary distances of the grid in a vectorised loop.
 
 The grid is evaluated by :func:`plane_fast_value` (2 × 2 block algebra, no square roots;
 tested equal to the reference :func:`plane_p1_value` on :mod:`uavisac.bounds.plane`) in
