@@ -51,9 +51,10 @@ def test_plane_trace_has_the_issue_columns_and_slot0_is_the_prior():
                                          ("proposed", 3e-7)])
 def test_plane_engine_trials_equal_simulate(policy, rtol):
     """Engine trial = simulate trial. The closed forms agree to rounding (1e-9, as in the
-    line geometry); ``proposed`` to 3e-7 (measured 5.8e-8, designs within 4.7e-9 m: its
-    exact-derivative Newton ends on the optimum to ~1e-9 m, and the closed loop carries that
-    over 30 slots; with the earlier finite-difference derivatives and a 1e-6 m stop, 1e-4)."""
+    line geometry); ``proposed`` to 3e-7 (measured 1.6e-7, designs within 1.3e-8 m: its
+    exact-derivative Newton with the 1e-4 m step tolerance ends on the optimum to ~1e-8 m,
+    and the closed loop carries that over 30 slots; 5.8e-8 with a 1e-6 m tolerance; with
+    the earlier finite-difference derivatives, 1e-4)."""
     scen = Scenario(geometry="plane", slots=30, object_turn_rate_dps=8.0)
     res = run_montecarlo(SystemParams(), scen, policy, 0.5, trials=70, seed=5,
                          trace_trials=(0, 69))
