@@ -256,6 +256,7 @@ def test_predicted_pcrb_equals_numpy_inverse(x, y, vx, vy, h, vz, seed):
     cond(M_p⁻¹))."""
     prior = _random_spd(np.random.default_rng(seed), cond=1e4)
     info = np.linalg.inv(prior)
+    info = 0.5 * (info + info.T)  # exactly symmetric: the kernels read its upper triangle
     J = sym4_to_array(plane_fisher_information(x, y, vx, vy, h, vz, K))
     Mb = np.linalg.inv(info + J)
     ref = (Mb[0, 0] + Mb[1, 1], Mb[2, 2] + Mb[3, 3])
@@ -275,6 +276,7 @@ def test_pcrb_block_form_at_the_nadir_and_with_climbing():
     rng = np.random.default_rng(5)
     for i in range(40):
         info = np.linalg.inv(_random_spd(rng, cond=1e3))
+        info = 0.5 * (info + info.T)
         x, y = (0.0, 0.0) if i % 2 == 0 else rng.uniform(-30, 30, 2)
         vx, vy, vz = rng.uniform(-10, 10, 3)
         h = rng.uniform(20, 150)
