@@ -25,8 +25,11 @@ Two forms of the bounds:
   block algebra that uses the structure of the plane's J (an isotropic-plus-radial position
   block and the rank-one Doppler term), without square roots and with one 2 × 2 inverse; the
   closed loop's bounds and the design's objective (grid values and, differentiated, the
-  Newton refinement's jets) are this form. The two agree to rounding (tested, also against
-  ``numpy.linalg.inv``).
+  Newton refinement's jets) are this form. Against ``numpy.linalg.inv`` (tests) the
+  Cholesky form is within ~ε cond(M_p⁻¹ + J); the block form, whose Schur complement of the
+  prior cancels when position and velocity information are strongly correlated, within
+  ~100 ε cond(M_p⁻¹) (relative 2e-10 at cond 1e4); on the closed loop's priors (cond ~1e3)
+  both are within 4e-12 of a 50-digit computation.
 """
 
 from __future__ import annotations
