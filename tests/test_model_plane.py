@@ -351,7 +351,9 @@ def test_sym4_kernels_equal_numpy(seed, cond):
     nrm = np.linalg.norm(m, 2)
     assert np.max(np.abs(Lm @ Lm.T - m)) <= 16 * EPS * nrm
     Lref = np.linalg.cholesky(m)
-    assert np.max(np.abs(Lm - Lref)) <= 16 * EPS * math.sqrt(cond) * np.max(np.abs(Lref))
+    # forward error of the factor: ~eps·sqrt(cond) typically, eps·cond in the worst case
+    # (Higham, Accuracy and Stability, Thm 10.8); hypothesis found 21 eps·sqrt(cond) at 1e12
+    assert np.max(np.abs(Lm - Lref)) <= 16 * EPS * cond * np.max(np.abs(Lref))
     # triangular inverse
     Wi = lower4_inverse(L)
     Wm = np.array([[Wi.l00, 0, 0, 0], [Wi.l10, Wi.l11, 0, 0], [Wi.l20, Wi.l21, Wi.l22, 0],
