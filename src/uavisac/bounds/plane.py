@@ -153,6 +153,49 @@ def plane_prior_blocks(h, prior_info, k):
                             p.m11 - (t10 * p.m12 + t11 * p.m13))
 
 
+class PlaneSchurTerms(NamedTuple):
+    """The 2 × 2 blocks of M̆ = (M_p⁻¹ + J)⁻¹ in factored form (:func:`plane_schur_terms`):
+    s = S r, β' = β/(1 + β rᵀ s), Z = Z0 + A + β' e eᵀ and T = T0 + β' e sᵀ."""
+
+    sx: float
+    sy: float
+    bp: float
+    w00: float
+    w01: float
+    w11: float
+    u00: float
+    u01: float
+    u10: float
+    u11: float
+
+
+@jitable(inline="always")
+def plane_schur_terms(x, y, nx, ny, a00, a01, a11, beta, b):
+    """The Sherman–Morrison / Schur-complement step of :func:`plane_pcrb_blocks`, shared with
+    the design's jet (:func:`uavisac.design.p1_plane.plane_fast_jet`).
+
+    For J = [[A + β n nᵀ, β n rᵀ], [β r nᵀ, β r rᵀ]] (A = [[a00, a01], [a01, a11]], the
+    Doppler's n = (nx, ny), r = (x, y)) and the prior constants ``b``: s = S r,
+    β' = β/(1 + β rᵀ s), e = n − T0 r, Z = Z0 + A + β' e eᵀ (w00, w01, w11) and
+    T = T0 + β' e sᵀ (u00, u01, u10, u11); then M̆_pp = Z⁻¹, M̆_pv = −Z⁻¹ T and
+    M̆_vv = S − β' s sᵀ + Tᵀ Z⁻¹ T.
+
+    Returns
+    -------
+    PlaneSchurTerms
+    """
+    sx = b.s00 * x + b.s01 * y
+    sy = b.s01 * x + b.s11 * y
+    bp = beta / (1.0 + beta * (x * sx + y * sy))
+    ex = nx - (b.t00 * x + b.t01 * y)
+    ey = ny - (b.t10 * x + b.t11 * y)
+    bex = bp * ex
+    bey = bp * ey
+    return PlaneSchurTerms(sx, sy, bp, b.z00 + a00 + bex * ex, b.z01 + a01 + bex * ey,
+                           b.z11 + a11 + bey * ey, b.t00 + bex * sx, b.t01 + bex * sy,
+                           b.t10 + bey * sx, b.t11 + bey * sy)
+
+
 @jitable(inline="always")
 def plane_pcrb_blocks(x, y, vx, vy, hvz, b):
     """Predicted PCRBs at (x, y, v_x, v_y) by 2 × 2 block algebra (module docstring), with
@@ -188,21 +231,8 @@ def plane_pcrb_blocks(x, y, vx, vy, hvz, b):
     a11 = au * yy + at * xx
     a01 = (au - at) * x * y * ir
     g = (x * vx + y * vy + hvz) * p
-    beta = b.k3 * p3
-    sx = b.s00 * x + b.s01 * y
-    sy = b.s01 * x + b.s11 * y
-    bp = beta / (1.0 + beta * (x * sx + y * sy))
-    ex = vx - g * x - (b.t00 * x + b.t01 * y)
-    ey = vy - g * y - (b.t10 * x + b.t11 * y)
-    w00 = b.z00 + a00 + bp * ex * ex
-    w01 = b.z01 + a01 + bp * ex * ey
-    w11 = b.z11 + a11 + bp * ey * ey
-    bex = bp * ex
-    bey = bp * ey
-    u00 = b.t00 + bex * sx
-    u01 = b.t01 + bex * sy
-    u10 = b.t10 + bey * sx
-    u11 = b.t11 + bey * sy
+    sx, sy, bp, w00, w01, w11, u00, u01, u10, u11 = plane_schur_terms(
+        x, y, vx - g * x, vy - g * y, a00, a01, a11, b.k3 * p3, b)
     q00 = u00 * u00 + u01 * u01
     q01 = u00 * u10 + u01 * u11
     q11 = u10 * u10 + u11 * u11
@@ -238,6 +268,6 @@ def plane_predicted_pcrb(x, y, vx, vy, h, vz, prior_info, k):
     return plane_pcrb_blocks(x, y, vx, vy, h * vz, plane_prior_blocks(h, prior_info, k))
 
 
-__all__ = ["PlanePriorBlocks", "plane_fisher_from_terms", "plane_fisher_information",
-           "plane_pcrb_blocks", "plane_pcrb_from_information", "plane_predicted_pcrb",
-           "plane_prior_blocks"]
+__all__ = ["PlanePriorBlocks", "PlaneSchurTerms", "plane_fisher_from_terms",
+           "plane_fisher_information", "plane_pcrb_blocks", "plane_pcrb_from_information",
+           "plane_predicted_pcrb", "plane_prior_blocks", "plane_schur_terms"]

@@ -97,6 +97,7 @@ from uavisac.bounds.plane import (
     plane_pcrb_blocks,
     plane_pcrb_from_information,
     plane_prior_blocks,
+    plane_schur_terms,
 )
 from uavisac.model.communication import qos_radius_from_gain
 from uavisac.params import ParameterError
@@ -334,7 +335,7 @@ def plane_fast_jet(x, y, c):
     PlaneObjectiveJet
     """
     bl, hvz, xh, yh, idt, alpha = c
-    (h2, k1, k2, k3, k4, s00, s01, s11, t00, t01, t10, t11, z00, z01, z11) = bl
+    h2, k1, k2, k3, k4, s00, s01, s11 = bl.h2, bl.k1, bl.k2, bl.k3, bl.k4, bl.s00, bl.s01, bl.s11
     s = x * x + y * y
     p, at, at1, at2, psi, psi1, psi2, beta, beta1, beta2 = _scalar_jets(s, h2, k1, k2, k3, k4)
     # position block A and the Doppler vector q = (n, r)
@@ -354,20 +355,10 @@ def plane_fast_jet(x, y, c):
     m = g * p
     nx = vx - m * x
     ny = vy - m * y
-    # M̆ by 2 × 2 blocks (plane_fast_value): V⁻¹ = S − β' s sᵀ, T = T0 + β' e sᵀ,
+    # M̆ by 2 × 2 blocks (the bounds' plane_schur_terms): V⁻¹ = S − β' s sᵀ, T = T0 + β' e sᵀ,
     # Z = Z0 + A + β' e eᵀ, M̆_pp = Z⁻¹, M̆_pv = −Z⁻¹ T, M̆_vv = V⁻¹ − Tᵀ M̆_pv
-    sx = s00 * x + s01 * y
-    sy = s01 * x + s11 * y
-    bp = beta / (1.0 + beta * (x * sx + y * sy))
-    ex = nx - (t00 * x + t01 * y)
-    ey = ny - (t10 * x + t11 * y)
-    w00 = z00 + a00 + bp * ex * ex
-    w01 = z01 + a01 + bp * ex * ey
-    w11 = z11 + a11 + bp * ey * ey
-    u00 = t00 + bp * ex * sx
-    u01 = t01 + bp * ex * sy
-    u10 = t10 + bp * ey * sx
-    u11 = t11 + bp * ey * sy
+    sx, sy, bp, w00, w01, w11, u00, u01, u10, u11 = plane_schur_terms(x, y, nx, ny, a00, a01,
+                                                                       a11, beta, bl)
     idet = 1.0 / (w00 * w11 - w01 * w01)
     m00 = w11 * idet
     m01 = -w01 * idet
@@ -1000,8 +991,7 @@ def grid_scratch_length(n_dir, n_ring):
     """Length of the work arrays of :func:`solve_p1_plane` for an n_dir × n_ring star grid:
     the grid, the centre and up to four special points, rounded up to a multiple of
     :data:`BATCH`."""
-    m = ((n_dir * n_ring + 5 + BATCH - 1) // BATCH) * BATCH
-    return m if m > BATCH else BATCH
+    return ((n_dir * n_ring + 5 + BATCH - 1) // BATCH) * BATCH
 
 
 @jitable

@@ -211,6 +211,21 @@ def parabola_vertex(ta, fa, f0, tb, fb):
 
 
 @jitable
+def best_shift(ta, fa, tb, fb, f0):
+    """The best of the shifts 0 (cost f0), ta (fa) and tb (fb) of the coordinate descent
+    (both geometries; ties keep the earlier): (shift, cost)."""
+    tn = 0.0
+    fn = f0
+    if fa < fn:
+        tn = ta
+        fn = fa
+    if fb < fn:
+        tn = tb
+        fn = fb
+    return tn, fn
+
+
+@jitable
 def _keep_better(trial, best, n, best_cost, args):
     """Cost f of the plan ``trial``; copied to ``best`` if f < best_cost. (new best, f)."""
     xhat_prev, r11, r12, r22, alpha, k = args
@@ -333,14 +348,7 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan=None):
                 fa = _shifted_cost(best, trial, n, ta, prefix, args)
                 fb = _shifted_cost(best, trial, n, tb, prefix, args)
                 evals += 2
-                tn = 0.0
-                fn = best_cost
-                if fa < fn:
-                    tn = ta
-                    fn = fa
-                if fb < fn:
-                    tn = tb
-                    fn = fb
+                tn, fn = best_shift(ta, fa, tb, fb, best_cost)
                 if ta < 0.0 and tb > 0.0:
                     y = parabola_vertex(ta, fa, best_cost, tb, fb)
                     if y == y:

@@ -118,6 +118,7 @@ from uavisac.design.receding import (
     MAX_HORIZON,
     STEER_FRACTIONS,
     STEP_SHRINK,
+    best_shift,
     parabola_vertex,
 )
 from uavisac.sym4 import sym4_add, sym4_inverse
@@ -388,14 +389,7 @@ def _coordinate(bx, by, tx, ty, n, i, mode, vx, vy, ta, tb, best_cost, rq, pm, p
     if tb > 0.0:
         fb = _shifted_cost(bx, by, tx, ty, n, i, tb, mode, vx, vy, rq, pm, pc, args)
         evals += 1
-    tn = 0.0
-    fn = best_cost
-    if fa < fn:
-        tn = ta
-        fn = fa
-    if fb < fn:
-        tn = tb
-        fn = fb
+    tn, fn = best_shift(ta, fa, tb, fb, best_cost)
     if ta < 0.0 and tb > 0.0 and fa < np.inf and fb < np.inf:
         yv = parabola_vertex(ta, fa, best_cost, tb, fb)
         if yv == yv:
