@@ -6,8 +6,10 @@ Layout follows the paper: :mod:`uavisac.model` (Sec. II system model) →
 :mod:`uavisac.engine` (Monte Carlo) → :mod:`uavisac.experiments` (figures, Sec. IV).
 """
 
+from uavisac.design.registry import get_policy, policy
 from uavisac.params import ModelConstants, ParameterError, SystemParams
 
 __version__ = "0.1.0"
 
-__all__ = ["ModelConstants", "ParameterError", "SystemParams", "__version__"]
+__all__ = ["ModelConstants", "ParameterError", "SystemParams", "__version__", "get_policy",
+           "policy"]

@@ -47,6 +47,8 @@ and the real-time tracker.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from uavisac._jit import jitable
@@ -64,6 +66,28 @@ from uavisac.params import PARAM_SPECS
 
 #: Longest plan (the upper bound of ``horizon_slots``): the length of the carried plan.
 MAX_HORIZON = int(PARAM_SPECS["horizon_slots"].hi)
+
+
+class RecedingOptions(NamedTuple):
+    """Options of the ``receding-horizon`` policies (line and plane), from the parameters of
+    the same names (``SystemParams.horizon_slots``, ``SystemParams.horizon_hold_slots``).
+
+    Attributes
+    ----------
+    horizon_slots : float
+        K, the planned slots (an integer value).
+    horizon_hold_slots : float
+        L, the slots of the terminal hold (an integer value).
+    """
+
+    horizon_slots: float
+    horizon_hold_slots: float
+
+
+def receding_options(params) -> RecedingOptions:
+    """The :class:`RecedingOptions` of a run with ``params`` (a ``SystemParams``)."""
+    return RecedingOptions(float(params.horizon_slots), float(params.horizon_hold_slots))
+
 
 #: Relative speeds |v̆| of the slow-approach candidate plans, as fractions of v_max (0 = hold).
 STEER_FRACTIONS = (0.0, 0.05, 0.15, 0.4)
@@ -101,7 +125,7 @@ def _plan_step(first, m11, m12, m22, r11, r12, r22, x, x_prev, k):
 
 
 @jitable
-def _suffix_cost(xs, n, i, m11, m12, m22, r11, r12, r22, xhat_prev, alpha, k):
+def _suffix_cost(xs, n, i, m11, m12, m22, r11, r12, r22, xhat_prev, alpha, k, n_hold):
     """Cost of slots i..n−1 of the plan and of the terminal hold, from the planned posterior
     (m11, m12, m22) after slot i − 1 (i = 0: from the prior information (r11, r12, r22))."""
     beta = 1.0 - alpha
@@ -112,7 +136,7 @@ def _suffix_cost(xs, n, i, m11, m12, m22, r11, r12, r22, xhat_prev, alpha, k):
         m11, m12, m22 = _plan_step(s == 0, m11, m12, m22, r11, r12, r22, x, x_prev, k)
         cost += alpha * m11 + beta * m22
         x_prev = x
-    n_hold = int(k.horizon_hold_slots)
+    n_hold = int(n_hold)
     if n_hold > 0:
         j11, j12, j22 = fisher_information(x_prev, 0.0, k)
         b = 0.0
@@ -126,10 +150,10 @@ def _suffix_cost(xs, n, i, m11, m12, m22, r11, r12, r22, xhat_prev, alpha, k):
 
 
 @jitable
-def plan_cost(xs, n, xhat_prev, r11, r12, r22, alpha, k):
+def plan_cost(xs, n, xhat_prev, r11, r12, r22, alpha, k, n_hold):
     """Cost of a plan: the sum of its weighted predicted PCRBs (certainty equivalent).
 
-    The K = ``n`` planned slots, then a terminal cost: L = ``k.horizon_hold_slots`` slots
+    The K = ``n`` planned slots, then a terminal cost: L = ``n_hold`` (``horizon_hold_slots``) slots
     holding x̆_K (v̆ = 0), the first :data:`HOLD_EXPLICIT` by the recursion, the others at
     the value of the last of them.
 
@@ -152,7 +176,7 @@ def plan_cost(xs, n, xhat_prev, r11, r12, r22, alpha, k):
     cost : float
         Σ α [M̆_k]_11 + (1 − α) [M̆_k]_22 over the K + L slots (mixed m² and m²/s²).
     """
-    return _suffix_cost(xs, n, 0, 0.0, 0.0, 0.0, r11, r12, r22, xhat_prev, alpha, k)
+    return _suffix_cost(xs, n, 0, 0.0, 0.0, 0.0, r11, r12, r22, xhat_prev, alpha, k, n_hold)
 
 
 @jitable
@@ -228,8 +252,8 @@ def best_shift(ta, fa, tb, fb, f0):
 @jitable
 def _keep_better(trial, best, n, best_cost, args):
     """Cost f of the plan ``trial``; copied to ``best`` if f < best_cost. (new best, f)."""
-    xhat_prev, r11, r12, r22, alpha, k = args
-    f = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k)
+    xhat_prev, r11, r12, r22, alpha, k, n_hold = args
+    f = plan_cost(trial, n, xhat_prev, r11, r12, r22, alpha, k, n_hold)
     if f < best_cost:
         for i in range(n):
             best[i] = trial[i]
@@ -242,16 +266,17 @@ def _shifted_cost(best, trial, n, t, prefix, args):
     """Cost of ``best`` with its tail x̆_i..x̆_K shifted by t (written into ``trial``), from
     the planned posterior after slot i − 1 and the cost of the slots before i (``prefix``)."""
     i, p11, p12, p22, pc = prefix
-    xhat_prev, r11, r12, r22, alpha, k = args
+    xhat_prev, r11, r12, r22, alpha, k, n_hold = args
     for j in range(i):
         trial[j] = best[j]
     for j in range(i, n):
         trial[j] = best[j] + t
-    return pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22, xhat_prev, alpha, k)
+    return pc + _suffix_cost(trial, n, i, p11, p12, p22, r11, r12, r22, xhat_prev, alpha, k,
+                             n_hold)
 
 
 @jitable
-def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan=None):
+def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan, opts):
     """First step x̆_1 of the best K-slot plan found (see the module docstring).
 
     Parameters
@@ -267,10 +292,11 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan=None):
     x_star : float
         SP1 optimum x* >= 0, m (target of the steering candidates, on the side sign(η)).
     k : ModelConstants
-        ``k.horizon_slots`` = K, ``k.horizon_hold_slots`` = L.
-    plan : ndarray, shape (>= K,), optional
+    plan : ndarray, shape (>= K,) or None
         The carried plan x̆_1..x̆_K of the previous slot (warm start; ``plan[0]`` NaN: none),
         overwritten with the plan flown now. None: no warm start, nothing written.
+    opts : RecedingOptions
+        K = ``opts.horizon_slots``, L = ``opts.horizon_hold_slots``.
 
     Returns
     -------
@@ -281,14 +307,14 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan=None):
     cost : float
         Cost of the plan found.
     """
-    n = int(k.horizon_slots)
+    n = int(opts.horizon_slots)
     w = k.max_speed_mps * k.slot_s
     d = eta - xhat_prev
     lo, hi, _ = feasible_interval(eta, k)
     target = x_star if eta >= 0.0 else -x_star
     best = np.empty(n)
     trial = np.empty(n)
-    args = (xhat_prev, r11, r12, r22, alpha, k)
+    args = (xhat_prev, r11, r12, r22, alpha, k, opts.horizon_hold_slots)
     # candidates: approach ±x* at relative speeds u (u = 0: hold)
     best_cost = np.inf
     for frac in STEER_FRACTIONS:

@@ -193,7 +193,7 @@ def _weighted(m, alpha):
 def _suffix_cost(xs, ys, n, i, m, args):
     """Cost of slots i..n−1 of the plan (xs, ys) and of the terminal hold, from the planned
     posterior ``m`` after slot i − 1 (i = 0: from the prior; ``m`` unused)."""
-    xhat, yhat, info, h, vz1, alpha, k = args
+    xhat, yhat, info, h, vz1, alpha, k, n_hold = args
     cost = 0.0
     xp = xhat if i == 0 else xs[i - 1]
     yp = yhat if i == 0 else ys[i - 1]
@@ -202,7 +202,7 @@ def _suffix_cost(xs, ys, n, i, m, args):
         cost += _weighted(m, alpha)
         xp = xs[s]
         yp = ys[s]
-    n_hold = int(k.horizon_hold_slots)
+    n_hold = int(n_hold)
     if n_hold > 0:
         j = plane_fisher_information(xp, yp, 0.0, 0.0, h, 0.0, k)
         b = 0.0
@@ -216,7 +216,7 @@ def _suffix_cost(xs, ys, n, i, m, args):
 
 
 @jitable
-def plane_plan_cost(xs, ys, n, xhat, yhat, prior_info, h, vz, alpha, k):
+def plane_plan_cost(xs, ys, n, xhat, yhat, prior_info, h, vz, alpha, k, n_hold):
     """Cost C of a plane plan: the sum of its weighted predicted PCRBs (module docstring).
 
     Parameters
@@ -242,7 +242,8 @@ def plane_plan_cost(xs, ys, n, xhat, yhat, prior_info, h, vz, alpha, k):
     cost : float
         Σ α tr M̆_pos + (1 − α) tr M̆_vel over the K + L slots (mixed m² and m²/s²).
     """
-    return _suffix_cost(xs, ys, n, 0, prior_info, (xhat, yhat, prior_info, h, vz, alpha, k))
+    return _suffix_cost(xs, ys, n, 0, prior_info,
+                        (xhat, yhat, prior_info, h, vz, alpha, k, n_hold))
 
 
 @jitable
@@ -339,7 +340,7 @@ def _trial_plan(bx, by, tx, ty, n, i, t, mode, vx, vy, rq, args):
     δ_j − d (j >= i) by the angle t, mode 3 scales them by 1 + t (the tail's heading and
     speed). False if a moved point leaves the QoS disc (modes 1-3; mode 0's interval keeps
     it inside)."""
-    xhat, yhat, _, _, _, _, k = args
+    xhat, yhat, _, _, _, _, k, _ = args
     for j in range(i):
         tx[j] = bx[j]
         ty[j] = by[j]
@@ -407,7 +408,8 @@ def _coordinate(bx, by, tx, ty, n, i, mode, vx, vy, ta, tb, best_cost, rq, pm, p
 
 
 @jitable
-def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, plan, k):
+def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, plan, k,
+                        opts):
     """The best K-slot plane plan found (module docstring); its first step is flown.
 
     Parameters
@@ -429,13 +431,15 @@ def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_s
         start; overwritten with the plan chosen (``plan[0]`` = NaN when the feasible set is
         empty).
     k : ModelConstants
-        ``k.horizon_slots`` = K, ``k.horizon_hold_slots`` = L.
+    opts : RecedingOptions
+        K = ``opts.horizon_slots``, L = ``opts.horizon_hold_slots``
+        (``design.receding.RecedingOptions``).
 
     Returns
     -------
     RecedingPlanePlan
     """
-    n = int(k.horizon_slots)
+    n = int(opts.horizon_slots)
     w = k.max_speed_mps * k.slot_s
     d0 = plane_design_step(_HOLD_ALTITUDE_POLICY, eta_x, eta_y, xhat, yhat, h_prev,
                            prior_info, alpha, x_star, k, np.nan, np.nan)
@@ -450,7 +454,7 @@ def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_s
     ex, ey = _bearing(xhat, yhat, eta_x, eta_y)
     tgx = x_star * ex
     tgy = x_star * ey
-    args = (xhat, yhat, prior_info, h, vz1, alpha, k)
+    args = (xhat, yhat, prior_info, h, vz1, alpha, k, opts.horizon_hold_slots)
     bx = np.empty(n)
     by = np.empty(n)
     tx = np.empty(n)

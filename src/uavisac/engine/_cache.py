@@ -8,7 +8,9 @@ stale machine code. :func:`install` registers a cache locator, used for function
 kernel source of the ``uavisac`` package (:data:`KERNEL_PARTS`; hashes are memoised per
 file mtime and size, so the stamp costs a few ``os.stat`` calls). Any edit of a kernel
 recompiles the engine once;
-a second run with unchanged sources loads the cache without compiling.
+a second run with unchanged sources loads the cache without compiling. A chunk loop built
+around a user policy (``engine.montecarlo.chunk_loop``) also carries the hash of that
+policy's source file (``__uavisac_stamp__``), so editing the policy recompiles its loop.
 """
 
 from __future__ import annotations
@@ -65,12 +67,14 @@ class PackageCacheLocator(_InTreeLocator):
 
     def __init__(self, py_func, py_file):
         super().__init__(py_func, py_file)
+        # a loop built around a policy from outside the package carries its source hash
+        self._extra_stamp = getattr(py_func, "__uavisac_stamp__", b"")
         if config.CACHE_DIR:
             self._cache_path = os.path.join(config.CACHE_DIR,
                                             self.get_suitable_cache_subpath(py_file))
 
     def get_source_stamp(self):
-        return (super().get_source_stamp(), package_stamp())
+        return (super().get_source_stamp(), package_stamp(), self._extra_stamp)
 
     @classmethod
     def from_function(cls, py_func, py_file):

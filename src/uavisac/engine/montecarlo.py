@@ -38,64 +38,37 @@ from typing import Any
 import numba
 import numpy as np
 
-from uavisac._jit import jitable
-from uavisac.design.p1_plane import plane_design_scratch
 from uavisac.engine import _cache
 from uavisac.params import ParameterError, SystemParams
-from uavisac.simulation.closed_loop import (
-    F_COV11,
-    F_COV22,
-    F_ELEV,
-    F_EST_POS,
-    F_EST_VEL,
-    F_ITERS,
-    F_NEES,
-    F_OBJ_VEL,
-    F_PCRB_POS_ACT,
-    F_PCRB_POS_PRED,
-    F_PCRB_VEL_ACT,
-    F_PCRB_VEL_PRED,
-    F_PCRB_W_ACT,
-    F_PCRB_W_PRED,
-    F_QOS_OK,
-    F_RATE,
-    F_REL_POS,
-    F_REL_VEL,
-    F_TR_MP,
-    N_FIELDS,
-    N_STATE,
-    closed_loop_slot,
-    init_trial,
+from uavisac.simulation.geometry import (  # noqa: F401 (re-exported)
+    A_ABS_REL_POS,
+    A_COV_POS,
+    A_COV_VEL,
+    A_ELEV,
+    A_ERR_POS,
+    A_ERR_VEL,
+    A_ITERS,
+    A_NEES,
+    A_OUTRUN,
+    A_PCRB_POS_ACT,
+    A_PCRB_POS_PRED,
+    A_PCRB_VEL_ACT,
+    A_PCRB_VEL_PRED,
+    A_PCRB_W_ACT,
+    A_PCRB_W_PRED,
+    A_PROJECTED,
+    A_QOS_INF,
+    A_QOS_VIOL,
+    A_RATE,
+    A_SE_POS,
+    A_SE_VEL,
+    A_TR_MP,
+    ACC_FIELDS,
+    N_ACC,
+    get_geometry,
 )
-from uavisac.simulation.plane_loop import (
-    NP_FIELDS,
-    NP_STATE,
-    PF_ELEV,
-    PF_EST_VX,
-    PF_EST_VY,
-    PF_EST_X,
-    PF_EST_Y,
-    PF_ITERS,
-    PF_NEES,
-    PF_OBJ_VX,
-    PF_OBJ_VY,
-    PF_PCRB_POS_ACT,
-    PF_PCRB_POS_PRED,
-    PF_PCRB_VEL_ACT,
-    PF_PCRB_VEL_PRED,
-    PF_PCRB_W_ACT,
-    PF_PCRB_W_PRED,
-    PF_QOS_OK,
-    PF_RATE,
-    PF_REL_VX,
-    PF_REL_VY,
-    PF_REL_X,
-    PF_REL_Y,
-    PF_TR_MP,
-    init_plane_trial,
-    plane_closed_loop_slot,
-)
-from uavisac.simulation.plane_loop import PF_COV as PF_COV0
+from uavisac.simulation.geometry import line_accumulate as _accumulate  # noqa: F401
+from uavisac.simulation.geometry import plane_accumulate as _accumulate_plane  # noqa: F401
 from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
 from uavisac.simulation.schema import STATS, trace_schema
@@ -109,97 +82,9 @@ CHUNK_STEPS = 2_000_000
 #: Upper bound on the bytes of the per-chunk block sums.
 CHUNK_BYTES = 32 * 2**20
 
-#: Per-slot sums accumulated over trials (columns of the partial sums).
-ACC_FIELDS = (
-    "se_pos", "se_vel", "err_pos", "err_vel", "abs_rel_pos", "elev",
-    "pcrb_pos_pred", "pcrb_vel_pred", "pcrb_w_pred",
-    "pcrb_pos_act", "pcrb_vel_act", "pcrb_w_act",
-    "nees", "rate", "qos_violation", "qos_infeasible", "iters",
-    "cov_pos", "cov_vel", "tr_mp", "outrun",
-)
-(A_SE_POS, A_SE_VEL, A_ERR_POS, A_ERR_VEL, A_ABS_REL_POS, A_ELEV,
- A_PCRB_POS_PRED, A_PCRB_VEL_PRED, A_PCRB_W_PRED,
- A_PCRB_POS_ACT, A_PCRB_VEL_ACT, A_PCRB_W_ACT,
- A_NEES, A_RATE, A_QOS_VIOL, A_QOS_INF, A_ITERS,
- A_COV_POS, A_COV_VEL, A_TR_MP, A_OUTRUN) = range(21)
-N_ACC = 21
-assert len(ACC_FIELDS) == N_ACC
-
 #: Columns of ``stats.csv`` / variables of ``stats.nc`` (besides the ``slot`` coordinate),
 #: from the declared schema :data:`uavisac.simulation.schema.STATS`.
 STATS_UNITS = STATS.units
-
-
-# ------------------------------------------------------------------------------ kernels
-@jitable(inline="always")
-def _accumulate(acc, out, gamma, vmax):
-    ep = out[F_EST_POS] - out[F_REL_POS]
-    ev = out[F_EST_VEL] - out[F_REL_VEL]
-    acc[A_SE_POS] += ep * ep
-    acc[A_SE_VEL] += ev * ev
-    acc[A_ERR_POS] += ep
-    acc[A_ERR_VEL] += ev
-    acc[A_ABS_REL_POS] += abs(out[F_REL_POS])
-    acc[A_ELEV] += out[F_ELEV]
-    acc[A_PCRB_POS_PRED] += out[F_PCRB_POS_PRED]
-    acc[A_PCRB_VEL_PRED] += out[F_PCRB_VEL_PRED]
-    acc[A_PCRB_W_PRED] += out[F_PCRB_W_PRED]
-    acc[A_PCRB_POS_ACT] += out[F_PCRB_POS_ACT]
-    acc[A_PCRB_VEL_ACT] += out[F_PCRB_VEL_ACT]
-    acc[A_PCRB_W_ACT] += out[F_PCRB_W_ACT]
-    acc[A_NEES] += out[F_NEES]
-    acc[A_RATE] += out[F_RATE]
-    if out[F_RATE] < gamma:
-        acc[A_QOS_VIOL] += 1.0
-    if out[F_QOS_OK] == 0.0:
-        acc[A_QOS_INF] += 1.0
-    acc[A_ITERS] += out[F_ITERS]
-    acc[A_COV_POS] += out[F_COV11]
-    acc[A_COV_VEL] += out[F_COV22]
-    acc[A_TR_MP] += out[F_TR_MP]
-    if abs(out[F_OBJ_VEL]) > vmax:
-        acc[A_OUTRUN] += 1.0
-
-
-@jitable(inline="always")
-def _accumulate_plane(acc, out, gamma, vmax):
-    """The per-slot sums of a plane row: squared errors and errors as Euclidean norms,
-    ρ for the relative distance, block traces for the covariances."""
-    ex = out[PF_EST_X] - out[PF_REL_X]
-    ey = out[PF_EST_Y] - out[PF_REL_Y]
-    evx = out[PF_EST_VX] - out[PF_REL_VX]
-    evy = out[PF_EST_VY] - out[PF_REL_VY]
-    sp = ex * ex + ey * ey
-    sv = evx * evx + evy * evy
-    acc[A_SE_POS] += sp
-    acc[A_SE_VEL] += sv
-    acc[A_ERR_POS] += np.sqrt(sp)
-    acc[A_ERR_VEL] += np.sqrt(sv)
-    acc[A_ABS_REL_POS] += np.sqrt(out[PF_REL_X] ** 2 + out[PF_REL_Y] ** 2)
-    acc[A_ELEV] += out[PF_ELEV]
-    acc[A_PCRB_POS_PRED] += out[PF_PCRB_POS_PRED]
-    acc[A_PCRB_VEL_PRED] += out[PF_PCRB_VEL_PRED]
-    acc[A_PCRB_W_PRED] += out[PF_PCRB_W_PRED]
-    acc[A_PCRB_POS_ACT] += out[PF_PCRB_POS_ACT]
-    acc[A_PCRB_VEL_ACT] += out[PF_PCRB_VEL_ACT]
-    acc[A_PCRB_W_ACT] += out[PF_PCRB_W_ACT]
-    acc[A_NEES] += out[PF_NEES]
-    acc[A_RATE] += out[PF_RATE]
-    if out[PF_RATE] < gamma:
-        acc[A_QOS_VIOL] += 1.0
-    if out[PF_QOS_OK] == 0.0:
-        acc[A_QOS_INF] += 1.0
-    acc[A_ITERS] += out[PF_ITERS]
-    acc[A_COV_POS] += out[PF_COV0] + out[PF_COV0 + 4]
-    acc[A_COV_VEL] += out[PF_COV0 + 7] + out[PF_COV0 + 9]
-    acc[A_TR_MP] += out[PF_TR_MP]
-    if out[PF_OBJ_VX] ** 2 + out[PF_OBJ_VY] ** 2 > vmax * vmax:
-        acc[A_OUTRUN] += 1.0
-
-
-#: Geometry codes (``simulation.setup.GEOMETRY_CODES``).
-GEOM_LINE = 0
-GEOM_PLANE = 1
 
 
 #: LLVM fast-math flags of the trial loop: only 'contract' (fused multiply-add). Fuller sets
@@ -211,55 +96,28 @@ GEOM_PLANE = 1
 FASTMATH = {"contract"}
 
 
-# One slot of each geometry with the arguments of the trial loop (adapters, inlined: the
-# equations are the slot kernels of simulation.closed_loop / simulation.plane_loop). They
-# and the accumulators are plain module functions (``jitable``), so that the closures of
-# :func:`_trial_loop` pickle by reference: numba's cache key hashes the closure cells, and a
-# dispatcher would pickle with a per-process id (a cache miss in every new process).
-@jitable(inline="always")
-def _line_init(S, out, tkey, init, k):
-    init_trial(S, out, tkey, init[0], init[1], init[2], init[3], init[4], init[5], init[6], k)
+def _trial_loop(name, geom, kernel, new_work, n_state):
+    """The engine's chunk loop for one geometry and policy, compiled on its own (``name``).
 
-
-@jitable(inline="always")
-def _line_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k, path,
-               scratch):
-    closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k, path[n, 0],
-                     path[n, 1], truth)
-
-
-@jitable(inline="always")
-def _plane_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k, path,
-                scratch):
-    plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth, k,
-                           path[n, 0], path[n, 1], path[n, 2], path[n, 3], scratch)
-
-
-@jitable(inline="always")
-def _no_scratch():
-    """The line slot's work arrays: none."""
-    return ()
-
-
-def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out, new_scratch):
-    """The engine's chunk loop for one geometry, compiled on its own (``name``).
-
-    The loop is written once; each geometry gets its own compiled function with its init,
-    slot and accumulator kernels inlined, so no geometry branch sits in the trial loop and a
-    run compiles only its own geometry (one function holding both slots compiled both on
-    every first use, ~2x the line's cold compile; it was not measurably slower per
-    trial-step, ``benchmarks/bench_line_side_by_side.py``). ``new_scratch()`` makes the slot's
-    work arrays once per block of trials (the plane design's grid: no allocation per slot).
+    The loop is written once; each (geometry, policy) gets its own compiled function with the
+    geometry's init, slot and accumulator kernels and the policy kernel inlined: no branch
+    on the geometry or the policy sits in the trial loop, and a run compiles only what it
+    uses. ``new_work()`` makes the policy's scratch memory once per block of trials (no
+    allocation per slot).
     """
+    init_slot = geom.init
+    run_slot = geom.slot
+    accumulate = geom.accumulate
+    n_out = geom.n_fields
 
-    def run_chunk(first_trial, n_trials, n_slots, key, policy, alpha, x_star, lq11, lq21,
+    def run_chunk(first_trial, n_trials, n_slots, key, alpha, x_star, options, lq11, lq21,
                   lq22, truth, k, init, gamma, path, block_sums, trace_ids, traces):
         n_blocks = (n_trials + BLOCK - 1) // BLOCK
         nf = traces.shape[2]
         for b in numba.prange(n_blocks):
             S = np.empty(n_state)
             out = np.empty(n_out)
-            scratch = new_scratch()
+            work = new_work()
             acc = block_sums[b]
             acc[:, :] = 0.0
             lo = b * BLOCK
@@ -276,8 +134,8 @@ def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out, new_scrat
                 if tr >= 0:
                     traces[tr, 0, :] = out[:nf]
                 for n in range(1, n_slots + 1):
-                    run_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, truth,
-                             k, path, scratch)
+                    run_slot(S, out, tkey, n, kernel, alpha, x_star, options, lq11, lq21,
+                             lq22, truth, k, path, work)
                     accumulate(acc[n], out, gamma, k.max_speed_mps)
                     if tr >= 0:
                         traces[tr, n, :] = out[:nf]
@@ -288,25 +146,39 @@ def _trial_loop(name, init_slot, run_slot, accumulate, n_state, n_out, new_scrat
     first_trial is a multiple of BLOCK. ``block_sums[b]`` receives the per-slot sums of
     block b of the chunk (trial order); ``traces[j]`` the full trace of trial
     ``trace_ids[j]`` if it is in the chunk. ``init``: the initial truth (``RunSetup.init``)
-    followed by (p0_11, p0_12, p0_22); ``path`` the object's given path (``RunSetup.path``;
-    NaN rows: the truth model).
+    followed by the prior (p0_11, p0_12, p0_22); ``path`` the object's given path
+    (``RunSetup.path``; NaN rows: the truth model).
     """
-    return numba.njit(parallel=True, cache=True, error_model="numpy",
-                      fastmath=FASTMATH)(run_chunk)
+    return run_chunk
 
 
-_run_line_chunk = _trial_loop("_run_line_chunk", _line_init, _line_slot, _accumulate,
-                              N_STATE, N_FIELDS, _no_scratch)
-_run_plane_chunk = _trial_loop("_run_plane_chunk", init_plane_trial, _plane_slot,
-                               _accumulate_plane, NP_STATE, NP_FIELDS, plane_design_scratch)
-#: The compiled chunk loop of each geometry code.
-CHUNK_LOOPS = {GEOM_LINE: _run_line_chunk, GEOM_PLANE: _run_plane_chunk}
+_CHUNK_LOOPS: dict = {}
+
+
+def chunk_loop(run):
+    """The compiled chunk loop of the run set-up ``run``'s geometry and policy (made once per
+    process, compiled on first call, cached on disk: ``engine._cache`` stamps the cache with
+    the package's kernel sources and, for a policy from outside the package, its source).
+    """
+    from uavisac.design.step import work_factory
+
+    spec = run.spec
+    key = (run.geometry, spec)
+    loop = _CHUNK_LOOPS.get(key)
+    if loop is None:
+        name = f"_run_{run.geometry}_chunk_{spec.ident}"
+        fn = _trial_loop(name, run.geom, run.kernel, work_factory(spec), run.n_state)
+        fn.__uavisac_stamp__ = spec.source_sha256.encode()
+        loop = numba.njit(parallel=True, cache=True, error_model="numpy",
+                          fastmath=FASTMATH)(fn)
+        _CHUNK_LOOPS[key] = loop
+    return loop
 
 
 # ------------------------------------------------------------------------------- result
 def nees_dof(geometry: str) -> int:
     """State dimension of ``geometry``: 2 (line: x, v) or 4 (plane: x, y, v_x, v_y)."""
-    return 4 if geometry == "plane" else 2
+    return get_geometry(geometry).state_dim
 
 
 def nees_band(trials: int, level: float = 0.95, dof: int = 2) -> tuple[float, float]:
@@ -409,7 +281,7 @@ class MonteCarloResult:
                 "mean_pcrb_pos_pred", "mean_pcrb_vel_pred", "mean_pcrb_weighted_pred",
                 "mean_pcrb_pos_actual", "mean_pcrb_vel_actual", "mean_pcrb_weighted_actual",
                 "mean_abs_rel_pos_m", "mean_rate_bps_hz", "qos_violation_rate",
-                "qos_infeasible_rate", "mean_design_iters")},
+                "qos_infeasible_rate", "mean_design_iters", "projected_rate")},
             "max_outrun_rate": float(np.max(st["outrun_rate"].values)),
             "nees_mean": mean("nees_mean"),
             "nees_band95_all_slots": [lo, hi],
@@ -488,6 +360,7 @@ def stats_from_sums(sums: np.ndarray, trials: int, slot_s: float, dof: int = 2):
         "qos_infeasible_rate": m[:, A_QOS_INF],
         "mean_design_iters": m[:, A_ITERS],
         "outrun_rate": m[:, A_OUTRUN],
+        "projected_rate": m[:, A_PROJECTED],
     }
     data = {name: ("slot", v, {"units": STATS_UNITS[name]}) for name, v in cols.items()}
     return xr.Dataset(data, coords={"slot": np.arange(n)})
@@ -516,8 +389,10 @@ def run_montecarlo(
     scenario : Scenario, optional
         Initial truth, prior, horizon, geometry and truth model (a ``trajectory_csv`` path is
         the same for every trial).
-    policy : str
-        One of ``design.policies.POLICIES``.
+    policy : str or PolicySpec
+        A registered policy (``uavisac policies``), ``PATH.py:NAME`` or ``MODULE:NAME``. A
+        policy numba can compile runs in the compiled loop; one it cannot is refused
+        (ParameterError naming numba's first error; ``simulate`` runs it).
     alpha : float, optional
         Weight α in [0, 1] (default ``params.alpha``).
     trials : int
@@ -585,19 +460,20 @@ def run_montecarlo(
     n_chunk_blocks = chunk_n // BLOCK
     block_sums = np.zeros((n_chunk_blocks, n_slots + 1, N_ACC))
     totals = np.zeros((n_slots + 1, N_ACC))
-    args = (run.code, float(alpha), float(run.x_star), lq11, lq21, lq22, run.truth, k, init,
-            float(gamma), run.path)
-    run_chunk = CHUNK_LOOPS[run.geometry_code]
+    args = (float(alpha), float(run.x_star), run.options, lq11, lq21, lq22, run.truth, k,
+            init, float(gamma), run.path)
+    run_chunk = chunk_loop(run)
+    policy = run.policy
 
     start = 0
     if checkpoint is not None:
-        run_id = _run_identity(params, scenario, policy, alpha, trials, seed, ids, run.path)
+        run_id = _run_identity(params, scenario, run.spec, alpha, trials, seed, ids, run.path)
         start = _load_checkpoint(checkpoint, run_id, totals, traces)
     if threads is not None:
         numba.set_num_threads(threads)
     try:
         t0 = time.perf_counter()
-        run_chunk(0, 0, n_slots, key, *args, block_sums, trace_ids, traces)  # compile/load
+        _compile(run_chunk, run, (0, 0, n_slots, key, *args, block_sums, trace_ids, traces))
         compile_s = time.perf_counter() - t0
         total_steps = trials * n_slots
         if progress is not None and start:
@@ -631,20 +507,45 @@ def run_montecarlo(
     )
 
 
+def _compile(run_chunk, run, args) -> None:
+    """Compile (or load from the cache) the chunk loop by a call on no trials; a policy numba
+    cannot compile is refused with one line naming numba's first error."""
+    try:
+        run_chunk(*args)
+    except numba.core.errors.NumbaError as exc:
+        if run.spec.builtin:
+            raise
+        text = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        first = next((ln for ln in text if not ln.startswith(("During:", "File ", "^"))),
+                     text[0] if text else type(exc).__name__)
+        raise ParameterError(
+            f"policy {run.policy!r} cannot be compiled by numba ({type(exc).__name__}: "
+            f"{first[:200]}); run it with `uavisac simulate`, which calls it from Python"
+        ) from None
+
+
 def _run_identity(params, scenario, policy, alpha, trials, seed, trace_ids,
                   path=None) -> str:
     """Hash of everything that determines a run's sums (inputs, the given path's samples
-    — ``scenario.path(params)`` unless given — and the kernel sources)."""
+    — ``scenario.path(params)`` unless given — the kernel sources and, for a policy from
+    outside the package, its source)."""
     import hashlib
+
+    from uavisac.design.registry import PolicySpec
 
     if path is None:
         path = scenario.path(params)
+    policy_src = ""
+    if isinstance(policy, PolicySpec):
+        policy_src = policy.source_sha256
+        policy = policy.ref
 
     text = json.dumps({
         "params": params.to_dict(), "scenario": dataclasses.asdict(scenario),
         "policy": policy, "alpha": float(alpha), "trials": int(trials), "seed": int(seed),
         "trace_trials": list(trace_ids), "block": BLOCK,
         "path": hashlib.sha256(np.ascontiguousarray(path).tobytes()).hexdigest(),
+        **({"policy_source": policy_src} if policy_src else {}),
     }, sort_keys=True)
     return hashlib.sha256(text.encode() + _cache.package_stamp()).hexdigest()
 

@@ -8,7 +8,9 @@ the very same kernels into its numba loops. A trial's carried state lives in a f
 Slot n (see ``docs/architecture.md``):
 
 1. prediction M_p = G M Gᵀ + Q_s and prior information M_p⁻¹; η = x̂ + v̂ΔT + v_{A,n−1}ΔT;
-2. design x̆_n by the policy under (P1.k a), (P1.k b); v̆_n = (x̆_n − x̂_{n−1})/ΔT;
+2. design x̆_n by the policy (a policy kernel of ``design.step.policy_kernel`` called with
+   the slot's ``design.context.LineContext``), projected onto the feasible interval of
+   (P1.k a), (P1.k b) (``design.step.line_design``); v̆_n = (x̆_n − x̂_{n−1})/ΔT;
 3. fly: v_{A,n} = (η − x̆_n)/ΔT, x_{A,n} = x_{A,n−1} + v_{A,n}ΔT;
 4. truth: the object moves by the CV model with process noise (or along a given trajectory);
 5. measure at the true relative state with the true noise variances (eq. ``measuresigma``);
@@ -19,12 +21,15 @@ Slot n (see ``docs/architecture.md``):
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from uavisac._jit import jitable
 from uavisac.bounds.pcrb import measurement_crb, predicted_pcrb
-from uavisac.design.policies import design_step
-from uavisac.design.receding import MAX_HORIZON
+from uavisac.design.context import LineContext, LineInfo
+from uavisac.design.p1 import feasible_interval
+from uavisac.design.step import line_design
 from uavisac.estimation.ekf import ekf_predict, iekf_update, inverse_2x2
 from uavisac.model.communication import rate_bps_hz
 from uavisac.model.radar import measurement, noise_variances
@@ -37,10 +42,11 @@ from uavisac.simulation.schema import LINE_TRACE
 UPDATE_ITERATIONS = 2
 
 # ----------------------------------------------------------------------------- carried state
-S_OBJ_POS, S_OBJ_VEL, S_UAV_POS, S_UAV_VEL, S_XHAT, S_VHAT, S_M11, S_M12, S_M22, S_PLAN = range(10)
-#: Length of the carried state: the receding-horizon plan (warm start) takes the last
-#: ``design.receding.MAX_HORIZON`` entries from S_PLAN.
-N_STATE = S_PLAN + MAX_HORIZON
+(S_OBJ_POS, S_OBJ_VEL, S_UAV_POS, S_UAV_VEL, S_XHAT, S_VHAT, S_M11, S_M12, S_M22,
+ S_POLICY) = range(10)
+#: Length of the carried state without the policy's: the policy's own state (its declared
+#: ``state_length`` floats, e.g. the receding-horizon plan) follows from S_POLICY.
+N_STATE = S_POLICY
 
 #: Columns of one slot's output row (the trace columns of ``uavisac simulate``), declared in
 #: :data:`uavisac.simulation.schema.LINE_TRACE`.
@@ -50,10 +56,48 @@ TRACE_FIELDS = LINE_TRACE.names
  F_EST_POS, F_EST_VEL, F_COV11, F_COV12, F_COV22, F_TR_MP, F_TR_MM,
  F_PCRB_POS_PRED, F_PCRB_VEL_PRED, F_PCRB_W_PRED,
  F_PCRB_POS_ACT, F_PCRB_VEL_ACT, F_PCRB_W_ACT,
- F_RATE, F_QOS_OK, F_ITERS, F_NEES) = range(32)
-N_FIELDS = 32
+ F_RATE, F_QOS_OK, F_ITERS, F_NEES, F_PROJECTED) = range(33)
+N_FIELDS = 33
 assert len(TRACE_FIELDS) == N_FIELDS
 assert TRACE_FIELDS[F_COV11] == "cov_pos_pos" and TRACE_FIELDS[F_NEES] == "nees"
+assert TRACE_FIELDS[F_PROJECTED] == "projected"
+
+
+class LinePlan(NamedTuple):
+    """Steps 1-3 of a line slot (:func:`plan_slot`).
+
+    Attributes
+    ----------
+    x_design : float
+        Designed relative position x̆_n, m.
+    iterations : int
+        The policy's iterations.
+    qos_ok : bool
+        False when the QoS region was out of reach (E11).
+    projected : bool
+        Whether the policy's design was projected onto the feasible interval.
+    uav_pos, uav_vel : float
+        The UAV's position (m) and velocity (m/s) at slot n (the waypoint).
+    xp, vp, p11, p12, p22 : float
+        Predicted state and M_p with the control input of the designed motion.
+    r11, r12, r22 : float
+        Prior information M_p⁻¹.
+    """
+
+    x_design: float
+    iterations: int
+    qos_ok: bool
+    projected: bool
+    uav_pos: float
+    uav_vel: float
+    xp: float
+    vp: float
+    p11: float
+    p12: float
+    p22: float
+    r11: float
+    r12: float
+    r22: float
 
 
 @jitable
@@ -100,7 +144,7 @@ def init_trial(S, out, tkey, obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p
     S[S_M11] = p0_11
     S[S_M12] = p0_12
     S[S_M22] = p0_22
-    S[S_PLAN] = np.nan
+    S[S_POLICY:] = np.nan
     out[:] = np.nan
     out[F_SLOT] = 0.0
     out[F_TIME] = 0.0
@@ -123,35 +167,35 @@ def init_trial(S, out, tkey, obj_pos, obj_vel, uav_pos, uav_vel, p0_11, p0_12, p
 
 
 @jitable
-def plan_slot(xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha, x_star, k,
-              plan=None):
+def plan_slot(n, xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha, x_star,
+              options, k, state, work):
     """Steps 1-3 of a slot: prediction, design by the policy, fly (no truth, no measurement).
 
     Shared by :func:`closed_loop_slot` and the real-time tracker (``engine.realtime``).
 
     Parameters
     ----------
+    n : int
+        Slot index (>= 1).
     xhat, vhat, m11, m12, m22 : float
         Posterior estimate and MSE matrix of the previous slot.
     uav_pos_old, uav_vel_old : float
         UAV position and velocity of the previous slot.
-    policy : int
+    policy : kernel
+        The policy kernel (``design.step.policy_kernel``).
     alpha, x_star : float
+        Weight α and the SP1 optimum x* (m) of the context.
+    options : tuple
+        The policy's options (``ctx.options``).
     k : ModelConstants
-    plan : ndarray, optional
-        The carried receding-horizon plan (warm start, updated in place; ``plan[0]`` NaN:
-        none); unused by the other policies.
+    state : ndarray
+        The policy's carried state (updated in place by the policy).
+    work : ndarray or tuple of ndarray
+        The policy's scratch memory.
 
     Returns
     -------
-    xd, iters, qos_ok : float, int, bool
-        Designed relative position x̆_n, design iterations, QoS feasibility.
-    uav_pos, uav_vel : float
-        The UAV's position and velocity at slot n (the waypoint).
-    xp, vp, p11, p12, p22 : float
-        Predicted state and M_p (with the control input of the designed motion).
-    r11, r12, r22 : float
-        Prior information M_p⁻¹.
+    LinePlan
     """
     dt = k.slot_s
     # 1. prediction with the UAV keeping its velocity; M_p does not depend on the control.
@@ -159,19 +203,23 @@ def plan_slot(xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, alpha
     r11, r12, r22 = inverse_2x2(p11, p12, p22)
     eta = x_keep + uav_vel_old * dt
     # 2. design
-    xd, iters, qos_ok = design_step(policy, eta, xhat, r11, r12, r22, alpha, x_star, x_keep, k,
-                                    plan)
+    lo, hi, feasible = feasible_interval(eta, k)
+    ctx = LineContext(n, eta, xhat, vhat, x_keep, lo, hi, feasible, alpha, x_star,
+                      LineInfo(r11, r12, r22), options, k)
+    d = line_design(policy, ctx, state, work)
+    xd = d.x_m
     # 3. fly
     uav_vel = (eta - xd) / dt
     uav_pos = uav_pos_old + uav_vel * dt
     dvel = uav_vel - uav_vel_old
     xp, vp, p11, p12, p22 = ekf_predict(xhat, vhat, m11, m12, m22, dvel * dt, dvel, k)
-    return xd, iters, qos_ok, uav_pos, uav_vel, xp, vp, p11, p12, p22, r11, r12, r22
+    return LinePlan(xd, d.iterations, d.qos_ok, d.projected, uav_pos, uav_vel, xp, vp, p11,
+                    p12, p22, r11, r12, r22)
 
 
 @jitable
-def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k,
-                     traj_pos, traj_vel, truth):
+def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, k,
+                     traj_pos, traj_vel, truth, work):
     """Advance one trial by slot ``n`` >= 1 (design, fly, truth, measure, EKF, bounds).
 
     Parameters
@@ -184,12 +232,14 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
         The trial's random key.
     n : int
         Slot index (>= 1).
-    policy : int
-        Policy code (``design.policies.POLICIES``).
+    policy : kernel
+        The policy kernel (``design.step.policy_kernel`` of a registered policy).
     alpha : float
         Weight α of the position bound.
     x_star : float
-        SP1 optimum x* >= 0 (used by the ``fixed-angle`` policy), m.
+        SP1 optimum x* >= 0, m (``ctx.x_star``).
+    options : tuple
+        The policy's options (``ctx.options``).
     lq11, lq21, lq22 : float
         Cholesky factor of Q_s.
     k : ModelConstants
@@ -200,12 +250,17 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
         ``simulation.setup.TruthModel``: with ``decay`` < 1 the object's velocity deviation
         from ``mean_vx_mps`` shrinks by ``decay`` before the process noise is added (bounded
         speed); ``decay`` = 1 is the paper's CV model.
+    work : ndarray or tuple of ndarray
+        The policy's scratch memory (its ``work_length``).
     """
     dt = k.slot_s
     # 1.-3. prediction, design, fly
-    (xd, iters, qos_ok, uav_pos, uav_vel, xp, vp, p11, p12, p22, r11, r12, r22
-     ) = plan_slot(S[S_XHAT], S[S_VHAT], S[S_M11], S[S_M12], S[S_M22], S[S_UAV_POS],
-                   S[S_UAV_VEL], policy, alpha, x_star, k, S[S_PLAN:S_PLAN + MAX_HORIZON])
+    pl = plan_slot(n, S[S_XHAT], S[S_VHAT], S[S_M11], S[S_M12], S[S_M22], S[S_UAV_POS],
+                   S[S_UAV_VEL], policy, alpha, x_star, options, k, S[S_POLICY:], work)
+    uav_pos = pl.uav_pos
+    uav_vel = pl.uav_vel
+    xp = pl.xp
+    vp = pl.vp
     # 4. truth
     if traj_pos == traj_pos:
         obj_pos = traj_pos
@@ -227,11 +282,11 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
     y2 = h2 + np.sqrt(s2) * standard_normal(tkey, n, 3)
     y3 = h3 + np.sqrt(s3) * standard_normal(tkey, n, 4)
     # 6. EKF update at the predicted state
-    xe, ve, m11, m12, m22 = iekf_update(xp, vp, p11, p12, p22, y1, y2, y3,
+    xe, ve, m11, m12, m22 = iekf_update(xp, vp, pl.p11, pl.p12, pl.p22, y1, y2, y3,
                                         UPDATE_ITERATIONS, k)
     # 7. bounds
-    pp, pv = predicted_pcrb(xp, vp, r11, r12, r22, k)
-    ap, av = predicted_pcrb(x, v, r11, r12, r22, k)
+    pp, pv = predicted_pcrb(xp, vp, pl.r11, pl.r12, pl.r22, k)
+    ap, av = predicted_pcrb(x, v, pl.r11, pl.r12, pl.r22, k)
     mm11, mm22 = measurement_crb(xp, vp, k)
 
     S[S_OBJ_POS] = obj_pos
@@ -253,7 +308,7 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
     out[F_REL_POS] = x
     out[F_REL_VEL] = v
     out[F_ELEV] = h1
-    out[F_DESIGN] = xd
+    out[F_DESIGN] = pl.x_design
     out[F_PRED_POS] = xp
     out[F_PRED_VEL] = vp
     out[F_MEAS_ELEV] = y1
@@ -264,7 +319,7 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
     out[F_COV11] = m11
     out[F_COV12] = m12
     out[F_COV22] = m22
-    out[F_TR_MP] = p11 + p22
+    out[F_TR_MP] = pl.p11 + pl.p22
     out[F_TR_MM] = mm11 + mm22
     out[F_PCRB_POS_PRED] = pp
     out[F_PCRB_VEL_PRED] = pv
@@ -273,6 +328,7 @@ def closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22, k
     out[F_PCRB_VEL_ACT] = av
     out[F_PCRB_W_ACT] = alpha * ap + (1.0 - alpha) * av
     out[F_RATE] = rate_bps_hz(x, k)
-    out[F_QOS_OK] = 1.0 if qos_ok else 0.0
-    out[F_ITERS] = iters
+    out[F_QOS_OK] = 1.0 if pl.qos_ok else 0.0
+    out[F_ITERS] = pl.iterations
     out[F_NEES] = nees_2d(xe - x, ve - v, m11, m12, m22)
+    out[F_PROJECTED] = 1.0 if pl.projected else 0.0

@@ -5,9 +5,9 @@ The slot is the line geometry's (:mod:`uavisac.simulation.closed_loop`) with vec
 
 1. prediction M_p = G M Gᵀ + Q_s per axis and prior information M_p⁻¹;
    η = r̂ + v̂ΔT + v_{A,n−1}ΔT (the relative position if the UAV hovers);
-2. design (r̆_n, H̆_n) by the policy (:func:`uavisac.design.receding_plane.plane_policy_step`:
-   ``receding-horizon`` or :func:`uavisac.design.p1_plane.plane_design_step`) under
-   the speed disc, the QoS disc and the climb limits; v̆_n = (r̆_n − r̂_{n−1})/ΔT;
+2. design (r̆_n, H̆_n) by the policy (a policy kernel called with the slot's
+   ``design.context.PlaneContext``), projected onto the speed disc, the QoS disc and the
+   climb limits (``design.step.plane_design``); v̆_n = (r̆_n − r̂_{n−1})/ΔT;
 3. fly: v_{A,n} = (η − r̆_n)/ΔT, r_{A,n} = r_{A,n−1} + v_{A,n}ΔT, v_z,n = (H̆_n − H_{n−1})/ΔT;
 4. truth: the object moves by the CV model with process noise on each axis, on a
    coordinated turn (``object_turn_rate_dps``) with the same noise, or along a given path;
@@ -31,7 +31,9 @@ import numpy as np
 
 from uavisac._jit import jitable
 from uavisac.bounds.plane import plane_pcrb_blocks, plane_prior_blocks
-from uavisac.design.receding_plane import PLAN_LEN, plane_policy_step
+from uavisac.design.context import PlaneContext
+from uavisac.design.p1_plane import feasible_altitudes, plane_qos_radius
+from uavisac.design.step import plane_design
 from uavisac.estimation.ekf_plane import PlaneEstimate, plane_ekf_predict, plane_iekf_update_info
 from uavisac.model.communication import rate_from_distance
 from uavisac.model.plane import plane_measurement, plane_noise_variances, wrap_angle_scalar
@@ -48,11 +50,11 @@ PLANE_UPDATE_ITERATIONS = 3
 
 # ----------------------------------------------------------------------------- carried state
 (Q_OBJ_X, Q_OBJ_Y, Q_OBJ_VX, Q_OBJ_VY, Q_UAV_X, Q_UAV_Y, Q_UAV_VX, Q_UAV_VY, Q_UAV_H,
- Q_X, Q_Y, Q_VX, Q_VY, Q_M, Q_PREV_X, Q_PREV_Y, Q_PLAN) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
-                                                           11, 12, 13, 23, 24, 25)
-#: Length of the carried state (the covariance takes the 10 entries from Q_M; the
-#: receding-horizon plan, ``receding_plane.PLAN_LEN`` entries, those from Q_PLAN).
-NP_STATE = Q_PLAN + PLAN_LEN
+ Q_X, Q_Y, Q_VX, Q_VY, Q_M, Q_PREV_X, Q_PREV_Y, Q_POLICY) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+                                                             10, 11, 12, 13, 23, 24, 25)
+#: Length of the carried state without the policy's (the covariance takes the 10 entries
+#: from Q_M); the policy's own state (its ``state_length`` floats) follows from Q_POLICY.
+NP_STATE = Q_POLICY
 
 _i = PLANE_TRACE.index
 PF_SLOT, PF_TIME, PF_ALT = _i("slot"), _i("time_s"), _i("altitude_m")
@@ -76,8 +78,8 @@ PF_PCRB_POS_PRED, PF_PCRB_VEL_PRED, PF_PCRB_W_PRED = (
     _i("pcrb_pos_pred"), _i("pcrb_vel_pred"), _i("pcrb_weighted_pred"))
 PF_PCRB_POS_ACT, PF_PCRB_VEL_ACT, PF_PCRB_W_ACT = (
     _i("pcrb_pos_actual"), _i("pcrb_vel_actual"), _i("pcrb_weighted_actual"))
-PF_RATE, PF_QOS_OK, PF_ITERS, PF_NEES = (
-    _i("rate_bps_hz"), _i("qos_ok"), _i("design_iters"), _i("nees"))
+PF_RATE, PF_QOS_OK, PF_ITERS, PF_NEES, PF_PROJECTED = (
+    _i("rate_bps_hz"), _i("qos_ok"), _i("design_iters"), _i("nees"), _i("projected"))
 NP_FIELDS = len(PLANE_TRACE)
 assert PLANE_TRACE.names[PF_COV + 9] == "cov_vy_vy"
 del _i
@@ -91,6 +93,7 @@ class PlanePlan(NamedTuple):
     altitude_m: float
     iterations: int
     qos_ok: bool
+    projected: bool
     uav_vx_mps: float
     uav_vy_mps: float
     uav_vz_mps: float
@@ -170,7 +173,7 @@ def init_plane_trial(S, out, tkey, init, k):
     _store_sym4(S, Q_M, cov)
     S[Q_PREV_X] = np.nan
     S[Q_PREV_Y] = np.nan
-    S[Q_PLAN] = np.nan
+    S[Q_POLICY:] = np.nan
     out[:] = np.nan
     out[PF_SLOT] = 0.0
     out[PF_TIME] = 0.0
@@ -201,14 +204,16 @@ def init_plane_trial(S, out, tkey, init, k):
 
 
 @jitable
-def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, plan, policy, alpha,
-                    x_star, k, scratch=None):
+def plane_plan_slot(n, est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, policy, alpha,
+                    x_star, options, k, state, work):
     """Steps 1–3 of a plane slot: prediction, design by the policy, fly.
 
     Shared by :func:`plane_closed_loop_slot` and the real-time tracker.
 
     Parameters
     ----------
+    n : int
+        Slot index (>= 1).
     est : PlaneEstimate
         Posterior of the previous slot.
     uav_vx_old, uav_vy_old : float
@@ -216,16 +221,18 @@ def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, plan, po
     h_old : float
         The UAV's altitude in the previous slot, m.
     prev_x, prev_y : float
-        The previous design (warm start; NaN for none), m.
-    plan : ndarray, shape (PLAN_LEN,)
-        The carried receding-horizon plan (warm start, updated in place; ``plan[0]`` NaN:
-        none); unused by the other policies.
-    policy : int
+        The previous design (``ctx.prev_x``; NaN for none), m.
+    policy : kernel
+        The policy kernel (``design.step.policy_kernel``).
     alpha, x_star : float
+        Weight α and the SP1 optimum x* (m) of the context.
+    options : tuple
+        The policy's options.
     k : ModelConstants
-    scratch : tuple of three ndarray, optional
-        Work arrays of the design (``design.p1_plane.plane_design_scratch``; allocated
-        there when omitted).
+    state : ndarray
+        The policy's carried state (updated in place by the policy).
+    work : ndarray or tuple of ndarray
+        The policy's scratch memory.
 
     Returns
     -------
@@ -240,8 +247,16 @@ def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, plan, po
     eta_x = keep.x_m + uav_vx_old * dt
     eta_y = keep.y_m + uav_vy_old * dt
     # 2. design
-    d = plane_policy_step(policy, eta_x, eta_y, est.x_m, est.y_m, h_old, info, alpha, x_star,
-                          k, prev_x, prev_y, plan, scratch)
+    alt_lo, alt_hi, feasible = feasible_altitudes(eta_x, eta_y, h_old, k)
+    hold = h_old
+    if hold > alt_hi:
+        hold = alt_hi
+    if hold < alt_lo:
+        hold = alt_lo
+    ctx = PlaneContext(n, eta_x, eta_y, est.x_m, est.y_m, est.vx_mps, est.vy_mps,
+                       k.max_speed_mps * dt, plane_qos_radius(hold, k), h_old, alt_lo, alt_hi,
+                       hold, feasible, alpha, x_star, info, prev_x, prev_y, options, k)
+    d = plane_design(policy, ctx, state, work)
     # 3. fly
     uvx = (eta_x - d.x_m) / dt
     uvy = (eta_y - d.y_m) / dt
@@ -249,8 +264,8 @@ def plane_plan_slot(est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, plan, po
     dvx = uvx - uav_vx_old
     dvy = uvy - uav_vy_old
     pred = plane_ekf_predict(est, dvx * dt, dvx, dvy * dt, dvy, k)
-    return PlanePlan(d.x_m, d.y_m, d.altitude_m, d.iterations, d.qos_ok, uvx, uvy, uvz, pred,
-                     info)
+    return PlanePlan(d.x_m, d.y_m, d.altitude_m, d.iterations, d.qos_ok, d.projected, uvx, uvy,
+                     uvz, pred, info)
 
 
 @jitable
@@ -288,8 +303,8 @@ def plane_truth_step(px, py, vx, vy, truth, lq11, lq21, lq22, tkey, n, dt):
 
 
 @jitable
-def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, lq22,
-                           truth, k, path_x, path_y, path_vx, path_vy, scratch=None):
+def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22,
+                           truth, k, path_x, path_y, path_vx, path_vy, work):
     """Advance one plane trial by slot ``n`` >= 1 (design, fly, truth, measure, EKF, bounds).
 
     Parameters
@@ -300,8 +315,11 @@ def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, l
         The slot's output row (columns of ``PLANE_TRACE``), written.
     tkey : uint64
     n : int
-    policy : int
+    policy : kernel
+        The policy kernel (``design.step.policy_kernel``).
     alpha, x_star : float
+    options : tuple
+        The policy's options.
     lq11, lq21, lq22 : float
         Cholesky factor of Q_s (per axis).
     truth : TruthModel
@@ -310,15 +328,15 @@ def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, l
     k : ModelConstants
     path_x, path_y, path_vx, path_vy : float
         The object's given state at slot n, or NaN to move it by the truth model.
-    scratch : tuple of three ndarray, optional
-        Work arrays of the design (:func:`plane_plan_slot`).
+    work : ndarray or tuple of ndarray
+        The policy's scratch memory.
     """
     dt = k.slot_s
     est = PlaneEstimate(S[Q_X], S[Q_Y], S[Q_VX], S[Q_VY], load_cov(S))
     h_old = S[Q_UAV_H]
     # 1.-3. prediction, design, fly
-    pl = plane_plan_slot(est, S[Q_UAV_VX], S[Q_UAV_VY], h_old, S[Q_PREV_X], S[Q_PREV_Y],
-                         S[Q_PLAN:Q_PLAN + PLAN_LEN], policy, alpha, x_star, k, scratch)
+    pl = plane_plan_slot(n, est, S[Q_UAV_VX], S[Q_UAV_VY], h_old, S[Q_PREV_X], S[Q_PREV_Y],
+                         policy, alpha, x_star, options, k, S[Q_POLICY:], work)
     ux = S[Q_UAV_X] + pl.uav_vx_mps * dt
     uy = S[Q_UAV_Y] + pl.uav_vy_mps * dt
     h = pl.altitude_m
@@ -415,28 +433,8 @@ def plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, lq11, lq21, l
     out[PF_ITERS] = pl.iterations
     out[PF_NEES] = nees_4d(post.x_m - x, post.y_m - y, post.vx_mps - vx, post.vy_mps - vy,
                            post.cov)
-
-
-def run_plane_trial(run, trial: int) -> np.ndarray:
-    """One plane trial of the run set-up ``run`` (:class:`~uavisac.simulation.setup.RunSetup`)
-    slot by slot in Python: the trace, shape (slots + 1, len(PLANE_TRACE))."""
-    from uavisac.simulation.random import trial_key
-
-    k = run.k
-    lq11, lq21, lq22 = run.lq
-    init = np.concatenate([run.init, run.p0])
-    trace = np.empty((run.slots + 1, NP_FIELDS))
-    S = np.empty(NP_STATE)
-    path = run.path
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        tkey = trial_key(run.key, np.uint64(trial))
-        init_plane_trial(S, trace[0], tkey, init, k)
-        for n in range(1, run.slots + 1):
-            plane_closed_loop_slot(S, trace[n], tkey, n, run.code, run.alpha, run.x_star,
-                                   lq11, lq21, lq22, run.truth, k, float(path[n, 0]),
-                                   float(path[n, 1]), float(path[n, 2]), float(path[n, 3]))
-    return trace
+    out[PF_PROJECTED] = 1.0 if pl.projected else 0.0
 
 
 __all__ = ["NP_FIELDS", "NP_STATE", "PlanePlan", "init_plane_trial", "nees_4d",
-           "plane_closed_loop_slot", "plane_plan_slot", "plane_truth_step", "run_plane_trial"]
+           "plane_closed_loop_slot", "plane_plan_slot", "plane_truth_step"]

@@ -53,6 +53,7 @@ LINE_TRACE = Schema("trace", (
     ("pcrb_pos_actual", "m2"), ("pcrb_vel_actual", "m2/s2"),
     ("pcrb_weighted_actual", "mixed"),
     ("rate_bps_hz", "bps/Hz"), ("qos_ok", "bool"), ("design_iters", "1"), ("nees", "1"),
+    ("projected", "bool"),
 ))
 
 _STATE4 = ("x", "y", "vx", "vy")
@@ -89,12 +90,15 @@ PLANE_TRACE = Schema("trace", (
     ("pcrb_pos_actual", "m2"), ("pcrb_vel_actual", "m2/s2"),
     ("pcrb_weighted_actual", "mixed"),
     ("rate_bps_hz", "bps/Hz"), ("qos_ok", "bool"), ("design_iters", "1"), ("nees", "1"),
+    ("projected", "bool"),
 ))
 
 #: Per-slot Monte Carlo statistics (`uavisac montecarlo` stats.csv, besides ``slot``). In
 #: the plane geometry the errors are Euclidean norms (mean_err_* the mean norm) and
 #: mean_abs_rel_pos_m is the mean horizontal distance ρ. ``outrun_rate``: the fraction of
 #: trials whose object is faster than the UAV can fly (max_speed_mps) in that slot.
+#: ``projected_rate``: the fraction whose policy's design was outside the feasible set and
+#: projected onto it (``design.step``; 0 for the built-in policies).
 STATS = Schema("stats", (
     ("time_s", "s"),
     ("rmse_pos_m", "m"), ("rmse_vel_mps", "m/s"),
@@ -109,7 +113,7 @@ STATS = Schema("stats", (
     ("nees_mean", "1"), ("nees_lo95", "1"), ("nees_hi95", "1"),
     ("mean_rate_bps_hz", "bps/Hz"), ("qos_violation_rate", "1"),
     ("qos_infeasible_rate", "1"), ("mean_design_iters", "1"),
-    ("outrun_rate", "1"),
+    ("outrun_rate", "1"), ("projected_rate", "1"),
 ))
 
 

@@ -2,8 +2,8 @@
 real-time tracker: everything a closed-loop run needs besides its random numbers.
 
 :func:`prepare_run` validates the inputs once and resolves them into a :class:`RunSetup`
-(policy code, the weight α, the run's random key, the model constants, the SP1 target x* of
-the ``fixed-angle`` policy, the Cholesky factor of Q_s, the initial truth and prior, the
+(the policy, its kernel and options, the weight α, the run's random key, the model
+constants, the SP1 target x* of the policy context, the Cholesky factor of Q_s, the initial truth and prior, the
 object's given path and the truth-model constants), so that the three callers cannot
 disagree on any of them.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -38,12 +38,10 @@ def fixed_angle_target(params: SystemParams, alpha: float) -> float:
     return float(optimal_state(params, alpha).x_star_m)
 
 
-def policy_target(params: SystemParams, alpha: float, policy: str) -> float:
-    """The ``x_star`` argument of the design kernels for ``policy``: x* of (SP1) for the
-    policies that steer to it (``fixed-angle``, ``receding-horizon``), else 0 (m)."""
-    if policy in ("fixed-angle", "receding-horizon"):
-        return fixed_angle_target(params, alpha)
-    return 0.0
+def policy_target(params: SystemParams, alpha: float, policy=None) -> float:
+    """``ctx.x_star`` of the policy context: x* of (SP1) for the weight α (m, >= 0); the same
+    for every policy (``policy`` is ignored)."""
+    return fixed_angle_target(params, alpha)
 
 
 def process_noise_chol(params: SystemParams) -> tuple[float, float, float]:
@@ -87,10 +85,6 @@ class TruthModel(NamedTuple):
     mean_vy_mps: float
 
 
-#: Geometry codes of the compiled kernels.
-GEOMETRY_CODES = {"line": 0, "plane": 1}
-
-
 @dataclasses.dataclass(frozen=True)
 class RunSetup:
     """Resolved inputs of a closed-loop run (see :func:`prepare_run`).
@@ -100,9 +94,12 @@ class RunSetup:
     params : SystemParams
     scenario : Scenario
     geometry : str
-        ``"line"`` or ``"plane"``; ``geometry_code`` its kernel code.
+        ``"line"`` or ``"plane"``; ``geom`` its descriptor
+        (:class:`uavisac.simulation.geometry.Geometry`).
     policy : str
-        Policy name; ``code`` its kernel code.
+        The policy's reference (a registered name, ``PATH.py:NAME`` or ``MODULE:NAME``);
+        ``spec`` the registered policy (``design.registry.PolicySpec``), ``kernel`` its
+        policy kernel, ``options`` its options of this run.
     alpha : float
     seed : int
     key : numpy.uint64
@@ -110,7 +107,7 @@ class RunSetup:
     k : ModelConstants or LineConstants
         The kernels' constants (:class:`~uavisac.params.LineConstants` for the line geometry).
     x_star : float
-        SP1 optimum x* (m) for ``fixed-angle``, else 0.
+        SP1 optimum x* (m) of α (``ctx.x_star``).
     lq : tuple of float
         Cholesky factor (l11, l21, l22) of Q_s.
     init : ndarray
@@ -127,9 +124,11 @@ class RunSetup:
     params: SystemParams
     scenario: Scenario
     geometry: str
-    geometry_code: int
+    geom: Any
     policy: str
-    code: int
+    spec: Any
+    kernel: Any
+    options: Any
     alpha: float
     seed: int
     key: np.uint64
@@ -145,30 +144,45 @@ class RunSetup:
     def slots(self) -> int:
         return self.scenario.slots
 
+    @property
+    def n_state(self) -> int:
+        """Floats of a trial's carried state (the geometry's and the policy's)."""
+        return self.geom.n_state + self.spec.state_length
 
-def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy: str,
-                alpha: float | None, seed: int) -> RunSetup:
+
+def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy,
+                alpha: float | None, seed: int, base_dir=None) -> RunSetup:
     """Validate and resolve the inputs of a closed-loop run.
+
+    Parameters
+    ----------
+    policy : str or PolicySpec
+        A registered name, ``PATH.py:NAME`` or ``MODULE:NAME`` (``design.registry``), or a
+        registered policy.
+    base_dir : path-like, optional
+        Directory of relative ``PATH.py`` references (a sweep spec's).
 
     Raises
     ------
     ParameterError
-        For an unknown policy, α outside [0, 1], a bad seed, or a path file that cannot be
-        used (FileNotFoundError when it is missing).
+        For an unknown policy or one of another geometry, α outside [0, 1], a bad seed, or a
+        path file that cannot be used (FileNotFoundError when it is missing).
     """
-    from uavisac.design.policies import policy_code
+    from uavisac.design.registry import PolicySpec, get_policy
+    from uavisac.design.step import policy_kernel
+    from uavisac.simulation.geometry import get_geometry
 
     params = params if params is not None else SystemParams()
     scenario = scenario if scenario is not None else Scenario()
     alpha = resolve_alpha(params, alpha)
-    code = policy_code(policy)
-    key = check_seed(seed)
     geometry = scenario.geometry
-    if geometry == "plane":
-        from uavisac.design.policies import check_plane_policy
-
-        check_plane_policy(policy)
-    x_star = policy_target(params, alpha, policy)
+    geom = get_geometry(geometry)
+    if isinstance(policy, PolicySpec):
+        spec = policy if policy.geometry == geometry else get_policy(policy.ref, geometry)
+    else:
+        spec = get_policy(policy, geometry, base_dir)
+    key = check_seed(seed)
+    x_star = policy_target(params, alpha)
     path = scenario.path(params)
     init = scenario.initial_state()
     if not math.isnan(path[0, 0]):
@@ -178,10 +192,9 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy: 
             init[0:4] = path[0]
     p0 = scenario.prior_cov
     return RunSetup(
-        params=params, scenario=scenario, geometry=geometry,
-        geometry_code=GEOMETRY_CODES[geometry], policy=policy, code=code, alpha=alpha,
-        seed=int(seed), key=key,
-        k=params.line_constants() if geometry == "line" else params.constants(), x_star=x_star,
+        params=params, scenario=scenario, geometry=geometry, geom=geom, policy=spec.ref,
+        spec=spec, kernel=policy_kernel(spec), options=spec.options_for(params), alpha=alpha,
+        seed=int(seed), key=key, k=geom.constants(params), x_star=x_star,
         lq=process_noise_chol(params), init=init,
         p0=np.array([p0[0, 0], p0[0, 1], p0[1, 1]]), path=path,
         truth=truth_model(scenario, params, init),
@@ -198,5 +211,5 @@ def truth_model(scenario: Scenario, params: SystemParams, init: np.ndarray) -> T
                       float(init[3]))
 
 
-__all__ = ["GEOMETRY_CODES", "RunSetup", "TruthModel", "check_seed", "fixed_angle_target",
+__all__ = ["RunSetup", "TruthModel", "check_seed", "fixed_angle_target",
            "policy_target", "prepare_run", "process_noise_chol", "resolve_alpha", "truth_model"]

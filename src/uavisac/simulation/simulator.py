@@ -1,8 +1,9 @@
 """Single-trial closed-loop simulator and its outputs (trace CSV / netCDF, summary JSON).
 
-:func:`simulate` runs one trial slot by slot in Python, calling the closed-loop kernels of
-:mod:`uavisac.simulation.closed_loop` — the reference implementation that the Monte Carlo
-engine reproduces in compiled code.
+:func:`simulate` runs one trial slot by slot in Python (:func:`run_trial`), calling the
+slot kernels of the geometry (:mod:`uavisac.simulation.geometry`) and the policy — the
+reference implementation that the Monte Carlo engine reproduces in compiled code. A policy
+that numba cannot compile still runs here.
 """
 
 from __future__ import annotations
@@ -14,14 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from uavisac.design.policies import POLICIES
+from uavisac.design.registry import POLICIES
 from uavisac.params import ParameterError, SystemParams
-from uavisac.simulation.closed_loop import (
-    N_FIELDS,
-    N_STATE,
-    closed_loop_slot,
-    init_trial,
-)
 from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
 from uavisac.simulation.schema import LINE_TRACE, trace_schema
@@ -113,8 +108,9 @@ def simulate(
         System parameters (defaults of the paper).
     scenario : Scenario, optional
         Initial truth, prior and horizon (defaults: the paper's reference set-up).
-    policy : str
-        One of ``design.policies.POLICIES``.
+    policy : str or PolicySpec
+        A registered policy name (``uavisac policies``), ``PATH.py:NAME`` or ``MODULE:NAME``
+        (``design.registry``).
     alpha : float, optional
         Weight α in [0, 1]; defaults to ``params.alpha``.
     seed : int
@@ -130,27 +126,35 @@ def simulate(
     if isinstance(trial, bool) or not isinstance(trial, int) or trial < 0:
         raise ParameterError(f"trial={trial!r} is not allowed; allowed: an integer >= 0")
     run = prepare_run(params, scenario, policy, alpha, seed)
-    if run.geometry == "plane":
-        from uavisac.simulation.plane_loop import run_plane_trial
+    trace = run_trial(run, trial)
+    return SimulationResult(trace, run.params, run.scenario, run.policy, run.alpha, int(seed),
+                            trial)
 
-        trace = run_plane_trial(run, trial)
-        return SimulationResult(trace, run.params, run.scenario, policy, run.alpha,
-                                int(seed), trial)
+
+def run_trial(run, trial: int) -> np.ndarray:
+    """One trial of the run set-up ``run`` (``simulation.setup.RunSetup``) slot by slot in
+    Python, for any geometry and policy: the trace, shape (slots + 1, trace columns).
+
+    The same kernels, in the same order, as the engine's compiled trial loop
+    (``engine.montecarlo``), so that trial ``trial`` here is trial ``trial`` there.
+    """
+    from uavisac.design.step import work_factory
+
+    geom = run.geom
     k = run.k
     lq11, lq21, lq22 = run.lq
+    init = np.concatenate([run.init, run.p0])
+    trace = np.empty((run.slots + 1, geom.n_fields))
+    S = np.empty(run.n_state)
+    work = work_factory(run.spec)()
     path = run.path
-    obj_pos, obj_vel, uav_pos, uav_vel = (float(v) for v in run.init)
-    n_slots = run.slots
-    trace = np.empty((n_slots + 1, N_FIELDS))
-    S = np.empty(N_STATE)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         tkey = trial_key(run.key, np.uint64(trial))
-        init_trial(S, trace[0], tkey, obj_pos, obj_vel, uav_pos, uav_vel, *run.p0, k)
-        for n in range(1, n_slots + 1):
-            closed_loop_slot(S, trace[n], tkey, n, run.code, run.alpha, run.x_star, lq11,
-                             lq21, lq22, k, float(path[n, 0]), float(path[n, 1]), run.truth)
-    return SimulationResult(trace, run.params, run.scenario, policy, run.alpha, int(seed),
-                            trial)
+        geom.init(S, trace[0], tkey, init, k)
+        for n in range(1, run.slots + 1):
+            geom.slot(S, trace[n], tkey, n, run.kernel, run.alpha, run.x_star, run.options,
+                      lq11, lq21, lq22, run.truth, k, path, work)
+    return trace
 
 
 def summarise(result: SimulationResult) -> dict[str, Any]:
@@ -226,4 +230,5 @@ def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
     return paths
 
 
-__all__ = ["POLICIES", "SimulationResult", "simulate", "summarise", "write_outputs"]
+__all__ = ["POLICIES", "SimulationResult", "run_trial", "simulate", "summarise",
+           "write_outputs"]

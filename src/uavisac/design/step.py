@@ -1,0 +1,199 @@
+"""The design step of a slot, for any policy: call it, then project its design.
+
+:func:`policy_kernel` wraps a registered policy (:mod:`uavisac.design.registry`) into a
+kernel with one return type per geometry (line: ``(x, iterations)``; plane:
+``(x, y, H, iterations)``); :func:`line_design` and :func:`plane_design` call it with the
+slot's context (:mod:`uavisac.design.context`) and make the design feasible:
+
+- empty feasible set (the QoS region out of reach within one slot): the design is ignored
+  and the slot takes the E11 point (``docs/errata.md`` E11), ``qos_ok`` = False;
+- a design outside the feasible set (or NaN) is projected onto it (the nearest feasible
+  point; NaN: the projection of η, "keep the velocity"), and the slot is counted in the
+  statistic ``projected_rate``. A design within :data:`PROJECT_TOL` (relative to the speed
+  radius, plus 1 nm) of the set is taken as it is: the built-in solvers end on the boundary
+  up to rounding.
+
+All are kernels (``uavisac._jit.jitable``): the simulator calls them from Python, the engine
+compiles them, with the policy, into its trial loop.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import numpy as np
+
+from uavisac._jit import jitable
+from uavisac.design.p1_plane import empty_set_fallback, plane_qos_radius, project_feasible
+
+#: Relative tolerance of the feasibility test of a design (of the speed radius v_max ΔT).
+PROJECT_TOL = 1e-9
+
+
+class LineDecision(NamedTuple):
+    """The line slot's design after projection: x̆ (m), iterations, qos_ok, projected."""
+
+    x_m: float
+    iterations: int
+    qos_ok: bool
+    projected: bool
+
+
+class PlaneDecision(NamedTuple):
+    """The plane slot's design after projection: r̆ = (x̆, y̆) and H̆ (m), iterations,
+    qos_ok, projected."""
+
+    x_m: float
+    y_m: float
+    altitude_m: float
+    iterations: int
+    qos_ok: bool
+    projected: bool
+
+
+@functools.cache
+def policy_kernel(spec):
+    """The kernel ``g(ctx, state, work)`` of the registered policy ``spec`` with the return
+    type of its geometry: line ``(x, iterations)``, plane ``(x, y, H, iterations)`` (H the
+    context's ``hold_altitude_m`` for a policy that does not design it).
+
+    Memoised: one kernel object per policy (numba's cache key hashes it).
+    """
+    fn = spec.function
+    if spec.geometry == "line":
+        if spec.reports_iterations:
+            def line_kernel(ctx, state, work):
+                x, it = fn(ctx, state, work)
+                return x, it
+        else:
+            def line_kernel(ctx, state, work):
+                return fn(ctx, state, work), 0
+        kernel = line_kernel
+    elif spec.designs_altitude and spec.reports_iterations:
+        def plane_kernel(ctx, state, work):
+            x, y, h, it = fn(ctx, state, work)
+            return x, y, h, it
+        kernel = plane_kernel
+    elif spec.designs_altitude:
+        def plane_kernel(ctx, state, work):
+            x, y, h = fn(ctx, state, work)
+            return x, y, h, 0
+        kernel = plane_kernel
+    elif spec.reports_iterations:
+        def plane_kernel(ctx, state, work):
+            x, y, it = fn(ctx, state, work)
+            return x, y, ctx.hold_altitude_m, it
+        kernel = plane_kernel
+    else:
+        def plane_kernel(ctx, state, work):
+            x, y = fn(ctx, state, work)
+            return x, y, ctx.hold_altitude_m, 0
+        kernel = plane_kernel
+    kernel.__qualname__ = kernel.__name__ = f"{kernel.__name__}_{spec.ident}_{spec.geometry}"
+    return jitable(inline="always")(kernel)
+
+
+@jitable(inline="always")
+def line_design(kernel, ctx, state, work):
+    """Call the line policy ``kernel`` (:func:`policy_kernel`) and project its design onto
+    the feasible interval [ctx.lo, ctx.hi].
+
+    Returns
+    -------
+    LineDecision
+    """
+    x, it = kernel(ctx, state, work)
+    if not ctx.feasible:
+        return LineDecision(ctx.lo, 0, False, False)
+    if x >= ctx.lo and x <= ctx.hi:
+        return LineDecision(x, it, True, False)
+    if x != x:
+        x = ctx.eta
+    if x < ctx.lo:
+        x = ctx.lo
+    if x > ctx.hi:
+        x = ctx.hi
+    return LineDecision(x, it, True, True)
+
+
+@jitable(inline="always")
+def plane_design(kernel, ctx, state, work):
+    """Call the plane policy ``kernel`` (:func:`policy_kernel`) and project its design onto
+    the feasible set: H̆ onto [ctx.alt_lo_m, ctx.alt_hi_m] (NaN: ``hold_altitude_m``), then
+    r̆ onto the speed disc ∩ the QoS disc at H̆ (``p1_plane.project_feasible``).
+
+    Returns
+    -------
+    PlaneDecision
+    """
+    x, y, h, it = kernel(ctx, state, work)
+    k = ctx.k
+    if not ctx.feasible:
+        px, py = empty_set_fallback(ctx.eta_x, ctx.eta_y, k)
+        return PlaneDecision(px, py, ctx.alt_lo_m, 0, False, False)
+    projected = False
+    if not (h >= ctx.alt_lo_m and h <= ctx.alt_hi_m):
+        projected = True
+        if h != h:
+            h = ctx.hold_altitude_m
+        elif h < ctx.alt_lo_m:
+            h = ctx.alt_lo_m
+        else:
+            h = ctx.alt_hi_m
+    rq = ctx.qos_radius_m if h == ctx.hold_altitude_m else plane_qos_radius(h, k)
+    w = ctx.reach_m
+    tol = PROJECT_TOL * w + 1e-9
+    dx = x - ctx.eta_x
+    dy = y - ctx.eta_y
+    if not (np.sqrt(dx * dx + dy * dy) <= w + tol and np.sqrt(x * x + y * y) <= rq + tol):
+        projected = True
+        if x != x or y != y:
+            x = ctx.eta_x
+            y = ctx.eta_y
+        x, y = project_feasible(x, y, ctx.eta_x, ctx.eta_y, w, rq)
+    return PlaneDecision(x, y, h, it, True, projected)
+
+
+
+
+@functools.cache
+def work_factory(spec):
+    """A kernel ``new_work()`` returning the scratch memory the policy ``spec`` declares
+    (``work_length``: one array, or a tuple of separate arrays)."""
+    n = spec.work_length
+    if isinstance(n, tuple):
+        if len(n) == 1:
+            (a,) = n
+
+            def new_work():
+                return (np.empty(a),)
+        elif len(n) == 2:
+            a, b = n
+
+            def new_work():
+                return np.empty(a), np.empty(b)
+        elif len(n) == 3:
+            a, b, c = n
+
+            def new_work():
+                return np.empty(a), np.empty(b), np.empty(c)
+        elif len(n) == 4:
+            a, b, c, d = n
+
+            def new_work():
+                return np.empty(a), np.empty(b), np.empty(c), np.empty(d)
+        else:
+            from uavisac.params import ParameterError
+
+            raise ParameterError(f"policy {spec.name!r}: work_length={n!r} is not allowed; "
+                                 "allowed: an integer or a tuple of at most 4")
+    else:
+        def new_work():
+            return np.empty(n)
+    new_work.__qualname__ = new_work.__name__ = f"new_work_{spec.ident}_{spec.geometry}"
+    return jitable(inline="always")(new_work)
+
+
+__all__ = ["LineDecision", "PROJECT_TOL", "PlaneDecision", "line_design", "plane_design",
+           "policy_kernel", "work_factory"]

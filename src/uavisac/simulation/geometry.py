@@ -1,0 +1,200 @@
+"""The geometries, each described once: what the trial loops need to run it.
+
+A :class:`Geometry` names the kernels of one geometry with the signatures the trial loops
+call (the single-trial simulator in Python, the Monte Carlo engine compiled), its trace
+schema, the lengths of its carried state and output row, the dimension of its state (the
+NEES degrees of freedom) and how its model constants are made. :data:`GEOMETRIES` holds
+them by name; ``docs/architecture.md`` says how a third one is added.
+
+Uniform kernel signatures (``uavisac._jit.jitable``, inlined):
+
+- ``init(S, out, tkey, init, k)``: slot 0 (truth, prior; the policy's state NaN-filled);
+- ``slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth, k, path,
+  work)``: slot n >= 1 with the policy kernel ``policy`` (``design.step.policy_kernel``) and
+  the object's given path ``path`` (rows per slot, NaN: the truth model);
+- ``accumulate(acc, out, gamma, vmax)``: add one output row to the per-slot sums
+  :data:`ACC_FIELDS` (the Monte Carlo statistics).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from uavisac._jit import jitable
+from uavisac.params import ParameterError
+from uavisac.simulation import closed_loop as cl
+from uavisac.simulation import plane_loop as pl
+from uavisac.simulation.schema import LINE_TRACE, PLANE_TRACE, Schema
+
+#: Per-slot sums accumulated over trials (columns of the engine's partial sums).
+ACC_FIELDS = (
+    "se_pos", "se_vel", "err_pos", "err_vel", "abs_rel_pos", "elev",
+    "pcrb_pos_pred", "pcrb_vel_pred", "pcrb_w_pred",
+    "pcrb_pos_act", "pcrb_vel_act", "pcrb_w_act",
+    "nees", "rate", "qos_violation", "qos_infeasible", "iters",
+    "cov_pos", "cov_vel", "tr_mp", "outrun", "projected",
+)
+(A_SE_POS, A_SE_VEL, A_ERR_POS, A_ERR_VEL, A_ABS_REL_POS, A_ELEV,
+ A_PCRB_POS_PRED, A_PCRB_VEL_PRED, A_PCRB_W_PRED,
+ A_PCRB_POS_ACT, A_PCRB_VEL_ACT, A_PCRB_W_ACT,
+ A_NEES, A_RATE, A_QOS_VIOL, A_QOS_INF, A_ITERS,
+ A_COV_POS, A_COV_VEL, A_TR_MP, A_OUTRUN, A_PROJECTED) = range(22)
+N_ACC = 22
+assert len(ACC_FIELDS) == N_ACC
+
+
+# ------------------------------------------------------------------------------ the line
+@jitable(inline="always")
+def line_init(S, out, tkey, init, k):
+    """Slot 0 of a line trial (``closed_loop.init_trial``; ``init``: the initial truth then
+    (p0_11, p0_12, p0_22))."""
+    cl.init_trial(S, out, tkey, init[0], init[1], init[2], init[3], init[4], init[5], init[6],
+                  k)
+
+
+@jitable(inline="always")
+def line_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth, k,
+              path, work):
+    """Slot n of a line trial (``closed_loop.closed_loop_slot``)."""
+    cl.closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, k,
+                        path[n, 0], path[n, 1], truth, work)
+
+
+@jitable(inline="always")
+def line_accumulate(acc, out, gamma, vmax):
+    """Add a line output row to the per-slot sums."""
+    ep = out[cl.F_EST_POS] - out[cl.F_REL_POS]
+    ev = out[cl.F_EST_VEL] - out[cl.F_REL_VEL]
+    acc[A_SE_POS] += ep * ep
+    acc[A_SE_VEL] += ev * ev
+    acc[A_ERR_POS] += ep
+    acc[A_ERR_VEL] += ev
+    acc[A_ABS_REL_POS] += abs(out[cl.F_REL_POS])
+    acc[A_ELEV] += out[cl.F_ELEV]
+    acc[A_PCRB_POS_PRED] += out[cl.F_PCRB_POS_PRED]
+    acc[A_PCRB_VEL_PRED] += out[cl.F_PCRB_VEL_PRED]
+    acc[A_PCRB_W_PRED] += out[cl.F_PCRB_W_PRED]
+    acc[A_PCRB_POS_ACT] += out[cl.F_PCRB_POS_ACT]
+    acc[A_PCRB_VEL_ACT] += out[cl.F_PCRB_VEL_ACT]
+    acc[A_PCRB_W_ACT] += out[cl.F_PCRB_W_ACT]
+    acc[A_NEES] += out[cl.F_NEES]
+    acc[A_RATE] += out[cl.F_RATE]
+    if out[cl.F_RATE] < gamma:
+        acc[A_QOS_VIOL] += 1.0
+    if out[cl.F_QOS_OK] == 0.0:
+        acc[A_QOS_INF] += 1.0
+    acc[A_ITERS] += out[cl.F_ITERS]
+    acc[A_COV_POS] += out[cl.F_COV11]
+    acc[A_COV_VEL] += out[cl.F_COV22]
+    acc[A_TR_MP] += out[cl.F_TR_MP]
+    if abs(out[cl.F_OBJ_VEL]) > vmax:
+        acc[A_OUTRUN] += 1.0
+    if out[cl.F_PROJECTED] == 1.0:
+        acc[A_PROJECTED] += 1.0
+
+
+# ----------------------------------------------------------------------------- the plane
+@jitable(inline="always")
+def plane_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth, k,
+               path, work):
+    """Slot n of a plane trial (``plane_loop.plane_closed_loop_slot``)."""
+    pl.plane_closed_loop_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21,
+                              lq22, truth, k, path[n, 0], path[n, 1], path[n, 2], path[n, 3],
+                              work)
+
+
+@jitable(inline="always")
+def plane_accumulate(acc, out, gamma, vmax):
+    """Add a plane output row to the per-slot sums: squared errors and errors as Euclidean
+    norms, ρ for the relative distance, block traces for the covariances."""
+    ex = out[pl.PF_EST_X] - out[pl.PF_REL_X]
+    ey = out[pl.PF_EST_Y] - out[pl.PF_REL_Y]
+    evx = out[pl.PF_EST_VX] - out[pl.PF_REL_VX]
+    evy = out[pl.PF_EST_VY] - out[pl.PF_REL_VY]
+    sp = ex * ex + ey * ey
+    sv = evx * evx + evy * evy
+    acc[A_SE_POS] += sp
+    acc[A_SE_VEL] += sv
+    acc[A_ERR_POS] += np.sqrt(sp)
+    acc[A_ERR_VEL] += np.sqrt(sv)
+    acc[A_ABS_REL_POS] += np.sqrt(out[pl.PF_REL_X] ** 2 + out[pl.PF_REL_Y] ** 2)
+    acc[A_ELEV] += out[pl.PF_ELEV]
+    acc[A_PCRB_POS_PRED] += out[pl.PF_PCRB_POS_PRED]
+    acc[A_PCRB_VEL_PRED] += out[pl.PF_PCRB_VEL_PRED]
+    acc[A_PCRB_W_PRED] += out[pl.PF_PCRB_W_PRED]
+    acc[A_PCRB_POS_ACT] += out[pl.PF_PCRB_POS_ACT]
+    acc[A_PCRB_VEL_ACT] += out[pl.PF_PCRB_VEL_ACT]
+    acc[A_PCRB_W_ACT] += out[pl.PF_PCRB_W_ACT]
+    acc[A_NEES] += out[pl.PF_NEES]
+    acc[A_RATE] += out[pl.PF_RATE]
+    if out[pl.PF_RATE] < gamma:
+        acc[A_QOS_VIOL] += 1.0
+    if out[pl.PF_QOS_OK] == 0.0:
+        acc[A_QOS_INF] += 1.0
+    acc[A_ITERS] += out[pl.PF_ITERS]
+    acc[A_COV_POS] += out[pl.PF_COV] + out[pl.PF_COV + 4]
+    acc[A_COV_VEL] += out[pl.PF_COV + 7] + out[pl.PF_COV + 9]
+    acc[A_TR_MP] += out[pl.PF_TR_MP]
+    if out[pl.PF_OBJ_VX] ** 2 + out[pl.PF_OBJ_VY] ** 2 > vmax * vmax:
+        acc[A_OUTRUN] += 1.0
+    if out[pl.PF_PROJECTED] == 1.0:
+        acc[A_PROJECTED] += 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Geometry:
+    """One geometry of the closed loop.
+
+    Attributes
+    ----------
+    name : str
+    state_dim : int
+        Dimension of the relative state (2: x, v; 4: x, y, v_x, v_y): the NEES degrees of
+        freedom.
+    trace : Schema
+        Columns of its trace (``simulation.schema``).
+    n_state : int
+        Floats of carried state before the policy's (the policy's follow).
+    n_fields : int
+        Floats of an output row (``len(trace)``).
+    init, slot, accumulate : kernel
+        The uniform kernels (module docstring).
+    constants : callable
+        ``constants(params)``: the model constants its kernels read.
+    """
+
+    name: str
+    state_dim: int
+    trace: Schema
+    n_state: int
+    n_fields: int
+    init: Callable
+    slot: Callable
+    accumulate: Callable
+    constants: Callable
+
+
+#: The geometries by name.
+GEOMETRIES: dict[str, Geometry] = {
+    "line": Geometry("line", 2, LINE_TRACE, cl.N_STATE, cl.N_FIELDS, line_init, line_slot,
+                     line_accumulate, lambda p: p.line_constants()),
+    "plane": Geometry("plane", 4, PLANE_TRACE, pl.NP_STATE, pl.NP_FIELDS, pl.init_plane_trial,
+                      plane_slot, plane_accumulate, lambda p: p.constants()),
+}
+assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
+
+
+def get_geometry(name: str) -> Geometry:
+    """The :class:`Geometry` called ``name`` (ParameterError listing the allowed names)."""
+    try:
+        return GEOMETRIES[name]
+    except (KeyError, TypeError):
+        raise ParameterError(f"geometry={name!r} is not allowed; allowed: "
+                             f"{', '.join(GEOMETRIES)}") from None
+
+
+__all__ = ["ACC_FIELDS", "GEOMETRIES", "Geometry", "N_ACC", "get_geometry", "line_accumulate",
+           "line_init", "line_slot", "plane_accumulate", "plane_slot"]
