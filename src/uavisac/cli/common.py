@@ -17,7 +17,8 @@ from uavisac.params import ParameterError, SystemParams, parse_param_assignments
 from uavisac.simulation.scenario import Scenario, load_scenario_file
 
 #: Help of ``--policy`` (from the registry, so that a new policy shows up by itself).
-POLICY_HELP = (f"{', '.join(POLICIES)} (in the plane geometry: {', '.join(PLANE_POLICIES)}).")
+POLICY_HELP = (f"{', '.join(POLICIES)} (in the plane geometry: {', '.join(PLANE_POLICIES)}), "
+               "another registered name (`uavisac policies`), PATH.py:NAME or MODULE:NAME.")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,7 +74,7 @@ def resolve_run_inputs(
     FileNotFoundError
         For a missing scenario file.
     """
-    from uavisac.design.policies import policy_code
+    from uavisac.design.registry import check_policy
 
     cli = command_line_params(param, alpha=alpha, altitude_m=altitude)
     scenario = Scenario()
@@ -91,7 +92,10 @@ def resolve_run_inputs(
         scenario = scenario.replace(geometry=geometry)
     if slots is not None:
         scenario = scenario.replace(slots=slots)
-    policy = policy if policy is not None else run.get("policy", "proposed")
-    policy_code(policy)
+    if policy is not None:
+        policy = check_policy(policy, scenario.geometry)
+    else:  # a policy file named in a scenario file is relative to that file
+        policy = check_policy(run.get("policy", "proposed"), scenario.geometry,
+                              None if config is None else Path(config).resolve().parent)
     seed = check_seed(seed if seed is not None else run.get("seed", 0))
     return RunInputs(params, scenario, policy, params.alpha, seed)

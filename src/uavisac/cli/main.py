@@ -97,7 +97,8 @@ def _register() -> None:
     # Import the command modules for their side effect of registering commands.
     import importlib
 
-    for name in ("core", "figures", "simulate", "montecarlo", "sweep", "steady_state"):
+    for name in ("core", "figures", "simulate", "montecarlo", "sweep", "steady_state",
+                 "policies"):
         try:
             importlib.import_module(f"uavisac.cli.{name}")
         except ModuleNotFoundError as exc:  # a command module not written yet

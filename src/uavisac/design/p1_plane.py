@@ -22,21 +22,10 @@ speed towards the QoS region, r̆ = η − v_max ΔT η/|η|, at the lowest reac
 climbing (which widens the QoS disc), and the slot is flagged ``qos_ok = False``, as the line
 geometry does (errata E11).
 
-Interface for the closed loop (one kernel call per slot)::
-
-    plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k,
-                      prev_x=nan, prev_y=nan) -> PlaneDesign(x_m, y_m, altitude_m,
-                                                             iterations, qos_ok)
-
-with ``policy`` a code of :data:`uavisac.design.policies.POLICIES` (``paper-sca`` is not
-defined in the plane: :func:`plane_policy_code` refuses it, the kernel returns NaN), η, r̂
-in m, ``h_prev`` = H_{n−1} in m, ``prior_info`` = M_p⁻¹ as a :class:`uavisac.sym4.Sym4`, α in
-[0, 1], ``x_star`` the line geometry's x* of (SP1) in m
-(``uavisac.design.sp1.optimal_state(params, alpha).x_star_m``; the target of ``fixed-angle``, a
-special point of ``proposed``), ``k`` the :class:`uavisac.params.ModelConstants`, and
-(optional, NaN = none) the previous design (m) as a warm start of ``proposed``. The result's
-fields are in m; ``iterations`` counts the refinement's objective-jet evaluations (0 for
-the closed forms and the empty-set fallback).
+The plane's policies (:mod:`uavisac.design.plane_policies`) call these kernels with the
+slot's :class:`~uavisac.design.context.PlaneContext`: η, r̂ in m, H_{n−1} in m, M_p⁻¹ as a
+:class:`uavisac.sym4.Sym4`, α in [0, 1], the model constants, and (NaN = none) the previous
+design as a warm start of ``proposed``.
 
 Measured (``benchmarks/design_gaps_plane.py``, 4000 random prior states in each of 7
 settings: H = 30, 50, 80 m, γ_C = 0, 11, 12 bps/Hz, a4 = 3, climbing at 5 m/s; brute force: a
@@ -62,20 +51,11 @@ tolerance is taken without evaluation; on 2970 closed-loop states the designs ar
 jets per slot), so that last-bit differences of the inputs (engine against ``simulate``,
 Stone Soup against uavisac) stay small differences of the design.
 
-Policies (codes as in the line geometry):
-
-=============  ====  ========================================================================
-proposed       0     :func:`solve_p1_plane`: star grid over the feasible set + special points
-                     + safeguarded projected Newton (global to 0.1 %; see
-                     ``benchmarks/design_gaps_plane.py``); with climbing an outer search over H̆
-paper-sca      1     not defined in the plane (refused by :func:`plane_policy_code`)
-fixed-angle    2     the feasible point nearest to x* along the bearing of r̂_{n−1} (bearing of
-                     η if r̂_{n−1} = 0, +x if both are 0)
-right-above    3     the feasible point nearest to ρ = 0
-receding-      4     K-slot plan through the 4 × 4 PCRB recursion, warm-started from the
-horizon              previous plan (:mod:`uavisac.design.receding_plane`, which dispatches
-                     the other codes here)
-=============  ====  ========================================================================
+Policies (:mod:`uavisac.design.plane_policies`): ``proposed`` (:func:`solve_p1_plane`),
+``fixed-angle`` (the feasible point nearest to x* along the bearing of r̂_{n−1}; of η if
+r̂_{n−1} = 0, +x if both are 0), ``right-above`` (the feasible point nearest to ρ = 0) and
+``receding-horizon`` (:mod:`uavisac.design.receding_plane`); the paper's SCA is a 1-D method
+of the line and is not defined here.
 
 The closed-form policies hold the altitude (H̆ = H_{n−1}) when climbing is allowed, unless
 the feasible set is empty at H_{n−1}: then they take the altitude nearest to H_{n−1} (i.e.
@@ -100,7 +80,6 @@ from uavisac.bounds.plane import (
     plane_schur_terms,
 )
 from uavisac.model.communication import qos_radius_from_gain
-from uavisac.params import ParameterError
 from uavisac.sym4 import Sym4, sym4_matvec
 
 #: Directions of the star grid of :func:`solve_p1_plane` (per ring).
@@ -1117,28 +1096,6 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
 
 
 # ------------------------------------------------------------------------------- policies
-def plane_policy_code(name: str) -> int:
-    """Integer code of a policy of the plane geometry (the codes of
-    :data:`uavisac.design.policies.POLICIES`).
-
-    Raises
-    ------
-    ParameterError
-        For an unknown name, and for ``paper-sca`` (the paper's SCA is a 1-D method of the
-        line geometry; it is not defined in the plane).
-    """
-    from uavisac.design.policies import policy_code
-
-    code = policy_code(name)
-    if name == "paper-sca":
-        raise ParameterError(
-            "policy 'paper-sca' is not defined in the plane geometry (the paper's SCA is a "
-            "1-D method of the line geometry); allowed in the plane: proposed, fixed-angle, "
-            "right-above, receding-horizon"
-        )
-    return code
-
-
 @jitable
 def _closed_form_altitude(eta_x, eta_y, h_prev, k):
     """Altitude of the closed-form policies: H_{n−1} held if the set is non-empty there,
@@ -1154,62 +1111,8 @@ def _closed_form_altitude(eta_x, eta_y, h_prev, k):
     return h, True
 
 
-@jitable
-def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k,
-                      prev_x=np.nan, prev_y=np.nan, scratch=None):
-    """Designed state of one slot in the plane (see the module docstring for the policies).
-
-    Parameters
-    ----------
-    policy : int
-        Policy code (:func:`plane_policy_code`).
-    eta_x, eta_y : float
-        η_{n−1} = r̂_{n−1} + v̂_{n−1} ΔT + v_{A,n−1} ΔT, m.
-    xhat, yhat : float
-        Position estimate r̂_{n−1}, m.
-    h_prev : float
-        Altitude H_{n−1}, m.
-    prior_info : Sym4
-        Prior information M_p⁻¹ (positive definite).
-    alpha : float
-        Weight α of (P1).
-    x_star : float
-        x* >= 0 of (SP1), m (``fixed-angle``; a special point of ``proposed``).
-    k : ModelConstants
-    prev_x, prev_y : float, optional
-        Previous design (warm start of ``proposed``), m; NaN (default) for none.
-    scratch : tuple of three ndarray, optional
-        Work arrays of ``proposed`` (:func:`plane_design_scratch`); allocated when omitted.
-
-    Returns
-    -------
-    PlaneDesign
-        NaN position and ``qos_ok = False`` for an unknown code or ``paper-sca``.
-    """
-    if policy == 0:
-        s = solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star,
-                           prev_x, prev_y, DEFAULT_N_DIR, DEFAULT_N_RING, DEFAULT_TOL_M,
-                           DEFAULT_MAX_ITER, k, scratch)
-        return PlaneDesign(s.x_m, s.y_m, s.altitude_m, s.iterations, s.qos_ok)
-    if policy == 2 or policy == 3:
-        h, ok = _closed_form_altitude(eta_x, eta_y, h_prev, k)
-        if not ok:
-            px, py = empty_set_fallback(eta_x, eta_y, k)
-            return PlaneDesign(px, py, h, 0, False)
-        tx = 0.0
-        ty = 0.0
-        if policy == 2:
-            bx, by = _bearing(xhat, yhat, eta_x, eta_y)
-            tx = x_star * bx
-            ty = x_star * by
-        px, py = project_feasible(tx, ty, eta_x, eta_y, k.max_speed_mps * k.slot_s,
-                                  plane_qos_radius(h, k))
-        return PlaneDesign(px, py, h, 0, True)
-    return PlaneDesign(np.nan, np.nan, h_prev, 0, False)
-
-
 __all__ = ["DEFAULT_MAX_ITER", "DEFAULT_N_ALT", "DEFAULT_N_DIR", "DEFAULT_N_RING",
            "DEFAULT_TOL_M", "PlaneDesign", "PlaneP1Solution", "altitude_range",
            "empty_set_fallback", "feasible_altitudes", "grid_scratch_length",
-           "plane_design_scratch", "plane_design_step", "plane_p1_value", "plane_policy_code",
+           "plane_design_scratch", "plane_p1_value",
            "plane_qos_radius", "project_feasible", "solve_p1_plane"]

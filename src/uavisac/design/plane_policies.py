@@ -19,6 +19,8 @@ altitude with a non-empty feasible set).
 
 from __future__ import annotations
 
+import numpy as np
+
 from uavisac.design.p1_plane import (
     DEFAULT_MAX_ITER,
     DEFAULT_N_DIR,
@@ -83,5 +85,70 @@ def plane_receding_horizon(ctx, state, work):
     return r.x_m, r.y_m, r.altitude_m, r.evaluations
 
 
-__all__ = ["GRID_LEN", "plane_fixed_angle", "plane_proposed", "plane_receding_horizon",
-           "plane_right_above"]
+def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k,
+                      prev_x=np.nan, prev_y=np.nan, state=None, options=None, slot=1,
+                      vxhat=np.nan, vyhat=np.nan, work=None):
+    """The designed state of one plane slot by the policy ``policy``, from Python.
+
+    A convenience around :func:`uavisac.design.step.plane_design` (what the closed loop
+    calls): it builds the :class:`~uavisac.design.context.PlaneContext` as the slot does.
+
+    Parameters
+    ----------
+    policy : str or PolicySpec
+        A registered plane policy.
+    eta_x, eta_y : float
+        η_{n−1}, m.
+    xhat, yhat : float
+        r̂_{n−1}, m.
+    h_prev : float
+        H_{n−1}, m.
+    prior_info : Sym4
+        M_p⁻¹.
+    alpha, x_star : float
+        Weight α and the SP1 optimum x* (m).
+    k : ModelConstants
+    prev_x, prev_y : float
+        The previous design, m (NaN: none).
+    state : ndarray, optional
+        The policy's carried state (updated in place); NaN-filled when omitted.
+    options : tuple, optional
+        The policy's options (default: those of ``SystemParams()``).
+    slot : int
+    vxhat, vyhat : float
+        v̂_{n−1}, m/s (``ctx.vxhat``, ``ctx.vyhat``; the built-ins do not read them).
+    work : ndarray or tuple, optional
+        Scratch memory (allocated when omitted).
+
+    Returns
+    -------
+    PlaneDesign
+        (x_m, y_m, altitude_m, iterations, qos_ok).
+    """
+    from uavisac.design.context import PlaneContext
+    from uavisac.design.p1_plane import PlaneDesign, feasible_altitudes, plane_qos_radius
+    from uavisac.design.registry import PolicySpec, get_policy
+    from uavisac.design.step import plane_design, policy_kernel, work_factory
+    from uavisac.params import SystemParams
+
+    spec = policy if isinstance(policy, PolicySpec) else get_policy(policy, "plane")
+    if options is None:
+        options = spec.options_for(SystemParams())
+    if state is None:
+        state = np.full(spec.state_length, np.nan)
+    lo, hi, feasible = feasible_altitudes(eta_x, eta_y, h_prev, k)
+    hold = h_prev
+    if hold > hi:
+        hold = hi
+    if hold < lo:
+        hold = lo
+    ctx = PlaneContext(slot, eta_x, eta_y, xhat, yhat, vxhat, vyhat, k.max_speed_mps * k.slot_s,
+                       plane_qos_radius(hold, k), h_prev, lo, hi, hold, feasible, alpha,
+                       x_star, prior_info, prev_x, prev_y, options, k)
+    d = plane_design(policy_kernel(spec), ctx, state,
+                     work if work is not None else work_factory(spec)())
+    return PlaneDesign(d.x_m, d.y_m, d.altitude_m, d.iterations, d.qos_ok)
+
+
+__all__ = ["GRID_LEN", "plane_design_step", "plane_fixed_angle", "plane_proposed",
+           "plane_receding_horizon", "plane_right_above"]

@@ -25,8 +25,9 @@ whose QoS disc is out of reach takes the point of its speed disc nearest to the 
 
 Altitude: when climbing is allowed the plan holds the altitude of the closed-form policies
 (H̆ = H_{n−1}, unless the feasible set is empty there: then the nearest feasible lower one;
-``plane_design_step`` of ``right-above``) for all K slots; v̆_z = (H̆ − H_{n−1})/ΔT in slot 1,
-0 after. Choosing H̆ by the myopic solver would tie the plan to that solver's step tolerance
+``p1_plane._closed_form_altitude``, the altitude of ``right-above``) for all K slots;
+v̆_z = (H̆ − H_{n−1})/ΔT in slot 1, 0 after. Choosing H̆ by the myopic solver would tie the
+plan to that solver's step tolerance
 (its compiled and NumPy runs stop ~1e-6 m apart), which would cost the engine = simulate
 agreement to rounding.
 
@@ -104,10 +105,9 @@ from uavisac.design.p1_plane import (
     DEFAULT_N_DIR,
     DEFAULT_N_RING,
     DEFAULT_TOL_M,
-    PlaneDesign,
     _bearing,
+    _closed_form_altitude,
     empty_set_fallback,
-    plane_design_step,
     plane_qos_radius,
     project_feasible,
     solve_p1_plane,
@@ -123,8 +123,6 @@ from uavisac.design.receding import (
 )
 from uavisac.sym4 import sym4_add, sym4_inverse
 
-#: Policy code of ``receding-horizon`` (``design.registry.POLICIES``).
-RECEDING_CODE = 4
 #: Length of the carried plan buffer: (x̆_k, y̆_k) pairs, x̆_1 = NaN for none.
 PLAN_LEN = 2 * MAX_HORIZON
 #: The ``fixed-angle`` plan is kept unless the best plan found is cheaper by more than this
@@ -139,9 +137,6 @@ MYOPIC_CANDIDATE = False
 #: Shift end points within SNAP · v_max ΔT of 0 are taken as 0 in the coordinate descent
 #: (a boundary end point carries a rounding error of ~sqrt(1e-16) relative; see there).
 SNAP = 1e-6
-#: Index of the altitude-holding closed-form policy whose altitude the plan uses
-#: (``right-above``: H̆ = H_{n−1} unless infeasible).
-_HOLD_ALTITUDE_POLICY = 3
 
 
 class RecedingPlanePlan(NamedTuple):
@@ -441,12 +436,11 @@ def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_s
     """
     n = int(opts.horizon_slots)
     w = k.max_speed_mps * k.slot_s
-    d0 = plane_design_step(_HOLD_ALTITUDE_POLICY, eta_x, eta_y, xhat, yhat, h_prev,
-                           prior_info, alpha, x_star, k, np.nan, np.nan)
-    h = d0.altitude_m
-    if not d0.qos_ok:
+    h, feasible = _closed_form_altitude(eta_x, eta_y, h_prev, k)
+    if not feasible:
         plan[0] = np.nan
-        return RecedingPlanePlan(d0.x_m, d0.y_m, h, 0, False, np.nan)
+        px, py = empty_set_fallback(eta_x, eta_y, k)
+        return RecedingPlanePlan(px, py, h, 0, False, np.nan)
     vz1 = (h - h_prev) / k.slot_s
     rq = plane_qos_radius(h, k)
     dx = eta_x - xhat
@@ -586,27 +580,6 @@ def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_s
     return RecedingPlanePlan(bx[0], by[0], h, evals, True, cost)
 
 
-@jitable
-def plane_policy_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k,
-                      prev_x, prev_y, plan, scratch=None):
-    """Designed state of one plane slot for every plane policy: ``receding-horizon``
-    (:func:`plan_receding_plane`, with the carried ``plan`` buffer) and the others of
-    :func:`uavisac.design.p1_plane.plane_design_step` (same arguments, and its ``scratch``;
-    ``plan`` unused).
-
-    Returns
-    -------
-    PlaneDesign
-        ``iterations``: the plan-cost evaluations for ``receding-horizon``.
-    """
-    if policy == RECEDING_CODE:
-        r = plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star,
-                                plan, k)
-        return PlaneDesign(r.x_m, r.y_m, r.altitude_m, r.evaluations, r.qos_ok)
-    return plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha,
-                             x_star, k, prev_x, prev_y, scratch)
-
-
-__all__ = ["MYOPIC_CANDIDATE", "PLAN_LEN", "RECEDING_CODE", "RecedingPlanePlan",
-           "plan_receding_plane", "plane_plan_cost", "plane_policy_step", "project_step",
+__all__ = ["MYOPIC_CANDIDATE", "PLAN_LEN", "RecedingPlanePlan",
+           "plan_receding_plane", "plane_plan_cost", "project_step",
            "rollout_plane"]

@@ -373,6 +373,42 @@ def get_policy(text: str, geometry: str = "line", base_dir: Path | str | None = 
     return spec
 
 
+def policy_ref(text: str, base_dir=None) -> str:
+    """``text`` with a relative ``PATH.py`` of ``PATH.py:NAME`` made absolute (from
+    ``base_dir``, else the current directory); names and ``MODULE:NAME`` unchanged. Nothing is
+    imported."""
+    if not isinstance(text, str) or ":" not in text:
+        return text
+    left, _, attr = text.rpartition(":")
+    if not left.endswith(".py"):
+        return text
+    path = Path(left).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    return f"{path.resolve()}:{attr}"
+
+
+def load_policies(text: str, base_dir=None) -> list[PolicySpec]:
+    """Import the Python file (``PATH.py``) or module ``text`` and return the policies it
+    registers (ParameterError if it cannot be imported)."""
+    before = set(_REGISTRY.values())
+    if text.endswith(".py"):
+        path = Path(text).expanduser()
+        if not path.is_absolute() and base_dir is not None:
+            path = Path(base_dir) / path
+        path = path.resolve()
+        if not path.is_file():
+            raise ParameterError(f"policy file {text!r} not found ({str(path)!r} is not a "
+                                 "file)")
+        _load_file(path)
+    else:
+        try:
+            importlib.import_module(text)
+        except ImportError as exc:
+            raise ParameterError(f"policy module {text!r} cannot be imported ({exc})") from None
+    return [s for s in _REGISTRY.values() if s not in before]
+
+
 def check_policy(text: str, geometry: str = "line", base_dir=None) -> str:
     """Validate ``text`` for ``geometry`` without compiling anything; returns its ``ref``."""
     return get_policy(text, geometry, base_dir).ref
@@ -423,4 +459,4 @@ def check_plane_policy(name: str) -> None:
 
 __all__ = ["BUILTIN_POLICIES", "ENTRY_POINT_GROUP", "GEOMETRIES", "PLANE_POLICIES", "POLICIES",
            "PolicySpec", "all_policies", "check_plane_policy", "check_policy", "get_policy",
-           "policy", "policy_code", "policy_names"]
+           "load_policies", "policy", "policy_code", "policy_names", "policy_ref"]

@@ -20,6 +20,7 @@ estimates.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numba
@@ -27,12 +28,10 @@ import numpy as np
 
 from uavisac.bounds.pcrb import predicted_pcrb
 from uavisac.bounds.plane import plane_predicted_pcrb
-from uavisac.design.receding import MAX_HORIZON
-from uavisac.design.receding_plane import PLAN_LEN
 from uavisac.engine import _cache
 from uavisac.estimation.ekf import iekf_update
 from uavisac.estimation.ekf_plane import PlaneEstimate, plane_iekf_update_info
-from uavisac.params import ModelConstants, ParameterError, SystemParams
+from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.closed_loop import UPDATE_ITERATIONS, plan_slot
 from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS, plane_plan_slot
 from uavisac.sym4 import Sym4
@@ -41,41 +40,34 @@ _cache.install()
 
 # state vector of the tracker
 (R_XHAT, R_VHAT, R_M11, R_M12, R_M22, R_UAV_POS, R_UAV_VEL,
- R_XP, R_VP, R_P11, R_P12, R_P22, R_PLANNED, R_SLOT, R_PLAN) = range(15)
-#: The receding-horizon plan (warm start) takes the last MAX_HORIZON entries from R_PLAN.
-N_RSTATE = R_PLAN + MAX_HORIZON
+ R_XP, R_VP, R_P11, R_P12, R_P22, R_PLANNED, R_SLOT, R_POLICY) = range(15)
+#: Length of the tracker's state before the policy's own (its ``state_length`` floats).
+N_RSTATE = R_POLICY
 # waypoint output
 (W_UAV_POS, W_UAV_VEL, W_DESIGN, W_ITERS, W_QOS_OK, W_PCRB_POS, W_PCRB_VEL) = range(7)
 N_WAYPOINT = 7
-N_CONST = len(ModelConstants._fields)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _constants(c):
-    return ModelConstants(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
-                          c[11], c[12], c[13], c[14], c[15], c[16], c[17], c[18])
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _plan(st, wp, policy, alpha, x_star, k):
-    (xd, iters, qos_ok, uav_pos, uav_vel, xp, vp, p11, p12, p22, r11, r12, r22
-     ) = plan_slot(st[R_XHAT], st[R_VHAT], st[R_M11], st[R_M12], st[R_M22], st[R_UAV_POS],
-                   st[R_UAV_VEL], policy, alpha, x_star, k, st[R_PLAN:R_PLAN + MAX_HORIZON])
-    st[R_UAV_POS] = uav_pos
-    st[R_UAV_VEL] = uav_vel
-    st[R_XP] = xp
-    st[R_VP] = vp
-    st[R_P11] = p11
-    st[R_P12] = p12
-    st[R_P22] = p22
+def _plan(st, wp, policy, alpha, x_star, options, k, work):
+    pl = plan_slot(int(st[R_SLOT]) + 1, st[R_XHAT], st[R_VHAT], st[R_M11], st[R_M12],
+                   st[R_M22], st[R_UAV_POS], st[R_UAV_VEL], policy, alpha, x_star, options, k,
+                   st[R_POLICY:], work)
+    st[R_UAV_POS] = pl.uav_pos
+    st[R_UAV_VEL] = pl.uav_vel
+    st[R_XP] = pl.xp
+    st[R_VP] = pl.vp
+    st[R_P11] = pl.p11
+    st[R_P12] = pl.p12
+    st[R_P22] = pl.p22
     st[R_PLANNED] = 1.0
     st[R_SLOT] += 1.0
-    pp, pv = predicted_pcrb(xp, vp, r11, r12, r22, k)
-    wp[W_UAV_POS] = uav_pos
-    wp[W_UAV_VEL] = uav_vel
-    wp[W_DESIGN] = xd
-    wp[W_ITERS] = iters
-    wp[W_QOS_OK] = 1.0 if qos_ok else 0.0
+    pp, pv = predicted_pcrb(pl.xp, pl.vp, pl.r11, pl.r12, pl.r22, k)
+    wp[W_UAV_POS] = pl.uav_pos
+    wp[W_UAV_VEL] = pl.uav_vel
+    wp[W_DESIGN] = pl.x_design
+    wp[W_ITERS] = pl.iterations
+    wp[W_QOS_OK] = 1.0 if pl.qos_ok else 0.0
     wp[W_PCRB_POS] = pp
     wp[W_PCRB_VEL] = pv
 
@@ -93,23 +85,34 @@ def _update(st, y1, y2, y3, k):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def rt_plan(st, wp, policy, alpha, x_star, c):
-    """Compiled: plan the next slot (state ``st``, waypoint into ``wp``, constants ``c``)."""
-    _plan(st, wp, policy, alpha, x_star, _constants(c))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rt_update(st, y1, y2, y3, c):
+def rt_update(st, y1, y2, y3, k):
     """Compiled: EKF update of the planned slot with the measurement (y1, y2, y3)."""
-    _update(st, y1, y2, y3, _constants(c))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rt_step(st, wp, y1, y2, y3, policy, alpha, x_star, c):
-    """Compiled hot path: update with this slot's measurement, then plan the next slot."""
-    k = _constants(c)
     _update(st, y1, y2, y3, k)
-    _plan(st, wp, policy, alpha, x_star, k)
+
+
+def _compiled(fn, spec):
+    """``fn`` compiled (cached on disk; a policy's source is part of the stamp)."""
+    fn.__name__ = fn.__qualname__ = f"{fn.__name__}_{spec.geometry}_{spec.ident}"
+    fn.__uavisac_stamp__ = spec.source_sha256.encode()
+    return numba.njit(cache=True, error_model="numpy")(fn)
+
+
+@functools.cache
+def line_tracker_functions(spec):
+    """The compiled ``(plan, step)`` of the line tracker for the policy ``spec``: plan the
+    next slot, and update with this slot's measurement then plan the next (the hot path)."""
+    from uavisac.design.step import policy_kernel
+
+    kernel = policy_kernel(spec)
+
+    def rt_plan(st, wp, alpha, x_star, options, k, work):
+        _plan(st, wp, kernel, alpha, x_star, options, k, work)
+
+    def rt_step(st, wp, y1, y2, y3, alpha, x_star, options, k, work):
+        _update(st, y1, y2, y3, k)
+        _plan(st, wp, kernel, alpha, x_star, options, k, work)
+
+    return _compiled(rt_plan, spec), _compiled(rt_step, spec)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,8 +159,9 @@ class RealTimeTracker:
     Parameters
     ----------
     params : SystemParams
-    policy : str
-        One of ``design.policies.POLICIES``.
+    policy : str or PolicySpec
+        A registered line policy (``uavisac policies``), ``PATH.py:NAME`` or
+        ``MODULE:NAME``; it runs compiled (numba), one compiled call per slot.
     alpha : float or None
         Weight α (default ``params.alpha``).
     x0 : array_like, shape (2,)
@@ -177,14 +181,15 @@ class RealTimeTracker:
 
     def __init__(self, params: SystemParams, policy: str, alpha: float | None, x0, P0,
                  uav_pos: float, uav_vel: float):
-        from uavisac.design.policies import policy_code
         from uavisac.simulation.setup import policy_target, resolve_alpha
 
+        spec = _resolve(policy, "line")
         self.params = params
-        self.policy = policy
-        self._code = policy_code(policy)
+        self.policy = spec.ref
+        self._spec = spec
         self.alpha = resolve_alpha(params, alpha)
-        self._x_star = policy_target(params, self.alpha, policy)
+        self._x_star = policy_target(params, self.alpha)
+        self._options = spec.options_for(params)
         x0 = np.asarray(x0, dtype=float).reshape(-1)
         P0 = np.asarray(P0, dtype=float)
         if x0.shape != (2,) or not np.all(np.isfinite(x0)):
@@ -195,10 +200,14 @@ class RealTimeTracker:
         for name, v in (("uav_pos", uav_pos), ("uav_vel", uav_vel)):
             if not math.isfinite(v):
                 raise ParameterError(f"{name}={v!r} is not finite")
-        self._c = np.array(params.constants(), dtype=float)
-        self._st = np.zeros(N_RSTATE)
+        from uavisac.design.step import work_factory
+
+        self._k = params.line_constants()
+        self._work = work_factory(spec)()
+        self._plan_fn, self._step_fn = _compile_tracker(line_tracker_functions, spec)
+        self._st = np.zeros(N_RSTATE + spec.state_length)
         self._st[[R_XHAT, R_VHAT]] = x0
-        self._st[R_PLAN] = np.nan
+        self._st[R_POLICY:] = np.nan
         self._st[[R_M11, R_M12, R_M22]] = P0[0, 0], P0[0, 1], P0[1, 1]
         self._st[R_UAV_POS] = uav_pos
         self._st[R_UAV_VEL] = uav_vel
@@ -238,7 +247,8 @@ class RealTimeTracker:
         """Plan the next slot: design and the UAV's waypoint (closed-loop steps 1–3)."""
         if self._st[R_PLANNED]:
             raise RuntimeError("slot already planned: call update() with its measurement")
-        rt_plan(self._st, self._wp, self._code, self.alpha, self._x_star, self._c)
+        self._plan_fn(self._st, self._wp, self.alpha, self._x_star, self._options, self._k,
+                      self._work)
         return self._waypoint()
 
     def update(self, measurement) -> Estimate:
@@ -249,7 +259,7 @@ class RealTimeTracker:
         if not self._st[R_PLANNED]:
             raise RuntimeError("no slot planned: call plan() first")
         y1, y2, y3 = self._measurement(measurement)
-        rt_update(self._st, y1, y2, y3, self._c)
+        rt_update(self._st, y1, y2, y3, self._k)
         return self.estimate
 
     def step(self, measurement) -> tuple[Estimate, Waypoint]:
@@ -261,7 +271,8 @@ class RealTimeTracker:
             raise RuntimeError("no slot planned: call plan() first")
         y1, y2, y3 = self._measurement(measurement)
         s = self._st
-        rt_step(s, self._wp, y1, y2, y3, self._code, self.alpha, self._x_star, self._c)
+        self._step_fn(s, self._wp, y1, y2, y3, self.alpha, self._x_star, self._options,
+                      self._k, self._work)
         return self.estimate, self._waypoint()
 
     def step_raw(self, y1: float, y2: float, y3: float) -> np.ndarray:
@@ -270,21 +281,50 @@ class RealTimeTracker:
         ``[uav_pos, uav_vel, design, iters, qos_ok, pcrb_pos_pred, pcrb_vel_pred]``; the
         estimate is in :attr:`estimate`. For the tightest loops.
         """
-        rt_step(self._st, self._wp, y1, y2, y3, self._code, self.alpha, self._x_star, self._c)
+        self._step_fn(self._st, self._wp, y1, y2, y3, self.alpha, self._x_star, self._options,
+                      self._k, self._work)
         return self._wp
 
 
-__all__ = ["Estimate", "RealTimeTracker", "Waypoint"]
+def _resolve(policy, geometry):
+    from uavisac.design.registry import PolicySpec, get_policy
+
+    if isinstance(policy, PolicySpec) and policy.geometry == geometry:
+        return policy
+    return get_policy(policy.ref if isinstance(policy, PolicySpec) else policy, geometry)
+
+
+def _compile_tracker(functions, spec):
+    """The tracker's compiled functions of ``spec``; a policy numba cannot compile is
+    refused on first use (ParameterError, one line naming numba's first error)."""
+    fns = functions(spec)
+    if spec.builtin:
+        return fns
+
+    def guarded(fn):
+        def call(*args):
+            try:
+                return fn(*args)
+            except numba.core.errors.NumbaError as exc:
+                first = next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), "")
+                raise ParameterError(f"policy {spec.ref!r} cannot be compiled by numba "
+                                     f"({type(exc).__name__}: {first[:200]})") from None
+        return call
+
+    return tuple(guarded(f) for f in fns)
+
+
+__all__ = ["Estimate", "RealTimeTracker", "Waypoint", "line_tracker_functions"]
 
 
 # ------------------------------------------------------------------------ plane geometry
 # state vector of the plane tracker: posterior (4 + 10), UAV (x, y, vx, vy, h), prediction
 # (4 + 10), M_p^-1 (10), previous design (2), planned flag, slot, the slot's vz, the
-# receding-horizon plan (PLAN_LEN)
+# policy's own state (its ``state_length`` floats)
 (PR_EST, PR_UAV_X, PR_UAV_Y, PR_UAV_VX, PR_UAV_VY, PR_UAV_H, PR_PRED, PR_INFO, PR_PREV_X,
- PR_PREV_Y, PR_PLANNED, PR_SLOT, PR_UAV_VZ, PR_PLAN) = (0, 14, 15, 16, 17, 18, 19, 33, 43, 44,
-                                                        45, 46, 47, 48)
-N_PRSTATE = PR_PLAN + PLAN_LEN
+ PR_PREV_Y, PR_PLANNED, PR_SLOT, PR_UAV_VZ, PR_POLICY) = (0, 14, 15, 16, 17, 18, 19, 33, 43,
+                                                          44, 45, 46, 47, 48)
+N_PRSTATE = PR_POLICY
 # waypoint of the plane tracker
 (PW_UAV_X, PW_UAV_Y, PW_UAV_VX, PW_UAV_VY, PW_UAV_H, PW_UAV_VZ, PW_DES_X, PW_DES_Y, PW_ITERS,
  PW_QOS_OK, PW_PCRB_POS, PW_PCRB_VEL) = range(12)
@@ -319,11 +359,11 @@ def _store_est(st, i0, e):
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _plane_plan(st, wp, policy, alpha, x_star, k):
+def _plane_plan(st, wp, policy, alpha, x_star, options, k, work):
     dt = k.slot_s
-    pl = plane_plan_slot(_load_est(st, PR_EST), st[PR_UAV_VX], st[PR_UAV_VY], st[PR_UAV_H],
-                         st[PR_PREV_X], st[PR_PREV_Y], st[PR_PLAN:PR_PLAN + PLAN_LEN], policy,
-                         alpha, x_star, k)
+    pl = plane_plan_slot(int(st[PR_SLOT]) + 1, _load_est(st, PR_EST), st[PR_UAV_VX],
+                         st[PR_UAV_VY], st[PR_UAV_H], st[PR_PREV_X], st[PR_PREV_Y], policy,
+                         alpha, x_star, options, k, st[PR_POLICY:], work)
     st[PR_UAV_X] += pl.uav_vx_mps * dt
     st[PR_UAV_Y] += pl.uav_vy_mps * dt
     st[PR_UAV_VX] = pl.uav_vx_mps
@@ -367,24 +407,27 @@ def _plane_update(st, y1, y2, y3, y4, k):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def rt_plane_plan(st, wp, policy, alpha, x_star, c):
-    """Compiled: plan the next plane slot."""
-    _plane_plan(st, wp, policy, alpha, x_star, _constants(c))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rt_plane_update(st, y1, y2, y3, y4, c):
+def rt_plane_update(st, y1, y2, y3, y4, k):
     """Compiled: plane EKF update of the planned slot with (elevation, azimuth, delay,
     Doppler)."""
-    _plane_update(st, y1, y2, y3, y4, _constants(c))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def rt_plane_step(st, wp, y1, y2, y3, y4, policy, alpha, x_star, c):
-    """Compiled hot path of the plane tracker: update, then plan the next slot."""
-    k = _constants(c)
     _plane_update(st, y1, y2, y3, y4, k)
-    _plane_plan(st, wp, policy, alpha, x_star, k)
+
+
+@functools.cache
+def plane_tracker_functions(spec):
+    """The compiled ``(plan, step)`` of the plane tracker for the policy ``spec``."""
+    from uavisac.design.step import policy_kernel
+
+    kernel = policy_kernel(spec)
+
+    def rt_plane_plan(st, wp, alpha, x_star, options, k, work):
+        _plane_plan(st, wp, kernel, alpha, x_star, options, k, work)
+
+    def rt_plane_step(st, wp, y1, y2, y3, y4, alpha, x_star, options, k, work):
+        _plane_update(st, y1, y2, y3, y4, k)
+        _plane_plan(st, wp, kernel, alpha, x_star, options, k, work)
+
+    return _compiled(rt_plane_plan, spec), _compiled(rt_plane_step, spec)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -433,8 +476,8 @@ class PlaneRealTimeTracker:
     Parameters
     ----------
     params : SystemParams
-    policy : str
-        One of ``design.registry.PLANE_POLICIES``.
+    policy : str or PolicySpec
+        A registered plane policy, ``PATH.py:NAME`` or ``MODULE:NAME``.
     alpha : float or None
     s0 : array_like, shape (4,)
         Prior mean of the relative state [x, y, v_x, v_y] (object − UAV), m and m/s.
@@ -450,15 +493,17 @@ class PlaneRealTimeTracker:
 
     def __init__(self, params: SystemParams, policy: str, alpha: float | None, s0, P0,
                  uav_xy, uav_vxy, altitude_m: float | None = None):
-        from uavisac.design.registry import check_plane_policy, policy_code
+        from uavisac.design.step import work_factory
         from uavisac.simulation.setup import policy_target, resolve_alpha
 
-        check_plane_policy(policy)
+        spec = _resolve(policy, "plane")
         self.params = params
-        self.policy = policy
-        self._code = policy_code(policy)
+        self.policy = spec.ref
+        self._spec = spec
         self.alpha = resolve_alpha(params, alpha)
-        self._x_star = policy_target(params, self.alpha, policy)
+        self._x_star = policy_target(params, self.alpha)
+        self._options = spec.options_for(params)
+        self._work = work_factory(spec)()
         s0 = np.asarray(s0, dtype=float).reshape(-1)
         P0 = np.asarray(P0, dtype=float)
         if s0.shape != (4,) or not np.all(np.isfinite(s0)):
@@ -473,8 +518,9 @@ class PlaneRealTimeTracker:
                 raise ParameterError(f"{name}={v!r} is not finite")
         if h <= 0:
             raise ParameterError(f"altitude_m={h!r} out of range; allowed: > 0")
-        self._c = np.array(params.constants(), dtype=float)
-        st = np.full(N_PRSTATE, np.nan)
+        self._k = params.constants()
+        self._plan_fn, self._step_fn = _compile_tracker(plane_tracker_functions, spec)
+        st = np.full(N_PRSTATE + spec.state_length, np.nan)
         st[PR_EST:PR_EST + 4] = s0
         st[PR_EST + 4:PR_EST + 14] = [P0[i, j] for i in range(4) for j in range(i, 4)]
         st[[PR_UAV_X, PR_UAV_Y]] = uav_xy
@@ -511,7 +557,8 @@ class PlaneRealTimeTracker:
         """Plan the next slot (closed-loop steps 1–3)."""
         if self._st[PR_PLANNED]:
             raise RuntimeError("slot already planned: call update() with its measurement")
-        rt_plane_plan(self._st, self._wp, self._code, self.alpha, self._x_star, self._c)
+        self._plan_fn(self._st, self._wp, self.alpha, self._x_star, self._options, self._k,
+                      self._work)
         return self._waypoint()
 
     def update(self, measurement):
@@ -520,7 +567,7 @@ class PlaneRealTimeTracker:
         if not self._st[PR_PLANNED]:
             raise RuntimeError("no slot planned: call plan() first")
         y1, y2, y3, y4 = (float(v) for v in measurement)
-        rt_plane_update(self._st, y1, y2, y3, y4, self._c)
+        rt_plane_update(self._st, y1, y2, y3, y4, self._k)
         return self.estimate
 
     def step(self, measurement):
@@ -529,9 +576,9 @@ class PlaneRealTimeTracker:
         if not self._st[PR_PLANNED]:
             raise RuntimeError("no slot planned: call plan() first")
         y1, y2, y3, y4 = (float(v) for v in measurement)
-        rt_plane_step(self._st, self._wp, y1, y2, y3, y4, self._code, self.alpha,
-                      self._x_star, self._c)
+        self._step_fn(self._st, self._wp, y1, y2, y3, y4, self.alpha, self._x_star,
+                      self._options, self._k, self._work)
         return self.estimate, self._waypoint()
 
 
-__all__ += ["PlaneRealTimeTracker", "PlaneWaypoint"]
+__all__ += ["PlaneRealTimeTracker", "PlaneWaypoint", "plane_tracker_functions"]

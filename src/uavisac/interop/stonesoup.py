@@ -105,7 +105,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
     ) from exc
 
 from uavisac.bounds.plane import plane_predicted_pcrb
-from uavisac.design.p1_plane import plane_design_step, plane_policy_code
+from uavisac.design.plane_policies import plane_design_step
 from uavisac.model.plane import (
     plane_jacobian_terms,
     plane_measurement,
@@ -748,22 +748,24 @@ def longest_track(tracks):
 
 class UavisacDesignManager(SensorManager):
     """A Stone Soup sensor manager whose ``choose_actions`` solves uavisac's design step
-    (:func:`uavisac.design.p1_plane.plane_design_step`: for ``proposed`` the global (P1)
-    solver over the speed disc ∩ QoS disc [∩ climb interval]) for one track, rather than
-    searching a grid of actions.
+    (the slot's design by any registered plane policy, ``uavisac policies``; for
+    ``proposed`` the global (P1) solver over the speed disc ∩ QoS disc [∩ climb interval])
+    for one track, rather than searching a grid of actions.
 
     Each slot, for the track ``track_selector(tracks)`` (default :func:`longest_track`):
     the prediction by ``predictor`` to ``timestamp`` gives M_p and η = x̆_object − p_UAV (the
     relative position if the UAV hovers); r̂ = x̂_object − p_UAV; the design r̆, H̆ gives the
     target p_UAV + η − r̆ at altitude z_object + H̆, returned as one :class:`FlyToAction` per
     platform (one UAV: ``platforms`` holds one :class:`UavPlatform`). The previous design
-    warm-starts the next, as in uavisac's closed loop. ``last_design`` holds the
+    warm-starts the next, as in uavisac's closed loop, and a policy's own state (the
+    receding-horizon plan) is carried per track. ``last_design`` holds the
     :class:`~uavisac.design.p1_plane.PlaneDesign` of the last call.
     """
 
     predictor: Predictor = Property(default=None, doc="Stone Soup predictor of the tracks.")
     params: SystemParams = Property(default=None, doc="uavisac system parameters.")
-    policy: str = Property(default="proposed", doc="A plane policy of uavisac.")
+    policy: str = Property(default="proposed", doc="A plane policy of uavisac (a name, "
+                           "PATH.py:NAME or MODULE:NAME).")
     alpha: float = Property(default=None, doc="Weight α of (P1); default params.alpha.")
     track_selector: Callable = Property(default=None, doc="tracks -> the track to design for.")
 
@@ -771,15 +773,14 @@ class UavisacDesignManager(SensorManager):
         super().__init__(*args, **kwargs)
         if self.params is None:
             self.params = SystemParams()
-        self._code = plane_policy_code(self.policy)
-        if self.policy == "receding-horizon":
-            raise ParameterError(
-                "policy 'receding-horizon' is not available in the Stone Soup sensor manager "
-                "(its plan is carried in uavisac's slot state); allowed: proposed, "
-                "fixed-angle, right-above")
+        from uavisac.design.registry import get_policy
+        from uavisac.design.step import work_factory
+
+        self._spec = get_policy(self.policy, "plane")
+        self._options = self._spec.options_for(self.params)
+        self._work = work_factory(self._spec)()
         self.alpha = resolve_alpha(self.params, self.alpha)
-        self._x_star = (fixed_angle_target(self.params, self.alpha)
-                        if self.policy == "fixed-angle" else 0.0)
+        self._x_star = fixed_angle_target(self.params, self.alpha)
         if self.predictor is None:
             raise ParameterError("parameter predictor=None is not allowed; allowed: a Stone "
                                  "Soup predictor (e.g. ExtendedKalmanPredictor("
@@ -788,6 +789,8 @@ class UavisacDesignManager(SensorManager):
             self.reward_function = WeightedPCRBReward(predictor=self.predictor,
                                                       params=self.params, alpha=self.alpha)
         self._prev = {}
+        self._state = {}
+        self._slot = {}
         self.last_design = None
 
     def design(self, track, uav: UavMovable, timestamp: datetime.datetime):
@@ -802,9 +805,13 @@ class UavisacDesignManager(SensorManager):
         zo = xp[2] if ndim == 6 else 0.0
         eta_x, eta_y = xp[0] - p[0], xp[1] - p[1]
         prev_x, prev_y = self._prev.get(track.id, (np.nan, np.nan))
-        d = plane_design_step(self._code, eta_x, eta_y, xh[0] - p[0], xh[1] - p[1],
-                              p[2] - zo, info, self.alpha, self._x_star, k, prev_x, prev_y)
+        state = self._state.setdefault(track.id, np.full(self._spec.state_length, np.nan))
+        slot = self._slot.get(track.id, 0) + 1
+        d = plane_design_step(self._spec, eta_x, eta_y, xh[0] - p[0], xh[1] - p[1],
+                              p[2] - zo, info, self.alpha, self._x_star, k, prev_x, prev_y,
+                              state=state, options=self._options, slot=slot, work=self._work)
         self._prev[track.id] = (d.x_m, d.y_m)
+        self._slot[track.id] = slot
         target = np.array([p[0] + (eta_x - d.x_m), p[1] + (eta_y - d.y_m), zo + d.altitude_m])
         return target, d
 

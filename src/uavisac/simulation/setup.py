@@ -3,7 +3,8 @@ real-time tracker: everything a closed-loop run needs besides its random numbers
 
 :func:`prepare_run` validates the inputs once and resolves them into a :class:`RunSetup`
 (the policy, its kernel and options, the weight α, the run's random key, the model
-constants, the SP1 target x* of the policy context, the Cholesky factor of Q_s, the initial truth and prior, the
+constants, the SP1 target x* of the policy context, the Cholesky factor of Q_s, the
+initial truth and prior, the
 object's given path and the truth-model constants), so that the three callers cannot
 disagree on any of them.
 """

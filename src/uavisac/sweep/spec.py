@@ -12,7 +12,8 @@ A spec names the Monte Carlo settings and a grid whose Cartesian product is the 
     [grid]                   # axis name -> non-empty list of distinct values
     altitude_m = [30, 50, 80]        # any SystemParams name (`uavisac params`)
     alpha = [0.2, 0.8]               # the weight α in [0, 1]
-    policy = ["proposed", "right-above"]
+    policy = ["proposed", "right-above", "my_policy.py:mine"]  # names, PATH.py:NAME (relative
+                                     # to this file) or MODULE:NAME (`uavisac policies`)
     geometry = ["line", "plane"]     # the geometry (the scenario's keys of that geometry)
 
 The axes keep the order of the file: the first axis varies slowest (C order), point ``i`` of
@@ -104,6 +105,8 @@ class SweepSpec:
     policy: str
     alpha: float
     grid: tuple[tuple[str, tuple[Any, ...]], ...]
+    #: Directory that relative ``PATH.py:NAME`` policies are relative to (the spec file's).
+    base_dir: str | None = None
 
     @property
     def axes(self) -> tuple[str, ...]:
@@ -127,7 +130,9 @@ class SweepSpec:
         values = {name: vals[i] for (name, vals), i in zip(self.grid, idx, strict=True)}
         changes = {k: v for k, v in values.items() if k not in EXTRA_AXES}
         params = self.base_params.replace(**changes) if changes else self.base_params
-        policy = values.get("policy", self.policy)
+        from uavisac.design.registry import policy_ref
+
+        policy = policy_ref(values.get("policy", self.policy), self.base_dir)
         alpha = float(values["alpha"]) if "alpha" in values else self.alpha
         scenario = self.scenario
         if "geometry" in values and values["geometry"] != scenario.geometry:
@@ -150,7 +155,22 @@ class SweepSpec:
             "policy": self.policy,
             "alpha": self.alpha,
             "grid": [[name, list(values)] for name, values in self.grid],
+            **self._policy_sources(),
         }
+
+    def _policy_sources(self) -> dict[str, Any]:
+        """Hashes of the sources of the policies from outside the package (a store made
+        with another version of such a policy is not resumed); {} when there are none."""
+        from uavisac.design.registry import get_policy, policy_ref
+
+        labels = dict(self.grid).get("policy", (self.policy,))
+        geometry = dict(self.grid).get("geometry", (self.scenario.geometry,))[0]
+        out = {}
+        for label in labels:
+            if ":" in label:
+                spec = get_policy(policy_ref(label, self.base_dir), geometry)
+                out[label] = spec.source_sha256
+        return {"policy_sources": out} if out else {}
 
     def canonical_json(self) -> str:
         """:meth:`canonical` as compact JSON with a fixed key order (byte-comparable)."""
@@ -174,12 +194,10 @@ def _normalise_axis(name: str, values: Any) -> tuple[Any, ...]:
         raise ParameterError(f"grid.{name} is an empty list; give at least one value")
     out: list[Any] = []
     for v in values:
-        if name == "policy":
-            from uavisac.design.registry import policy_code
-
-            if not isinstance(v, str):
-                raise ParameterError(f"grid.policy value {v!r} is not a policy name")
-            policy_code(v)
+        if name == "policy":  # checked per geometry by _validate_geometries
+            if not isinstance(v, str) or not v:
+                raise ParameterError(f"grid.policy value {v!r} is not a policy name, "
+                                     "PATH.py:NAME or MODULE:NAME")
             out.append(v)
             continue
         if name == "geometry":
@@ -250,9 +268,9 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
 
     base = SystemParams.from_mapping(file_params)
     policy = run.get("policy", "proposed")
-    from uavisac.design.policies import policy_code
-
-    policy_code(policy)
+    if not isinstance(policy, str) or not policy:
+        raise ParameterError(f"scenario policy={policy!r} is not allowed; allowed: a policy "
+                             "name, PATH.py:NAME or MODULE:NAME")
     alpha = run.get("alpha", base.alpha)
     base = base.replace(alpha=alpha)  # validates α
     alpha = base.alpha
@@ -263,7 +281,8 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
     check_names(grid, axis_names(), "grid axis",
                 "allowed: a SystemParams name — see `uavisac params` — or policy")
     axes = tuple((name, _normalise_axis(name, values)) for name, values in grid.items())
-    spec = SweepSpec(trials, slots, seed, scenario, base, policy, alpha, axes)
+    spec = SweepSpec(trials, slots, seed, scenario, base, policy, alpha, axes,
+                     None if base_dir is None else str(Path(base_dir).resolve()))
     if spec.n_points > MAX_POINTS:
         shape = " x ".join(str(n) for n in spec.shape)
         raise ParameterError(
@@ -277,20 +296,19 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
 
 def _validate_geometries(spec: SweepSpec) -> None:
     """Every (geometry, policy) pair of the grid runs, and every point's path loads."""
-    from uavisac.design.registry import check_plane_policy
+    from uavisac.design.registry import get_policy, policy_ref
 
     geos = dict(spec.grid).get("geometry", (spec.scenario.geometry,))
     pols = dict(spec.grid).get("policy", (spec.policy,))
     for g in geos:
         scen = spec.scenario if g == spec.scenario.geometry else spec.scenario.replace(
             geometry=g)
-        if g == "plane":
-            for pol in pols:
-                try:
-                    check_plane_policy(pol)
-                except ParameterError as exc:
-                    raise ParameterError(f"grid point geometry=plane, policy={pol}: {exc}"
-                                         ) from None
+        for pol in pols:
+            try:
+                get_policy(policy_ref(pol, spec.base_dir), g)
+            except ParameterError as exc:
+                raise ParameterError(f"grid point geometry={g}, policy={pol}: {exc}"
+                                     ) from None
         scen.path(spec.base_params)
 
 
