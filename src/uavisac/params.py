@@ -226,10 +226,9 @@ class ModelConstants(NamedTuple):
         Altitude limits H_min, H_max, m (used when max_climb_mps > 0).
     max_climb_mps : float
         Maximum vertical speed v_z,max, m/s (0: fixed altitude).
-    horizon_slots : float
-        Slots K planned by the receding-horizon policy (an integer stored as a float).
-    horizon_hold_slots : float
-        Slots L of its terminal hold (an integer stored as a float).
+
+    Policy parameters (``horizon_slots``, ...) are not model constants: a policy receives
+    them as its options (``ctx.options``, e.g. ``design.receding.RecedingOptions``).
     """
 
     altitude_m: float
@@ -249,8 +248,6 @@ class ModelConstants(NamedTuple):
     min_altitude_m: float
     max_altitude_m: float
     max_climb_mps: float
-    horizon_slots: float
-    horizon_hold_slots: float
 
 
 #: The fields of :class:`ModelConstants` that only the plane geometry's kernels read.
@@ -491,8 +488,6 @@ class SystemParams:
             min_altitude_m=self.min_altitude_m,
             max_altitude_m=self.max_altitude_m,
             max_climb_mps=self.max_climb_mps,
-            horizon_slots=float(self.horizon_slots),
-            horizon_hold_slots=float(self.horizon_hold_slots),
         )
 
     def line_constants(self) -> LineConstants:
