@@ -13,8 +13,9 @@
     (√ mean P_11, √ mean P_22).
 
   The thresholds are far from anything a consistent filter produces (the reference
-  scenario, every policy: mean NEES 1.96–2.07, max error/σ ≈ 4 over 100 slots), and far
-  below what a diverged filter shows (NEES 1e3–1e23, error/σ in the thousands).
+  scenario, every policy: mean NEES 1.96–2.07, max error/σ ≈ 4 over 100 slots;
+  ``docs/results.md``), and far below what a diverged filter shows (NEES 1e3–1e23, error/σ
+  in the thousands).
 * :func:`check_memory` — an estimate of the memory a run needs, refused with the number
   when it exceeds the memory available.
 * :func:`duration_note` — a line with the estimated duration of a job longer than a day.
@@ -40,7 +41,8 @@ FLAG_ERROR = 2
 FLAG_OUTRUN = 4
 #: Share of trials (montecarlo) or slots (simulate) with the object faster than the UAV can
 #: fly above which the commands warn (the paper's CV random walk reaches 30 m/s in ~3 % of
-#: the reference scenario's trials by its last slot: no warning there).
+#: the reference scenario's trials by its last slot: no warning there; ``docs/results.md``,
+#: "Outrun rates of the examples").
 OUTRUN_WARN = 0.1
 
 FLAG_DESCRIPTION = (f"bit 0 ({FLAG_NEES}): mean NEES far outside its chi-square band; "
@@ -48,10 +50,12 @@ FLAG_DESCRIPTION = (f"bit 0 ({FLAG_NEES}): mean NEES far outside its chi-square 
                     f"standard deviation; bit 2 ({FLAG_OUTRUN}): the object outran the UAV "
                     "(uavisac.checks)")
 
-#: Declared throughput of the compiled engine per core (trial-steps/s, `proposed`, the
-#: README's benchmark: 5.3e6 on 2 cores), used to estimate durations before a run.
+#: Declared throughput of the compiled engine per core (trial-steps/s, `proposed`: 5.34e6 on
+#: 2 cores, see docs/benchmarks.md, entry 2026-12-12), used to estimate durations before a
+#: run.
 ENGINE_STEPS_PER_S_PER_CORE = 2.5e6
-#: Declared cost of the single-trial NumPy simulator per slot, s (README: 78 µs).
+#: Declared cost of the single-trial NumPy simulator per slot, s (77.5 µs measured, see
+#: docs/benchmarks.md, entry 2026-12-12).
 SIMULATE_S_PER_SLOT = 80e-6
 #: Durations above this are announced before the run starts, s.
 LONG_JOB_S = 86_400.0

@@ -265,8 +265,8 @@ kernels read (all but :data:`PLANE_ONLY_FIELDS`), with the same names, meanings 
 
 The line geometry's runs (``simulation.setup.prepare_run``: ``simulate``, the engine) pass
 this shorter tuple: a named tuple is copied into every kernel call that is not inlined, and
-the plane's five extra fields made the line's trial-step ~4 % slower (measured side by side
-in one process, the sums bit for bit equal). Attributes: as :class:`ModelConstants`.
+the plane's five extra fields made the line's trial-step measurably slower
+(``docs/benchmarks.md``, entry 2026-12-13). Attributes: as :class:`ModelConstants`.
 """
 
 

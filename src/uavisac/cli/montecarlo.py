@@ -116,7 +116,7 @@ def montecarlo_command(
         _note(note)
     if not quiet and checks.engine_is_compiled(inputs.scenario.geometry) is False:
         _note("compiling the Monte Carlo engine for this geometry (once after installation "
-              "or an update, 15-60 s)")
+              "or an update; measured ~20 s line, ~70 s plane: docs/benchmarks.md)")
     show = not quiet and sys.stderr.isatty()
     kwargs = dict(params=inputs.params, scenario=inputs.scenario, policy=inputs.policy,
                   alpha=inputs.alpha, trials=trials, seed=inputs.seed,

@@ -31,10 +31,8 @@ interval [max(−x_c, η − v_max ΔT), min(x_c, η + v_max ΔT)]. Three solver
   :data:`DEFAULT_N_GRID` = 8 points plus the special points x̆ = x̂_{n−1} (v̆ = 0) and
   x̆ = 0 (ν = 0), then safeguarded Newton from the parabola vertex of the best discrete
   local minimum, and of the second best if it is within :data:`SECOND_MARGIN`). This is
-  the default of the ``proposed`` policy; see ``benchmarks/design_gaps.py`` for the
-  measured optimality gaps and timings (100 % of its random cases within 0.1 % of the
-  brute-force optimum, worst gap ~1e-12; ~0.14 µs per call on closed-loop states, about
-  half of the former 16-point grid with two Newton polishes, in the same run).
+  the default of the ``proposed`` policy; its optimality gaps (``benchmarks/design_gaps.py``)
+  and timings: ``docs/benchmarks.md``, entry 2026-12-12.
 
 The global solver's inner evaluations (:func:`_fast_value`, :func:`_fast_parts`) use the
 same algebra as :func:`p1_value` / :func:`p1_objective` with the common factor s⁻³

@@ -38,18 +38,8 @@ special point of ``proposed``), ``k`` the :class:`uavisac.params.ModelConstants`
 fields are in m; ``iterations`` counts the refinement's objective-jet evaluations (0 for
 the closed forms and the empty-set fallback).
 
-Measured (``benchmarks/design_gaps_plane.py``, 4000 random prior states in each of 7
-settings: H = 30, 50, 80 m, γ_C = 0, 11, 12 bps/Hz, a4 = 3, climbing at 5 m/s; brute force: a
-dense grid and a compass search): ``proposed`` within 0.1 % of the brute-force optimum in
-100 % of the cases at a fixed altitude (worst gap ~1e-11) and 99.97 % with climbing (one case
-of 4000 at 1.7 %; 100 % with the earlier finite-difference solver; re-run after the changes
-of 13 Dec 2026 below: the same). CPU time per call on this project's 2-core VM, on 2970
-closed-loop states (``simulate``, plane ``proposed``), interleaved in one process: the
-finite-difference solver ~2.36 µs, the exact-derivative one of commit dd6ed32 ~1.70 µs (6.5
-jet evaluations), this one ~1.26 µs (×0.88–0.90 of dd6ed32 side by side, 5.7 evaluations;
-the engine passes the grid's work arrays, which spares another ~50 ns): the step
-tolerance 1e-4 m, the second start's quadratic-model cut on truncated steps, arc steps
-without sine and cosine, and the boundary distances of the grid in a vectorised loop.
+Optimality gaps against a brute force (``benchmarks/design_gaps_plane.py``) and the time
+per call: ``docs/results.md`` and ``docs/benchmarks.md``, entry 2026-12-13.
 
 The grid is evaluated by :func:`plane_fast_value` (2 × 2 block algebra, no square roots;
 tested equal to the reference :func:`plane_p1_value` on :mod:`uavisac.bounds.plane`) in
@@ -57,10 +47,9 @@ vectorised batches of 8 points (:func:`plane_fast_values`); the Newton refinemen
 :func:`plane_fast_jet`, the value with its exact gradient and Hessian (tested against finite
 differences of an independent NumPy form). With exact derivatives the refinement converges
 quadratically and ends on the optimum to ~1e-8 m (a last Newton step below the 1e-4 m step
-tolerance is taken without evaluation; on 2970 closed-loop states the designs are within
-1.2e-8 m of those with a 1e-6 m tolerance, 1.9e-9 m at the 99th percentile, for 0.44 fewer
-jets per slot), so that last-bit differences of the inputs (engine against ``simulate``,
-Stone Soup against uavisac) stay small differences of the design.
+tolerance is taken without evaluation; ``docs/benchmarks.md``, entry 2026-12-13), so that
+last-bit differences of the inputs (engine against ``simulate``, Stone Soup against uavisac)
+stay small differences of the design.
 
 Policies (codes as in the line geometry):
 

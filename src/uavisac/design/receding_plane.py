@@ -48,43 +48,22 @@ Search (:func:`plan_receding_plane`), every plan feasible by construction:
    with the step's speed disc and every tail point's QoS disc), accepting only decreases;
 4. the ``fixed-angle`` plan is kept unless the refined plan is cheaper by more than
    :data:`PLANE_STEER_PREFERENCE` (the line's safeguard against track loss,
-   ``receding.STEER_PREFERENCE`` = 0.05; 0 in the plane, measured below).
+   ``receding.STEER_PREFERENCE`` = 0.05; 0 in the plane, ``docs/results.md``).
 
 The line's constant-UAV-velocity candidates have no plane counterpart here (a direction
 would have to be chosen); the myopic candidate is off (:data:`MYOPIC_CANDIDATE`) and so are
-the joint tail moves (:data:`JOINT_MOVES`), both measured not to pay (below).
+the joint tail moves (:data:`JOINT_MOVES`), both measured not to pay (``docs/results.md``).
 
-Measured (13 Dec 2026, the project's 2-vCPU VM shared with other jobs, load 3–9):
+Measurements of the search (plans against a brute force, closed-loop ratios, cost per slot):
+``docs/results.md`` and ``docs/benchmarks.md``, entry 2026-12-13.
 
-- plans against a brute force for K = 2 (``benchmarks/receding_plane_gaps.py``: 120 random
-  prior states, H = 30–100 m, α = 0–1, γ_C = 0 and 11 bps/Hz; polar grids over both
-  feasible discs plus scipy SLSQP polish): gap median ~0 (−3e-11), 85.8 % within 0.1 %,
-  95.8 % within 1 %, 99th percentile 2.2 %, worst 3.6 % (local polish from the plan found
-  recovers the gap: narrow valleys of the α = 0, H = 100 m cost that coordinate descent
-  crosses slowly; 5 passes: 87.5 % / 96.7 %, with the joint moves 90 % / 96.7 % at 1.8×
-  the evaluations);
-- closed loop, plane reference scenario with γ_C = 0, 100 slots, 4 batches × 256 trials
-  (batch-means standard errors ≤ 0.14 %), mean weighted actual PCRB of ``receding-horizon``
-  divided by min(``proposed``, ``fixed-angle``): 0.920 (H = 50 m, α = 0.5), 0.983
-  (100, 0), 0.858 (50, 1), 0.980 (100, 0.5), 0.890 (30, 0); in a second run 0.886 (20, 0),
-  1.0007 (20, 1; all three policies within their 1.1 % standard errors there), 0.714
-  (150, 0), 0.238 (150, 1), 0.521 (200, 0.5) (the myopic ``proposed`` falls far behind at
-  altitude). With the line's preference of
-  0.05 the policy flew ``fixed-angle`` at (30, 0): 1.019, above the 1 % goal, and was
-  2–6 % worse elsewhere; without it the mean NEES stays 4.04–4.08 (no track loss, 512
-  trials). The myopic candidate changed no ratio beyond its standard error; the joint
-  moves made them 0–3 % worse;
-- cost: ~68 plan-cost evaluations per slot (K = 4, L = 20: each 4 planned and 3 held
-  4 × 4 recursion steps); engine throughput 7.0e3 trial-steps/s on 2 threads at load ~4–8
-  (plane ``proposed`` 1.77e5 in the same run: ratio 0.040, i.e. ≈3e4 on an idle machine
-  where ``proposed`` runs 8.1e5); the real-time tracker ~100 µs per slot at that load.
-- conditioning: the plan found is an ill-conditioned function of its inputs along flat
-  directions of the plan cost (a relative change of 1e-13 in η moved r̆_1 by up to 1e-7 m
-  on 200 random states, median 3e-12 m), so the engine and the NumPy ``simulate`` agree to
-  rounding only over the first slots (~1e-10 m after one slot, ~1e-7 m after a few); over
-  tens of slots near ties between plans flip and single traces part. The engine is
-  bit-identical across threads and chunk sizes, and its statistics are those of the same
-  model.
+Conditioning: the plan found is an ill-conditioned function of its inputs along flat
+directions of the plan cost (a relative change of 1e-13 in η moved r̆_1 by up to 1e-7 m
+on 200 random states, median 3e-12 m), so the engine and the NumPy ``simulate`` agree to
+rounding only over the first slots (~1e-10 m after one slot, ~1e-7 m after a few); over
+tens of slots near ties between plans flip and single traces part. The engine is
+bit-identical across threads and chunk sizes, and its statistics are those of the same
+model.
 
 Kernels (``uavisac._jit.jitable``): they run in ``simulate``, the Monte Carlo engine, sweeps
 and the real-time tracker.
