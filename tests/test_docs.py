@@ -197,3 +197,108 @@ def test_reexported_data_resolves_to_the_documented_name():
     assert same_object("uavisac.design.policies.POLICIES", documented) == \
         "uavisac.design.registry.POLICIES"
     assert same_object("uavisac.design.policies.nothing", documented) is None
+
+
+# ------------------------------------------------------------------------------ the README
+README = ROOT / "README.md"
+#: Parts of the README that the docs site includes (``docs/index.rst``, ``installation.rst``).
+README_PARTS = ("intro", "install", "library")
+
+
+def readme_commands(text: str) -> list[list[str]]:
+    """The ``uavisac`` command lines of the README's code blocks, split into words (the
+    ``$ `` prompt and trailing ``# comments`` removed)."""
+    import shlex
+
+    commands, in_code = [], False
+    for line in text.splitlines():
+        if line.startswith("```"):
+            in_code = not in_code
+            continue
+        words = line.removeprefix("$ ").split("#", 1)[0].strip()
+        if in_code and words.startswith("uavisac "):
+            commands.append(shlex.split(words))
+    return commands
+
+
+def test_readme_commands_of_a_small_document():
+    text = ("text uavisac simulate --out a\n```\n$ uavisac simulate --out runs/a   # note\n"
+            "output uavisac x\nuavisac plot s.zarr --x altitude_m --out runs/p.png\n```\n")
+    assert readme_commands(text) == [["uavisac", "simulate", "--out", "runs/a"],
+                                     ["uavisac", "plot", "s.zarr", "--x", "altitude_m",
+                                      "--out", "runs/p.png"]]
+
+
+def test_readme_is_short_and_names_no_issue():
+    text = README.read_text()
+    assert len(text.splitlines()) <= 200
+    assert not re.search(r"\bissues?\s*#?\d+|#\d+\b", text, re.I)
+
+
+def test_readme_commands_write_to_distinct_ignored_places():
+    commands = readme_commands(README.read_text())
+    outs = [c[c.index("--out") + 1] for c in commands if "--out" in c]
+    assert len(outs) >= 5
+    normalised = [o.rstrip("/") for o in outs]
+    assert len(set(normalised)) == len(normalised), outs
+    ignored = {line.strip().rstrip("/") for line in (ROOT / ".gitignore").read_text()
+               .splitlines() if line.strip() and not line.startswith("#")}
+    for out in normalised:
+        assert out.split("/")[0] in ignored, out
+
+
+def test_readme_commands_use_existing_commands_options_and_files():
+    import typer
+
+    from uavisac.cli.main import _register, app
+
+    _register()
+    root = typer.main.get_command(app)
+    commands = readme_commands(README.read_text())
+    assert {c[1] for c in commands} >= {"simulate", "montecarlo", "sweep", "plot"}
+    for c in commands:
+        cmd = root.commands[c[1]]
+        options = {o for p in cmd.params for o in p.opts}
+        for word in c[2:]:
+            if word.startswith("--"):
+                assert word in options, (c, word)
+            elif word.startswith("examples/"):
+                assert (ROOT / word).is_file(), word
+
+
+def test_readme_parts_included_by_the_docs_exist_once():
+    text = README.read_text()
+    for part in README_PARTS:
+        start, end = f"<!-- start-{part} -->", f"<!-- end-{part} -->"
+        assert text.count(start) == 1 and text.count(end) == 1, part
+        assert text.index(start) < text.index(end)
+    included = (DOCS / "index.rst").read_text() + (DOCS / "installation.rst").read_text()
+    for part in README_PARTS:
+        assert f":start-after: <!-- start-{part} -->" in included, part
+    # the docs site says nothing of its own about the policies: the README's intro does
+    assert "policies" not in (DOCS / "index.rst").read_text().split("Where to go next")[0]
+
+
+def test_long_examples_bound_the_object_speed():
+    # Runs longer than the paper's 100 slots must not let the object outrun the UAV: the
+    # README's long examples and the example sweep name a bounded object speed.
+    import tomllib
+
+    bounded = tomllib.loads((ROOT / "examples" / "bounded_speed.toml").read_text())
+    assert bounded["slots"] > 100 and bounded["object_speed_tau_s"] > 0
+    sweep = tomllib.loads((ROOT / "examples" / "sweep.toml").read_text())
+    assert sweep["slots"] <= 100 or sweep.get("scenario") == "bounded_speed.toml"
+    for c in readme_commands(README.read_text()):
+        if c[1] in ("simulate", "montecarlo") and "--slots" in c:
+            assert int(c[c.index("--slots") + 1]) <= 100 or "--config" in c, c
+
+
+def test_compile_time_is_stated_in_one_place():
+    # The engine's compile time is measured on the benchmarks page; other pages point there.
+    assert "## 2026-12-20 — cold compile of the engine" in (DOCS / "benchmarks.md").read_text()
+    claim = re.compile(r"\(\s*~?\d+(?:[–-]\d+)?\s*s\b[^)]*\)|~\d+ s, once")
+    for path in [README, DOCS / "installation.rst", DOCS / "index.rst",
+                 DOCS / "tutorials" / "02_policies_montecarlo.py"]:
+        text = path.read_text()
+        for m in re.finditer(r"compil[^.]*", text):
+            assert not claim.search(m.group(0)), (path.name, m.group(0))

@@ -22,8 +22,9 @@ same object motion and noise.
 # %%
 # Run the engine
 # --------------
-# The first call compiles the engine (10–20 s) or loads it from numba's on-disk cache; the
-# rest is fast (millions of trial-steps per second).
+# The first call compiles the engine (once per geometry; the time is measured on the
+# :doc:`/benchmarks` page) or loads it from numba's on-disk cache; the rest is fast
+# (millions of trial-steps per second).
 
 import matplotlib.pyplot as plt
 import numpy as np
