@@ -11,7 +11,8 @@ name           code  design
 proposed       0     (P1) solved globally: :func:`uavisac.design.p1.solve_p1_global` (grid of
                      :data:`~uavisac.design.p1.DEFAULT_N_GRID` = 8 points + special points +
                      safeguarded Newton; within 0.1 % of the optimum in 100 % of the cases
-                     of ``benchmarks/design_gaps.py``; timings: ``docs/benchmarks.md``)
+                     of ``benchmarks/design_gaps.py``, ~0.14 µs per call on closed-loop
+                     states, about half the former 16-point design)
 paper-sca      1     the paper's SCA (P1.k) from ``x_init``: :func:`~uavisac.design.p1.solve_p1_sca`
 fixed-angle    2     nearest feasible point to ±x* of Prop. 1 (SP1), on the object's side
                      sign(η) (0 → +)
