@@ -30,6 +30,7 @@ def _write(tmp_path, name, body):
 
 COPIES = '''
 import uavisac
+from uavisac.design.p1_plane import project_feasible
 
 @uavisac.policy("my-right-above", geometry="line")
 def my_right_above(ctx, state, work):
@@ -42,7 +43,6 @@ def my_fixed_angle(ctx, state, work):
 
 @uavisac.policy("my-right-above", geometry="plane")
 def my_right_above_plane(ctx, state, work):
-    from uavisac.design.p1_plane import project_feasible
     return project_feasible(0.0, 0.0, ctx.eta_x, ctx.eta_y, ctx.reach_m, ctx.qos_radius_m)
 '''
 
@@ -133,7 +133,9 @@ def test_a_policy_numba_cannot_compile_is_refused_in_one_line(tmp_path):
 
         @uavisac.policy("pythonic", geometry="line")
         def pythonic(ctx, state, work):
-            return float({"a": ctx.lo}["a"] if ctx.slot > 0 else ctx.hi) + len(str(ctx.slot)) * 0
+            import math  # numba compiles no import statement
+
+            return math.fsum([ctx.lo])
     ''')
     ref = f"{path}:pythonic"
     s = simulate(scenario=Scenario(slots=5), policy=ref, seed=0)  # Python runs it
@@ -176,3 +178,71 @@ def test_relative_paths_and_refs(tmp_path, monkeypatch):
     assert registry.policy_ref("proposed") == "proposed"
     assert registry.policy_ref("pkg.mod:f") == "pkg.mod:f"
     assert math.isfinite(len(registry.policy_names("line")))
+
+
+def test_an_installed_package_adds_policies_through_entry_points(tmp_path, monkeypatch):
+    """A distribution on sys.path whose entry-point group ``uavisac.policies`` names a
+    policy: found by name, loaded on demand, listed by ``uavisac policies``."""
+    (tmp_path / "fakepkg_policies.py").write_text(textwrap.dedent('''
+        import uavisac
+
+        @uavisac.policy("ep-hover", geometry="line", doc="keep the velocity")
+        def hover(ctx, state, work):
+            return ctx.eta
+    '''))
+    dist = tmp_path / "fakepkg-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: fakepkg\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text(
+        "[uavisac.policies]\nep-hover = fakepkg_policies:hover\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import importlib
+
+    importlib.invalidate_caches()
+    spec = registry.get_policy("ep-hover", "line")
+    assert spec.name == "ep-hover" and spec.ref == "fakepkg_policies:hover"
+    assert "ep-hover" in {s.name for s in registry.all_policies()}
+    s = simulate(scenario=Scenario(slots=5), policy="ep-hover", seed=0)
+    from uavisac.simulation.closed_loop import F_UAV_VEL
+
+    # hovering: the UAV's velocity is 0 in every feasible slot
+    assert np.allclose(s.trace[1:, F_UAV_VEL], 0.0, atol=1e-12)
+
+
+def test_cli_runs_a_user_policy_and_refuses_bad_references(tmp_path, capsys):
+    from uavisac.cli.main import main
+
+    main(["simulate", "--policy", f"{EXAMPLE}:cautious", "--slots", "5", "--out",
+          str(tmp_path / "s")])
+    summary = (tmp_path / "s" / "summary.json").read_text()
+    assert "my_policy.py:cautious" in summary
+    main(["montecarlo", "--policy", f"{EXAMPLE}:cautious", "--slots", "5", "--trials", "64",
+          "--out", str(tmp_path / "m")])
+    assert (tmp_path / "m" / "stats.csv").read_text().splitlines()[0].endswith(
+        "projected_rate")
+    capsys.readouterr()
+    for bad in ("hover", f"{tmp_path}/none.py:f", "paper-sca --geometry plane"):
+        argv = ["simulate", "--slots", "3", "--out", str(tmp_path / "x"), "--policy",
+                *bad.split()]
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+
+
+def test_sweep_policy_axis_with_a_path_relative_to_the_spec(tmp_path):
+    from uavisac.sweep.spec import load_spec
+
+    (tmp_path / "mine.py").write_text(EXAMPLE.read_text())
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text('trials = 64\nslots = 5\n[grid]\npolicy = ["proposed", '
+                         '"mine.py:cautious"]\n')
+    spec = load_spec(spec_file)
+    assert spec.point(1).policy == f"{(tmp_path / 'mine.py').resolve()}:cautious"
+    assert spec.point(1).values["policy"] == "mine.py:cautious"
+    assert "policy_sources" in spec.canonical()
+    bad = tmp_path / "bad.toml"
+    bad.write_text('trials = 64\nslots = 5\n[grid]\npolicy = ["nothere.py:f"]\n')
+    with pytest.raises(ParameterError, match="policy=nothere.py:f"):
+        load_spec(bad)

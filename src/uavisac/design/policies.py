@@ -12,7 +12,7 @@ name               design
 =================  ============================================================================
 proposed           (P1) solved globally: :func:`uavisac.design.p1.solve_p1_global` (a grid of
                    :data:`~uavisac.design.p1.DEFAULT_N_GRID` points, special points and
-                   safeguarded Newton; its optimality gaps are in the docs' benchmarks page)
+                   safeguarded Newton; its optimality gaps are on the docs' results page)
 paper-sca          the paper's SCA (P1.k) from x̂_{n−1} + v̂_{n−1} ΔT:
                    :func:`~uavisac.design.p1.solve_p1_sca`
 fixed-angle        nearest feasible point to ±x* of Prop. 1 (SP1), on the object's side

@@ -260,8 +260,9 @@ def _load_file(path: Path):
         if p == key:
             return sys.modules[modname]
     digest = hashlib.sha256(key.encode()).hexdigest()[:12]
-    modname = f"uavisac_user_policies.{''.join(c if c.isalnum() else '_' for c in path.stem)}" \
-              f"_{digest}"
+    # a flat name (no parent package), so that pickling by reference finds the module
+    stem = "".join(c if c.isalnum() else "_" for c in path.stem)
+    modname = f"uavisac_user_policy_{stem}_{digest}"
     spec = importlib.util.spec_from_file_location(modname, path)
     if spec is None or spec.loader is None:
         raise ParameterError(f"policy file {key!r} cannot be loaded; allowed: a Python file")

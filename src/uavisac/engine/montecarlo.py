@@ -512,7 +512,7 @@ def _compile(run_chunk, run, args) -> None:
     cannot compile is refused with one line naming numba's first error."""
     try:
         run_chunk(*args)
-    except numba.core.errors.NumbaError as exc:
+    except Exception as exc:  # numba's typing errors and its unsupported-bytecode errors
         if run.spec.builtin:
             raise
         text = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]

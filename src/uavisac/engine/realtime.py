@@ -305,7 +305,8 @@ def _compile_tracker(functions, spec):
         def call(*args):
             try:
                 return fn(*args)
-            except numba.core.errors.NumbaError as exc:
+            except (numba.core.errors.NumbaError,
+                    numba.core.errors.UnsupportedBytecodeError) as exc:
                 first = next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), "")
                 raise ParameterError(f"policy {spec.ref!r} cannot be compiled by numba "
                                      f"({type(exc).__name__}: {first[:200]})") from None
