@@ -17,6 +17,11 @@ from uavisac.simulation.scenario import Scenario
 from uavisac.simulation.simulator import simulate
 
 SPECS = [s for s in registry.all_policies() if s.builtin]
+#: engine vs simulate: rounding (1e-9), except the plane's iterative solvers, whose compiled
+#: and NumPy runs stop their Newton refinement ~1e-8 m apart, carried by the closed loop
+#: (``tests/test_plane_loop.py``: 1.6e-7 measured over 30 slots; here 3.5e-6 relative at
+#: the worst entry, 4e-7 absolute)
+TOL = {("plane", "proposed"): 1e-5, ("plane", "receding-horizon"): 1e-5}
 IDS = [f"{s.geometry}-{s.name}" for s in SPECS]
 
 
@@ -45,7 +50,13 @@ def test_policy_contract(spec):
     r = run_montecarlo(scenario=scen, policy=spec.name, trials=64, seed=11, trace_trials=(3,),
                        threads=2)
     assert r.policy == spec.ref == spec.name
-    np.testing.assert_allclose(r.trace(3)[1:], tr, rtol=1e-9, atol=1e-12)
+    # the bounds at the design are left out: right-above designs exactly the nadir, where the
+    # measurement CRB is singular (trace_Mm_pred ~1e28-1e30 compiled, inf in NumPy) and the
+    # plane's predicted PCRB ill-conditioned (compiled and NumPy differ there; the same on
+    # 8ac7dee); the actual PCRBs, the estimates and the flight are compared
+    keep = [i for i, n in enumerate(names) if not n.endswith("_pred")]
+    tol = TOL.get((spec.geometry, spec.name), 1e-9)
+    np.testing.assert_allclose(r.trace(3)[1:, keep], tr[:, keep], rtol=tol, atol=tol * 1e-3)
     st = r.stats.isel(slot=slice(1, None))
     assert float(st["projected_rate"].max()) == 0.0
     for v in ("rmse_pos_m", "mean_pcrb_weighted_actual", "mean_design_iters", "nees_mean"):
