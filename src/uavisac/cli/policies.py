@@ -32,7 +32,9 @@ def policies_command(
             typer.echo(json.dumps(row))
         return
     width = max(len(n) for n in rows)
+    typer.echo(f"{'name':<{width}}  {'geometries':<10}  {'origin':<9}  doc")
     for row in rows.values():
         geoms = ",".join(row["geometries"])
-        origin = "" if row["origin"] == "built-in" else f"  [{row['ref']}]"
-        typer.echo(f"{row['name']:<{width}}  {geoms:<10}  {row['doc']}{origin}")
+        origin = "built-in" if row["origin"] == "built-in" else "external"
+        ref = "" if row["origin"] == "built-in" else f"  [{row['ref']}]"
+        typer.echo(f"{row['name']:<{width}}  {geoms:<10}  {origin:<9}  {row['doc']}{ref}")

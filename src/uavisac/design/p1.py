@@ -45,6 +45,8 @@ numba code (``error_model="numpy"``) unchanged.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from uavisac._jit import jitable
@@ -82,12 +84,36 @@ def _info_consts(k):
     return h2, k1, k2, k3
 
 
+class FisherTerms(NamedTuple):
+    """Fisher-information building blocks of the line at x̆ (:func:`_terms`): t1 = s⁻⁵,
+    t2 = x² s⁻³, t3 = v² s⁻⁵, t4 = v x s⁻⁴ and their x̆-derivatives (``d``, ``dd``), the
+    constants K1, K2, K3 (module docstring) and H²."""
+
+    t1: float
+    t1d: float
+    t1dd: float
+    t2: float
+    t2d: float
+    t2dd: float
+    t3: float
+    t3d: float
+    t3dd: float
+    t4: float
+    t4d: float
+    t4dd: float
+    k1: float
+    k2: float
+    k3: float
+    h2: float
+
+
 @jitable
 def _terms(x, xhat_prev, k):
     """Fisher-information building blocks at x̆ = x and their first/second x̆-derivatives.
 
-    Returns (t1, t1', t1'', t2, t2', t2'', t3, t3', t3'', t4, t4', t4'', K1, K2, K3, H²) with
-    t1 = s⁻⁵, t2 = x² s⁻³, t3 = v² s⁻⁵, t4 = v x s⁻⁴, v = (x − x̂_{n−1})/ΔT, s = x² + H².
+    Returns a :class:`FisherTerms`: t1 = s⁻⁵, t2 = x² s⁻³, t3 = v² s⁻⁵, t4 = v x s⁻⁴ with
+    their first (``d``) and second (``dd``) x̆-derivatives, v = (x − x̂_{n−1})/ΔT,
+    s = x² + H², and the constants K1, K2, K3, H².
     """
     dt = k.slot_s
     h2, k1, k2, k3 = _info_consts(k)
@@ -126,7 +152,8 @@ def _terms(x, xhat_prev, k):
     t4 = u * p4
     t4d = ud * p4 + u * w4d
     t4dd = udd * p4 + 2.0 * ud * w4d + u * w4dd
-    return (t1, t1d, t1dd, t2, t2d, t2dd, t3, t3d, t3dd, t4, t4d, t4dd, k1, k2, k3, h2)
+    return FisherTerms(t1, t1d, t1dd, t2, t2d, t2dd, t3, t3d, t3dd, t4, t4d, t4dd, k1, k2, k3,
+                       h2)
 
 
 @jitable
@@ -176,9 +203,10 @@ def p1_objective(xb, xhat_prev, r11, r12, r22, alpha, k):
     f, f1, f2 : float
         f (a mix of m² and m²/s²), df/dx̆ (per m) and d²f/dx̆² (per m²).
     """
-    (t1, t1d, t1dd, t2, t2d, t2dd, t3, t3d, t3dd, t4, t4d, t4dd, k1, k2, k3, h2) = _terms(
-        xb, xhat_prev, k
-    )
+    t = _terms(xb, xhat_prev, k)
+    k1, k2, k3, h2 = t.k1, t.k2, t.k3, t.h2
+    t1, t1d, t1dd, t2, t2d, t2dd = t.t1, t.t1d, t.t1dd, t.t2, t.t2d, t.t2dd
+    t3, t3d, t3dd, t4, t4d, t4dd = t.t3, t.t3d, t.t3dd, t.t4, t.t4d, t.t4dd
     h4 = h2 * h2
     # Fisher entries and derivatives
     jx = k1 * t1 + k2 * t2

@@ -122,11 +122,11 @@ def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
 
     Returns
     -------
-    PlaneDesign
-        (x_m, y_m, altitude_m, iterations, qos_ok).
+    Design
+        ``design.step.Design`` (x_m, y_m, altitude_m, iterations, qos_ok, projected).
     """
     from uavisac.design.context import PlaneContext
-    from uavisac.design.p1_plane import PlaneDesign, feasible_altitudes, plane_qos_radius
+    from uavisac.design.p1_plane import feasible_altitudes, plane_qos_radius
     from uavisac.design.registry import PolicySpec, get_policy
     from uavisac.design.step import plane_design, policy_kernel, work_factory
     from uavisac.params import SystemParams
@@ -145,9 +145,8 @@ def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
     ctx = PlaneContext(slot, eta_x, eta_y, xhat, yhat, vxhat, vyhat, k.max_speed_mps * k.slot_s,
                        plane_qos_radius(hold, k), h_prev, lo, hi, hold, feasible, alpha,
                        x_star, prior_info, prev_x, prev_y, options, k)
-    d = plane_design(policy_kernel(spec), ctx, state,
-                     work if work is not None else work_factory(spec)())
-    return PlaneDesign(d.x_m, d.y_m, d.altitude_m, d.iterations, d.qos_ok)
+    return plane_design(policy_kernel(spec), ctx, state,
+                        work if work is not None else work_factory(spec)())
 
 
 __all__ = ["GRID_LEN", "plane_design_step", "plane_fixed_angle", "plane_proposed",

@@ -31,18 +31,23 @@ from uavisac.design.p1_plane import empty_set_fallback, plane_qos_radius, projec
 PROJECT_TOL = 1e-9
 
 
-class LineDecision(NamedTuple):
-    """The line slot's design after projection: x̆ (m), iterations, qos_ok, projected."""
+class Design(NamedTuple):
+    """The designed state of one slot, after projection: one type for every policy and
+    geometry (as scipy's ``OptimizeResult`` for every method).
 
-    x_m: float
-    iterations: int
-    qos_ok: bool
-    projected: bool
-
-
-class PlaneDecision(NamedTuple):
-    """The plane slot's design after projection: r̆ = (x̆, y̆) and H̆ (m), iterations,
-    qos_ok, projected."""
+    Attributes
+    ----------
+    x_m, y_m : float
+        Designed predicted relative position r̆_n = (x̆_n, y̆_n), m (the line: y_m = 0).
+    altitude_m : float
+        Altitude H̆_n, m (the line: the constant altitude H).
+    iterations : int
+        The policy's solver iterations (0 for closed forms and empty sets).
+    qos_ok : bool
+        False when the QoS region was out of reach (the E11 point was flown).
+    projected : bool
+        Whether the policy's design was outside the feasible set and projected onto it.
+    """
 
     x_m: float
     y_m: float
@@ -101,20 +106,21 @@ def line_design(kernel, ctx, state, work):
 
     Returns
     -------
-    LineDecision
+    Design
     """
     x, it = kernel(ctx, state, work)
+    h = ctx.k.altitude_m
     if not ctx.feasible:
-        return LineDecision(ctx.lo, 0, False, False)
+        return Design(ctx.lo, 0.0, h, 0, False, False)
     if x >= ctx.lo and x <= ctx.hi:
-        return LineDecision(x, it, True, False)
+        return Design(x, 0.0, h, it, True, False)
     if x != x:
         x = ctx.eta
     if x < ctx.lo:
         x = ctx.lo
     if x > ctx.hi:
         x = ctx.hi
-    return LineDecision(x, it, True, True)
+    return Design(x, 0.0, h, it, True, True)
 
 
 @jitable(inline="always")
@@ -125,13 +131,13 @@ def plane_design(kernel, ctx, state, work):
 
     Returns
     -------
-    PlaneDecision
+    Design
     """
     x, y, h, it = kernel(ctx, state, work)
     k = ctx.k
     if not ctx.feasible:
         px, py = empty_set_fallback(ctx.eta_x, ctx.eta_y, k)
-        return PlaneDecision(px, py, ctx.alt_lo_m, 0, False, False)
+        return Design(px, py, ctx.alt_lo_m, 0, False, False)
     projected = False
     if not (h >= ctx.alt_lo_m and h <= ctx.alt_hi_m):
         projected = True
@@ -152,7 +158,7 @@ def plane_design(kernel, ctx, state, work):
             x = ctx.eta_x
             y = ctx.eta_y
         x, y = project_feasible(x, y, ctx.eta_x, ctx.eta_y, w, rq)
-    return PlaneDecision(x, y, h, it, True, projected)
+    return Design(x, y, h, it, True, projected)
 
 
 
@@ -195,5 +201,5 @@ def work_factory(spec):
     return jitable(inline="always")(new_work)
 
 
-__all__ = ["LineDecision", "PROJECT_TOL", "PlaneDecision", "line_design", "plane_design",
-           "policy_kernel", "work_factory"]
+__all__ = ["PROJECT_TOL", "Design", "line_design", "plane_design", "policy_kernel",
+           "work_factory"]
