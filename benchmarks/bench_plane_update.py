@@ -5,7 +5,7 @@ Measured, each over the same N random slots (predictions near the reference set-
 truths, measurements with noise; inputs read from arrays, outputs summed, so nothing is
 hoisted or folded):
 
-1. line ``iekf_update`` (2 linearisations, ``closed_loop.UPDATE_ITERATIONS``);
+1. line ``iekf_update`` (2 linearisations, ``estimation.ekf.UPDATE_ITERATIONS``);
 2. plane ``plane_iekf_update_info`` (2 linearisations and the plane loop's
    ``PLANE_UPDATE_ITERATIONS``, M_p⁻¹ given: the closed loop's call);
 3. plane ``plane_iekf_update_tol`` (at most ``PLANE_UPDATE_ITERATIONS``, stopping at steps
@@ -29,6 +29,7 @@ import numpy as np
 
 from uavisac.estimation.ekf import ekf_predict, iekf_update
 from uavisac.estimation.ekf_plane import (
+    PLANE_UPDATE_ITERATIONS,
     PlaneEstimate,
     plane_ekf_predict,
     plane_iekf_update,
@@ -38,7 +39,6 @@ from uavisac.estimation.ekf_plane import (
 from uavisac.model.plane import plane_measurement, plane_noise_variances
 from uavisac.model.radar import measurement, noise_variances
 from uavisac.params import SystemParams
-from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS
 from uavisac.sym4 import Sym4, sym4_from_array, sym4_inverse
 
 ITER = 2

@@ -51,7 +51,7 @@ K = PARAMS.constants()
 DT = PARAMS.slot_s
 H0 = PARAMS.altitude_m
 MP_DPS = 60
-ITER = 2  # closed_loop.UPDATE_ITERATIONS
+ITER = 2  # estimation.ekf.UPDATE_ITERATIONS
 
 
 # --------------------------------------------------------------------------------- helpers
@@ -388,7 +388,7 @@ def test_prediction_reduces_to_the_line_bit_for_bit_and_equals_numpy():
 def test_class_equals_kernels_and_rejects_bad_prior():
     P0 = np.diag([1.0, 2.0, 0.25, 0.5])
     P0[0, 1] = P0[1, 0] = 0.3
-    from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS
+    from uavisac.estimation.ekf_plane import PLANE_UPDATE_ITERATIONS
 
     assert PlaneExtendedKalmanFilter(PARAMS, np.zeros(4), P0).iterations == \
         PLANE_UPDATE_ITERATIONS
@@ -673,7 +673,7 @@ def test_first_slot_needs_more_linearisations_and_the_converged_update_gives_the
     overconfident with 2 linearisations (measured NEES 5.44 ± 0.04) and consistent to its
     linearisation with 3 or more (4.19 ± 0.02, the same for 3, 4 and 8); the converged
     update (at most 4, steps below 1e-2 σ) gives the 4-linearisation NEES (the reason for
-    ``plane_loop.PLANE_UPDATE_ITERATIONS = 3``, which gives the same)."""
+    ``estimation.ekf_plane.PLANE_UPDATE_ITERATIONS = 3``, which gives the same)."""
     rkey = _key(5)
     n = 20_000
     two = _first_slot_nees(K, rkey, n, 20.0, 1.0, 2, 0.0)

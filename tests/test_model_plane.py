@@ -21,13 +21,13 @@ from hypothesis import strategies as st
 from plane_reference import mp_plane_model
 from uavisac.bounds.pcrb import fisher_information
 from uavisac.bounds.plane import (
-    plane_fisher_from_terms,
     plane_fisher_information,
     plane_pcrb_from_information,
     plane_predicted_pcrb,
 )
 from uavisac.model.plane import (
     PlaneJacobian,
+    plane_fisher_from_terms,
     plane_information_weights,
     plane_jacobian,
     plane_jacobian_terms,

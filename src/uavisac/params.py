@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import numbers
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
@@ -46,6 +47,37 @@ class ParameterError(ValueError):
 
     The message names the parameter, its value and what is allowed.
     """
+
+
+def check_alpha(alpha) -> float:
+    """The position weight α as a float, or :class:`ParameterError` naming it.
+
+    The check of an ``alpha`` given apart from :class:`SystemParams` (the solvers' and the
+    steady state's ``alpha=`` argument): a real number (Python or NumPy, not bool) in [0, 1].
+    """
+    if isinstance(alpha, bool) or not isinstance(alpha, numbers.Real):
+        raise ParameterError(f"parameter alpha={alpha!r} is not a number; allowed: [0, 1]")
+    a = float(alpha)
+    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
+        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
+    return a
+
+
+def qos_radius_from_gain(snr_const_m2, qos_gain, altitude_m):
+    """QoS radius x_c = (snr_const_m2 / qos_gain − H²)^(1/2), m, from the gain
+    qos_gain = 2^γ_C − 1 (+inf for qos_gain <= 0, nan if the threshold cannot be met at this
+    altitude, 0 for a relative excess below 1e-12, which is rounding at x_c = 0).
+
+    Here for :attr:`SystemParams.qos_radius_m` (so that this module imports nothing of the
+    package); the same function is the compiled kernel of the plane's per-altitude radius,
+    registered by :mod:`uavisac.model.communication` (``math`` only, which numba compiles).
+    """
+    if not qos_gain > 0.0:
+        return math.inf
+    r2 = snr_const_m2 / qos_gain - altitude_m**2
+    if r2 < 0.0:
+        return 0.0 if r2 > -1e-12 * altitude_m**2 else math.nan
+    return math.sqrt(r2)
 
 
 def read_toml(path, what: str) -> dict:
@@ -466,9 +498,9 @@ class SystemParams:
     @property
     def qos_radius_m(self) -> float:
         """QoS radius x_c of (P1.k a): the largest ``|x|`` with rate >= γ_C, m (inf if γ_C = 0)."""
-        from uavisac.model.communication import qos_radius
-
-        return qos_radius(self.snr_const_m2, self.altitude_m, self.rate_threshold_bps_hz)
+        return float(qos_radius_from_gain(self.snr_const_m2,
+                                          2.0**self.rate_threshold_bps_hz - 1.0,
+                                          self.altitude_m))
 
     def constants(self) -> ModelConstants:
         """The flat constants used by the numerical kernels."""

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.estimation.ekf import ekf_predict, inverse_2x2
+from uavisac.model.motion import inverse_2x2, predict_cov
 from uavisac.model.radar import jacobian_terms, noise_variances
 
 
@@ -163,7 +163,7 @@ def predicted_pcrb(x, v, r11, r12, r22, k):
 def pcrb_recursion_step(m11, m12, m22, j11, j12, j22, k):
     """One step of the PCRB recursion M⁺ = ((G M Gᵀ + Q_s)⁻¹ + J)⁻¹ (Sec. II-C).
 
-    The prediction is eq. ``SEmodel`` without control (``estimation.ekf.ekf_predict``), the
+    The prediction is eq. ``SEmodel``'s covariance (``model.motion.predict_cov``), the
     update adds the measurement Fisher information J of the next slot, evaluated by the
     caller at the (planned) geometry: the only geometry-specific input, so the same step
     serves every geometry. With J = J(x̆, v̆) at a designed state this is the predicted MSE
@@ -185,6 +185,6 @@ def pcrb_recursion_step(m11, m12, m22, j11, j12, j22, k):
     m11, m12, m22 : float
         M⁺.
     """
-    _, _, p11, p12, p22 = ekf_predict(0.0, 0.0, m11, m12, m22, 0.0, 0.0, k)
+    p11, p12, p22 = predict_cov(m11, m12, m22, k)
     r11, r12, r22 = inverse_2x2(p11, p12, p22)
     return inverse_2x2(r11 + j11, r12 + j12, r22 + j22)

@@ -37,35 +37,13 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from uavisac._jit import jitable
-from uavisac.model.plane import plane_information_weights, plane_jacobian_terms
-from uavisac.sym4 import Sym4, sym4_add, sym4_inverse_diag
-
-
-@jitable
-def plane_fisher_from_terms(jt, w_elev, w_azim, w_delay, w_dopp):
-    """J = Σ_i w_i h_iᵀ h_i from Jacobian entries ``jt`` (PlaneJacobian) and weights."""
-    ax = jt.elev_x * w_elev
-    ay = jt.elev_y * w_elev
-    bx = jt.azim_x * w_azim
-    by = jt.azim_y * w_azim
-    cx = jt.delay_x * w_delay
-    cy = jt.delay_y * w_delay
-    mx = jt.dopp_x * w_dopp
-    my = jt.dopp_y * w_dopp
-    mvx = jt.dopp_vx * w_dopp
-    mvy = jt.dopp_vy * w_dopp
-    return Sym4(
-        ax * jt.elev_x + bx * jt.azim_x + cx * jt.delay_x + mx * jt.dopp_x,
-        ax * jt.elev_y + bx * jt.azim_y + cx * jt.delay_y + mx * jt.dopp_y,
-        mx * jt.dopp_vx,
-        mx * jt.dopp_vy,
-        ay * jt.elev_y + by * jt.azim_y + cy * jt.delay_y + my * jt.dopp_y,
-        my * jt.dopp_vx,
-        my * jt.dopp_vy,
-        mvx * jt.dopp_vx,
-        mvx * jt.dopp_vy,
-        mvy * jt.dopp_vy,
-    )
+from uavisac.model.plane import (
+    plane_fisher_from_terms,
+    plane_information_weights,
+    plane_jacobian_terms,
+)
+from uavisac.model.radar import fisher_constants
+from uavisac.sym4 import sym4_add, sym4_inverse_diag
 
 
 @jitable
@@ -110,7 +88,8 @@ class PlanePriorBlocks(NamedTuple):
 
     With the blocks P_pp, P_pv = Y, P_vv of M_p⁻¹: S = P_vv⁻¹, T0 = Y S and the Schur
     complement Z0 = P_pp − T0 Yᵀ; the measurement constants K1 = H⁴/c1, K2 = 4/(c² c2),
-    K3 = 4 f_c²/(c² c3), K4 = 1/c4 (c_i = ``var_scale_i``); h2 = H².
+    K3 = 4 f_c²/(c² c3) (:func:`uavisac.model.radar.fisher_constants`), K4 = 1/c4
+    (c_i = ``var_scale_i``); h2 = H².
     """
 
     h2: float
@@ -134,8 +113,7 @@ class PlanePriorBlocks(NamedTuple):
 def plane_prior_blocks(h, prior_info, k):
     """The :class:`PlanePriorBlocks` of the prior information ``prior_info`` (Sym4) at
     altitude ``h`` (m) for the constants ``k``."""
-    cc = k.c_mps * k.c_mps
-    h2 = h * h
+    h2, k1, k2, k3 = fisher_constants(h, k)
     p = prior_info
     idet = 1.0 / (p.m22 * p.m33 - p.m23 * p.m23)
     s00 = p.m33 * idet
@@ -145,9 +123,7 @@ def plane_prior_blocks(h, prior_info, k):
     t01 = p.m02 * s01 + p.m03 * s11
     t10 = p.m12 * s00 + p.m13 * s01
     t11 = p.m12 * s01 + p.m13 * s11
-    return PlanePriorBlocks(h2, h2 * h2 / k.var_scale_1, 4.0 / (cc * k.var_scale_2),
-                            4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3),
-                            1.0 / k.var_scale_4, s00, s01, s11, t00, t01, t10, t11,
+    return PlanePriorBlocks(h2, k1, k2, k3, 1.0 / k.var_scale_4, s00, s01, s11, t00, t01, t10, t11,
                             p.m00 - (t00 * p.m02 + t01 * p.m03),
                             p.m01 - (t00 * p.m12 + t01 * p.m13),
                             p.m11 - (t10 * p.m12 + t11 * p.m13))
@@ -268,6 +244,6 @@ def plane_predicted_pcrb(x, y, vx, vy, h, vz, prior_info, k):
     return plane_pcrb_blocks(x, y, vx, vy, h * vz, plane_prior_blocks(h, prior_info, k))
 
 
-__all__ = ["PlanePriorBlocks", "PlaneSchurTerms", "plane_fisher_from_terms",
+__all__ = ["PlanePriorBlocks", "PlaneSchurTerms",
            "plane_fisher_information", "plane_pcrb_blocks", "plane_pcrb_from_information",
            "plane_predicted_pcrb", "plane_prior_blocks", "plane_schur_terms"]

@@ -3,17 +3,17 @@
 
     M⁺ = ((G M Gᵀ + Q_s)⁻¹ + J)⁻¹,
 
-with the prediction of eq. ``SEmodel`` on each horizontal axis without control
-(:func:`uavisac.estimation.ekf_plane.plane_ekf_predict`) and the 4 × 4 measurement Fisher
-information J of the next slot (:func:`uavisac.bounds.plane.plane_fisher_information`,
-evaluated by the caller at the planned geometry). Kept out of :mod:`uavisac.bounds.plane`,
-which the plane filter imports (the prediction lives in the filter module).
+with the covariance prediction of eq. ``SEmodel`` on each horizontal axis
+(:func:`uavisac.model.motion.plane_predict_cov`, the plane filter's) and the 4 × 4
+measurement Fisher information J of the next slot
+(:func:`uavisac.bounds.plane.plane_fisher_information`, evaluated by the caller at the
+planned geometry).
 """
 
 from __future__ import annotations
 
 from uavisac._jit import jitable
-from uavisac.estimation.ekf_plane import PlaneEstimate, plane_ekf_predict
+from uavisac.model.motion import plane_predict_cov
 from uavisac.sym4 import sym4_add, sym4_inverse
 
 
@@ -37,8 +37,7 @@ def plane_pcrb_recursion_step(m, j, k):
         M⁺ (certainty equivalent: with J at a planned state, the predicted MSE M̆ of the
         planned slot, eq. ``formu::PCRB``).
     """
-    pred = plane_ekf_predict(PlaneEstimate(0.0, 0.0, 0.0, 0.0, m), 0.0, 0.0, 0.0, 0.0, k)
-    return sym4_inverse(sym4_add(sym4_inverse(pred.cov), j))
+    return sym4_inverse(sym4_add(sym4_inverse(plane_predict_cov(m, k)), j))
 
 
 __all__ = ["plane_pcrb_recursion_step"]

@@ -306,13 +306,12 @@ def steady_state(params: SystemParams, alpha: float | None = None,
     """
     from scipy.optimize import minimize_scalar
 
-    from uavisac.design.sp1 import _check_alpha
-    from uavisac.params import ParameterError
+    from uavisac.params import ParameterError, check_alpha
 
     if geometry not in GEOMETRIES:
         raise ParameterError(f"parameter geometry={geometry!r} is unknown; allowed: "
                              f"{', '.join(GEOMETRIES)}")
-    a = params.alpha if alpha is None else _check_alpha(alpha)
+    a = params.alpha if alpha is None else check_alpha(alpha)
     h = params.altitude_m
     k = params.constants()
     xc = k.qos_radius_m

@@ -13,7 +13,8 @@ s = x̆² + H², the Fisher entries are (``uavisac.bounds.pcrb.fisher_informatio
     ι²/σ̆1² = K1 s⁻⁵,  κ²/σ̆2² = K2 x̆² s⁻³,  ζ²/σ̆3² = K3 H⁴ v̆² s⁻⁵,
     ζν/σ̆3² = K3 H² v̆ x̆ s⁻⁴,  ν²/σ̆3² = K3 x̆² s⁻³,
 
-K1 = H⁴/c1, K2 = 4/(c² c2), K3 = 4 f_c²/(c² c3) (c_i = ``var_scale_i``), so that exact first
+K1 = H⁴/c1, K2 = 4/(c² c2), K3 = 4 f_c²/(c² c3) (c_i = ``var_scale_i``;
+``uavisac.model.radar.fisher_constants``, shared with the plane bounds), so that exact first
 and second derivatives follow from the product rule with dv̆/dx̆ = 1/ΔT. The determinant is
 formed without cancellation of the measurement part: J11 J22 − J12² = (K1 s⁻⁵ + K2 x̆² s⁻³)
 K3 x̆² s⁻³ (the ζ terms cancel analytically).
@@ -50,6 +51,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavisac._jit import jitable
+from uavisac.model.radar import fisher_constants
 
 #: Default step tolerance of the iterative solvers, m (stop when ``|x_k − x_{k−1}|`` <= tol).
 DEFAULT_TOL_M = 1e-6
@@ -72,18 +74,6 @@ def _quotient_rule(num, numd, numdd, det, detd, detdd):
     return f, f1, f2
 
 
-@jitable(inline="always")
-def _info_consts(k):
-    """(H², K1, K2, K3) with ι²/σ1² = K1 s⁻⁵, κ²/σ2² = K2 x² s⁻³, ν²/σ3² = K3 x² s⁻³ and
-    ζ²/σ3² = K3 H⁴ v² s⁻⁵, s = x² + H² (eqs. ``formu::Hne``, ``predMeaNoiVar``)."""
-    h2 = k.altitude_m * k.altitude_m
-    cc = k.c_mps * k.c_mps
-    k1 = h2 * h2 / k.var_scale_1
-    k2 = 4.0 / (cc * k.var_scale_2)
-    k3 = 4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3)
-    return h2, k1, k2, k3
-
-
 @jitable
 def _terms(x, xhat_prev, k):
     """Fisher-information building blocks at x̆ = x and their first/second x̆-derivatives.
@@ -92,7 +82,7 @@ def _terms(x, xhat_prev, k):
     t1 = s⁻⁵, t2 = x² s⁻³, t3 = v² s⁻⁵, t4 = v x s⁻⁴, v = (x − x̂_{n−1})/ΔT, s = x² + H².
     """
     dt = k.slot_s
-    h2, k1, k2, k3 = _info_consts(k)
+    h2, k1, k2, k3 = fisher_constants(k.altitude_m, k)
     v = (x - xhat_prev) / dt
     x2 = x * x
     p = 1.0 / (x2 + h2)
@@ -135,7 +125,7 @@ def _terms(x, xhat_prev, k):
 def p1_value(xb, xhat_prev, r11, r12, r22, alpha, k):
     """Objective f(x̆) of (P1) only (no derivatives); see :func:`p1_objective`."""
     dt = k.slot_s
-    h2, k1, k2, k3 = _info_consts(k)
+    h2, k1, k2, k3 = fisher_constants(k.altitude_m, k)
     v = (xb - xhat_prev) / dt
     x2 = xb * xb
     p = 1.0 / (x2 + h2)
@@ -375,7 +365,7 @@ def _value_consts(xhat_prev, r11, r12, r22, alpha, k):
     """Slot constants of :func:`_fast_value` and :func:`_fast_parts` (hoisted out of the
     grid loop and the Newton iteration)."""
     idt = 1.0 / k.slot_s
-    h2, k1, k2, k3 = _info_consts(k)
+    h2, k1, k2, k3 = fisher_constants(k.altitude_m, k)
     beta = 1.0 - alpha
     k4 = k3 * h2 * h2 * idt * idt
     return (xhat_prev, h2, k1, k2, k3, k4, r11 * r22 - r12 * r12, r11 * k3 + r22 * k2,

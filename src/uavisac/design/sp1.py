@@ -39,7 +39,7 @@ import numpy as np
 
 from uavisac.bounds import crb_pos, crb_vel, sp1_objective
 from uavisac.model import rate_bps_hz
-from uavisac.params import ParameterError, SystemParams
+from uavisac.params import SystemParams, check_alpha
 
 __all__ = [
     "OptimalState",
@@ -245,15 +245,6 @@ def objective_derivatives(x: float, alpha: float, params: SystemParams) -> tuple
 
 
 # ------------------------------------------------------------------------------- solver
-def _check_alpha(alpha) -> float:
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float | np.floating | np.integer):
-        raise ParameterError(f"parameter alpha={alpha!r} is not a number; allowed: [0, 1]")
-    a = float(alpha)
-    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
-        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
-    return a
-
-
 def _newton(alpha: float, lo: float, hi: float, params: SystemParams
             ) -> tuple[float, int, bool]:
     """Safeguarded Newton (rtsafe) for g'(x, 0) = 0 with g'(lo) < 0 <= g'(hi)."""
@@ -306,7 +297,7 @@ def optimal_state(params: SystemParams, alpha: float | None = None) -> OptimalSt
     >>> round(s.phi_star_deg, 4)
     54.7356
     """
-    a = params.alpha if alpha is None else _check_alpha(alpha)
+    a = params.alpha if alpha is None else check_alpha(alpha)
     h = params.altitude_m
     lo, hi = x_lower(params), x_upper(params)
     ksi = xi(params)

@@ -31,7 +31,14 @@ from __future__ import annotations
 import numpy as np
 
 from uavisac._jit import jitable
+from uavisac.model.motion import inverse_2x2, predict_cov, predict_state
 from uavisac.model.radar import jacobian_terms, measurement, noise_variances
+
+#: Linearisations of the EKF update per slot in the closed loop (``simulation.closed_loop``)
+#: and the line tracker. 1 is the paper's EKF; under the paper's process noise its Doppler
+#: linearisation error makes it overconfident (NEES ≈ 5 instead of 2, docs/errata.md E20); a
+#: second Gauss-Newton iteration restores consistency.
+UPDATE_ITERATIONS = 2
 
 
 @jitable
@@ -53,22 +60,15 @@ def ekf_predict(x, v, m11, m12, m22, dpos_m, dvel_mps, k):
     -------
     xp, vp, p11, p12, p22 : float
         Predicted state and state-prediction MSE matrix M_p.
+
+    Notes
+    -----
+    The motion model's kernels :func:`uavisac.model.motion.predict_state` and
+    :func:`~uavisac.model.motion.predict_cov` (the PCRB recursion uses the latter too).
     """
-    dt = k.slot_s
-    q = k.process_noise
-    xp = x + dt * v - dpos_m
-    vp = v - dvel_mps
-    p11 = m11 + 2.0 * dt * m12 + dt * dt * m22 + q * dt * dt * dt / 3.0
-    p12 = m12 + dt * m22 + q * dt * dt / 2.0
-    p22 = m22 + q * dt
+    xp, vp = predict_state(x, v, dpos_m, dvel_mps, k)
+    p11, p12, p22 = predict_cov(m11, m12, m22, k)
     return xp, vp, p11, p12, p22
-
-
-@jitable
-def inverse_2x2(a, b, d):
-    """Inverse of the symmetric 2 × 2 matrix [[a, b], [b, d]] as (i11, i12, i22)."""
-    det = a * d - b * b
-    return d / det, -b / det, a / det
 
 
 @jitable

@@ -9,8 +9,9 @@ Prediction (eq. ``SEmodel`` on each horizontal axis, the axes independent)::
     s̆   = G s − u_A,   G = [[I, ΔT I], [0, I]],  u_A = (Δv ΔT, Δv) per axis
     M_p = G M Gᵀ + Q_s,  Q_s = q~ [[ΔT³/3 I, ΔT²/2 I], [ΔT²/2 I, ΔT I]]
 
-Each axis is the line geometry's :func:`uavisac.estimation.ekf.ekf_predict` (bit for bit);
-the cross-axis covariance blocks move by G alone.
+Each axis is the line geometry's prediction (:func:`uavisac.model.motion.predict_state`,
+:func:`~uavisac.model.motion.predict_cov`, bit for bit); the cross-axis covariance blocks move
+by G alone (:func:`uavisac.model.motion.plane_predict_cov`).
 
 Update: the line geometry's iterated EKF (:func:`uavisac.estimation.ekf.iekf_update`) in
 4-D. Gauss-Newton on the MAP cost with the noise variances at the prediction s̆ (eq.
@@ -43,10 +44,11 @@ from typing import NamedTuple
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.bounds.plane import plane_fisher_from_terms
-from uavisac.estimation.ekf import checked_prior_cov, ekf_predict
+from uavisac.estimation.ekf import checked_prior_cov
+from uavisac.model.motion import plane_predict_cov, predict_state
 from uavisac.model.plane import (
     PlaneJacobian,
+    plane_fisher_from_terms,
     plane_information_weights,
     plane_jacobian_terms,
     plane_measurement,
@@ -64,6 +66,15 @@ from uavisac.sym4 import (
     sym4_quadform,
     sym4_to_array,
 )
+
+#: Linearisations of the plane EKF update per slot in the closed loop
+#: (``simulation.plane_loop``) and the plane tracker. The line geometry's 2
+#: (:data:`uavisac.estimation.ekf.UPDATE_ITERATIONS`) leave the first update overconfident in
+#: the plane (mean NEES 5.44 ± 0.04 at slot 1 instead of 4, 20 000 trials: the tangential
+#: velocity is known only to ~1 m/s there, and the Doppler is bilinear); 3 bring it to
+#: 4.19 ± 0.02, the same as 4 or 8 (after 3 the estimate is within ~1e-8 σ of the converged
+#: one).
+PLANE_UPDATE_ITERATIONS = 3
 
 
 class PlaneEstimate(NamedTuple):
@@ -104,19 +115,9 @@ def plane_ekf_predict(est, dpos_x_m, dvel_x_mps, dpos_y_m, dvel_y_mps, k):
     PlaneEstimate
         Predicted state s̆ and state-prediction MSE matrix M_p.
     """
-    m = est.cov
-    dt = k.slot_s
-    # each axis: the line geometry's prediction (state, variances, Q_s)
-    xp, vxp, p00, p02, p22 = ekf_predict(est.x_m, est.vx_mps, m.m00, m.m02, m.m22,
-                                         dpos_x_m, dvel_x_mps, k)
-    yp, vyp, p11, p13, p33 = ekf_predict(est.y_m, est.vy_mps, m.m11, m.m13, m.m33,
-                                         dpos_y_m, dvel_y_mps, k)
-    # cross-axis block C = cov((x, v_x), (y, v_y)) moves by G C Gᵀ (Q_s has no cross terms)
-    p03 = m.m03 + dt * m.m23
-    p12 = m.m12 + dt * m.m23
-    p01 = m.m01 + dt * (m.m03 + m.m12) + dt * dt * m.m23
-    return PlaneEstimate(xp, yp, vxp, vyp, Sym4(p00, p01, p02, p03, p11, p12, p13, p22,
-                                                  m.m23, p33))
+    xp, vxp = predict_state(est.x_m, est.vx_mps, dpos_x_m, dvel_x_mps, k)
+    yp, vyp = predict_state(est.y_m, est.vy_mps, dpos_y_m, dvel_y_mps, k)
+    return PlaneEstimate(xp, yp, vxp, vyp, plane_predict_cov(est.cov, k))
 
 
 #: The update switches to direction cosines when the predicted horizontal distance is below
@@ -172,7 +173,7 @@ def plane_iekf_update_info(pred, prior_info, y_elev, y_azim, y_delay, y_doppler,
         UAV altitude (m, > 0) and vertical speed (m/s) of the slot.
     iterations : int
         Number of linearisations (>= 1; 1 is the plain EKF;
-        ``simulation.plane_loop.PLANE_UPDATE_ITERATIONS`` in the closed loop).
+        :data:`PLANE_UPDATE_ITERATIONS` in the closed loop).
     k : ModelConstants
 
     Returns
@@ -332,8 +333,8 @@ class PlaneExtendedKalmanFilter:
     P0 : array_like, shape (4, 4)
         Prior MSE matrix (symmetric positive definite).
     iterations : int, optional
-        Linearisations per update (default ``simulation.plane_loop.PLANE_UPDATE_ITERATIONS``,
-        the closed loop's).
+        Linearisations per update (default :data:`PLANE_UPDATE_ITERATIONS`, the closed
+        loop's).
 
     Attributes
     ----------
@@ -344,8 +345,6 @@ class PlaneExtendedKalmanFilter:
     """
 
     def __init__(self, params, s0, P0, iterations: int | None = None):
-        from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS
-
         self._k = params.constants()
         self.iterations = PLANE_UPDATE_ITERATIONS if iterations is None else int(iterations)
         if self.iterations < 1:
@@ -385,6 +384,6 @@ class PlaneExtendedKalmanFilter:
                                       float(y[3]), h, float(vz_mps), self.iterations, self._k)
 
 
-__all__ = ["PlaneEstimate", "PlaneExtendedKalmanFilter", "plane_ekf_predict",
-           "plane_ekf_update", "plane_iekf_update", "plane_iekf_update_info",
+__all__ = ["PLANE_UPDATE_ITERATIONS", "PlaneEstimate", "PlaneExtendedKalmanFilter",
+           "plane_ekf_predict", "plane_ekf_update", "plane_iekf_update", "plane_iekf_update_info",
            "plane_iekf_update_tol"]

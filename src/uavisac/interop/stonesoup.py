@@ -106,13 +106,13 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
 
 from uavisac.bounds.plane import plane_predicted_pcrb
 from uavisac.design.p1_plane import plane_design_step, plane_policy_code
+from uavisac.estimation.ekf_plane import PLANE_UPDATE_ITERATIONS
 from uavisac.model.plane import (
     plane_jacobian_terms,
     plane_measurement,
     plane_noise_variances,
 )
 from uavisac.params import ParameterError, SystemParams
-from uavisac.simulation.plane_loop import PLANE_UPDATE_ITERATIONS
 from uavisac.simulation.setup import fixed_angle_target, resolve_alpha
 from uavisac.sym4 import Sym4, sym4_inverse
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavisac import params as _params
 from uavisac._jit import jitable
 
 
@@ -25,17 +26,10 @@ def rate_bps_hz(x, k):
     return np.log2(1.0 + snr(x, k))
 
 
-@jitable
-def qos_radius_from_gain(snr_const_m2, qos_gain, altitude_m):
-    """QoS radius x_c = (snr_const_m2 / qos_gain − H²)^(1/2), m, from the gain
-    qos_gain = 2^γ_C − 1 (kernel; +inf for qos_gain <= 0, nan if the threshold cannot be met
-    at this altitude, 0 for a relative excess below 1e-12, which is rounding at x_c = 0)."""
-    if not qos_gain > 0.0:
-        return np.inf
-    r2 = snr_const_m2 / qos_gain - altitude_m**2
-    if r2 < 0.0:
-        return 0.0 if r2 > -1e-12 * altitude_m**2 else np.nan
-    return np.sqrt(r2)
+#: QoS radius x_c from the gain 2^γ_C − 1 at altitude H (kernel): the one source is
+#: :func:`uavisac.params.qos_radius_from_gain` (which :class:`~uavisac.params.SystemParams`
+#: needs without importing the model), registered here for compiled code.
+qos_radius_from_gain = jitable(_params.qos_radius_from_gain)
 
 
 @jitable

@@ -44,6 +44,7 @@ from typing import NamedTuple
 import numpy as np
 
 from uavisac._jit import jitable
+from uavisac.sym4 import Sym4
 
 
 class PlaneJacobian(NamedTuple):
@@ -194,6 +195,44 @@ def plane_jacobian_terms(x, y, vx, vy, h, vz, k):
     )
 
 
+@jitable
+def plane_fisher_from_terms(jt, w_elev, w_azim, w_delay, w_dopp):
+    """Measurement Fisher information J = Σ_i w_i h_iᵀ h_i from the Jacobian entries ``jt``
+    (:class:`PlaneJacobian`) and the information weights w_i = 1/σ_i² (elevation, azimuth,
+    delay, Doppler; :func:`plane_information_weights`).
+
+    The one assembly of J for the filter (:mod:`uavisac.estimation.ekf_plane`) and the bounds
+    (:func:`uavisac.bounds.plane.plane_fisher_information`).
+
+    Returns
+    -------
+    Sym4
+        Upper triangle of J in state order (x, y, v_x, v_y); m⁻², m⁻¹(m/s)⁻¹, (m/s)⁻².
+    """
+    ax = jt.elev_x * w_elev
+    ay = jt.elev_y * w_elev
+    bx = jt.azim_x * w_azim
+    by = jt.azim_y * w_azim
+    cx = jt.delay_x * w_delay
+    cy = jt.delay_y * w_delay
+    mx = jt.dopp_x * w_dopp
+    my = jt.dopp_y * w_dopp
+    mvx = jt.dopp_vx * w_dopp
+    mvy = jt.dopp_vy * w_dopp
+    return Sym4(
+        ax * jt.elev_x + bx * jt.azim_x + cx * jt.delay_x + mx * jt.dopp_x,
+        ax * jt.elev_y + bx * jt.azim_y + cx * jt.delay_y + mx * jt.dopp_y,
+        mx * jt.dopp_vx,
+        mx * jt.dopp_vy,
+        ay * jt.elev_y + by * jt.azim_y + cy * jt.delay_y + my * jt.dopp_y,
+        my * jt.dopp_vx,
+        my * jt.dopp_vy,
+        mvx * jt.dopp_vx,
+        mvx * jt.dopp_vy,
+        mvy * jt.dopp_vy,
+    )
+
+
 def plane_jacobian(x, y, vx, vy, h, vz, k) -> np.ndarray:
     """Measurement Jacobian of the plane geometry as an array of shape (..., 4, 4).
 
@@ -211,6 +250,7 @@ def plane_jacobian(x, y, vx, vy, h, vz, k) -> np.ndarray:
     return out
 
 
-__all__ = ["PlaneJacobian", "plane_information_weights", "plane_jacobian",
+__all__ = ["PlaneJacobian", "plane_fisher_from_terms", "plane_information_weights",
+           "plane_jacobian",
            "plane_jacobian_terms", "plane_measurement", "plane_noise_variances", "wrap_angle",
            "wrap_angle_scalar"]

@@ -122,3 +122,34 @@ def noise_variances(x, k):
     d2 = x * x + h * h
     d4 = d2 * d2
     return k.var_scale_1 * d4 * d2 / (h * h), k.var_scale_2 * d4, k.var_scale_3 * d4
+
+
+@jitable(inline="always")
+def fisher_constants(altitude_m, k):
+    """The constants of the measurement Fisher information at altitude H (one source for the
+    line design and the plane bounds).
+
+    With s = x² + H² (line; the plane's ρ² + H²) and c_i = ``var_scale_i`` (eqs.
+    ``formu::Hne``, ``predMeaNoiVar``): ι²/σ1² = K1 s⁻⁵, κ²/σ2² = K2 x² s⁻³,
+    ν²/σ3² = K3 x² s⁻³ and ζ²/σ3² = K3 H⁴ v² s⁻⁵, where
+
+        K1 = H⁴ / c1,   K2 = 4 / (c² c2),   K3 = 4 f_c² / (c² c3).
+
+    Parameters
+    ----------
+    altitude_m : float
+        UAV altitude H, m (the line's ``k.altitude_m``; the plane's altitude of the slot).
+    k : ModelConstants
+        Uses c_mps, carrier_hz and var_scale_1..3.
+
+    Returns
+    -------
+    h2, k1, k2, k3 : float
+        H² (m²), K1 (m⁸), K2 (m²), K3 (m² s²); radians counted as 1.
+    """
+    h2 = altitude_m * altitude_m
+    cc = k.c_mps * k.c_mps
+    k1 = h2 * h2 / k.var_scale_1
+    k2 = 4.0 / (cc * k.var_scale_2)
+    k3 = 4.0 * k.carrier_hz * k.carrier_hz / (cc * k.var_scale_3)
+    return h2, k1, k2, k3

@@ -25,16 +25,11 @@ from uavisac._jit import jitable
 from uavisac.bounds.pcrb import measurement_crb, predicted_pcrb
 from uavisac.design.policies import design_step
 from uavisac.design.receding import MAX_HORIZON
-from uavisac.estimation.ekf import ekf_predict, iekf_update, inverse_2x2
+from uavisac.estimation.ekf import UPDATE_ITERATIONS, ekf_predict, iekf_update, inverse_2x2
 from uavisac.model.communication import rate_bps_hz
 from uavisac.model.radar import measurement, noise_variances
 from uavisac.simulation.random import standard_normal
 from uavisac.simulation.schema import LINE_TRACE
-
-#: Linearisations of the EKF update per slot. 1 is the paper's EKF; under the paper's
-#: process noise its Doppler linearisation error makes it overconfident (NEES ≈ 5 instead
-#: of 2, docs/errata.md E20); a second Gauss-Newton iteration restores consistency.
-UPDATE_ITERATIONS = 2
 
 # ----------------------------------------------------------------------------- carried state
 S_OBJ_POS, S_OBJ_VEL, S_UAV_POS, S_UAV_VEL, S_XHAT, S_VHAT, S_M11, S_M12, S_M22, S_PLAN = range(10)

@@ -32,19 +32,17 @@ import numpy as np
 from uavisac._jit import jitable
 from uavisac.bounds.plane import plane_pcrb_blocks, plane_prior_blocks
 from uavisac.design.receding_plane import PLAN_LEN, plane_policy_step
-from uavisac.estimation.ekf_plane import PlaneEstimate, plane_ekf_predict, plane_iekf_update_info
+from uavisac.estimation.ekf_plane import (
+    PLANE_UPDATE_ITERATIONS,
+    PlaneEstimate,
+    plane_ekf_predict,
+    plane_iekf_update_info,
+)
 from uavisac.model.communication import rate_from_distance
 from uavisac.model.plane import plane_measurement, plane_noise_variances, wrap_angle_scalar
 from uavisac.simulation.random import standard_normal
 from uavisac.simulation.schema import PLANE_TRACE
 from uavisac.sym4 import Sym4, sym4_inverse, sym4_quadform
-
-#: Linearisations of the plane EKF update per slot. The line geometry's 2
-#: (``closed_loop.UPDATE_ITERATIONS``) leave the first update overconfident in the plane
-#: (mean NEES 5.44 ± 0.04 at slot 1 instead of 4, 20 000 trials: the tangential velocity is
-#: known only to ~1 m/s there, and the Doppler is bilinear); 3 bring it to 4.19 ± 0.02, the
-#: same as 4 or 8 (after 3 the estimate is within ~1e-8 σ of the converged one).
-PLANE_UPDATE_ITERATIONS = 3
 
 # ----------------------------------------------------------------------------- carried state
 (Q_OBJ_X, Q_OBJ_Y, Q_OBJ_VX, Q_OBJ_VY, Q_UAV_X, Q_UAV_Y, Q_UAV_VX, Q_UAV_VY, Q_UAV_H,
