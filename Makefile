@@ -19,8 +19,10 @@ $(VENV)/.docs-installed: $(VENV)/.installed pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[docs]'
 	touch $@
 
+# lint-imports: the layer rule of docs/architecture.md ([tool.importlinter] in pyproject.toml).
 test: venv
 	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest
 
 reproduce: venv
@@ -43,4 +45,4 @@ docs: $(VENV)/.docs-installed
 	$(BIN)/python docs/check_api.py
 
 clean:
-	rm -rf $(VENV) $(RESULTS) .pytest_cache docs/_build docs/api docs/auto_tutorials
+	rm -rf $(VENV) $(RESULTS) .pytest_cache .import_linter_cache docs/_build docs/api docs/auto_tutorials

@@ -24,8 +24,16 @@ from uavisac.model import (
     snr,
     transition_matrix,
 )
-from uavisac.model.motion import control_input
+from uavisac.model.motion import (
+    control_input,
+    inverse_2x2,
+    plane_predict_cov,
+    predict_cov,
+    predict_state,
+)
+from uavisac.model.radar import fisher_constants
 from uavisac.params import SystemParams
+from uavisac.sym4 import sym4_from_array, sym4_to_array
 
 C = 3e8
 FC = 30e9
@@ -70,6 +78,46 @@ def test_process_noise_is_integral_of_white_acceleration_model(dt, q):
 def test_control_input():
     dp, dv = control_input(12.0, 10.0, 0.2)
     assert dp == pytest.approx(0.4) and dv == pytest.approx(2.0)
+
+
+def test_prediction_kernels_are_g_m_gt_plus_q():
+    """x̆ = G x − u_A and M_p = G M Gᵀ + Q_s (line), the same per axis in the plane with the
+    cross-axis block moved by G alone: against NumPy matrix products."""
+    k = SystemParams(slot_s=0.3, process_noise=2.5).constants()
+    dt = k.slot_s
+    g = transition_matrix(dt)
+    q = process_noise_cov(dt, k.process_noise)
+    m = np.array([[4.0, 0.7], [0.7, 1.5]])
+    np.testing.assert_allclose(predict_state(10.0, -2.0, 0.4, 1.0, k),
+                               g @ [10.0, -2.0] - [0.4, 1.0], rtol=1e-15)
+    p11, p12, p22 = predict_cov(m[0, 0], m[0, 1], m[1, 1], k)
+    np.testing.assert_allclose([[p11, p12], [p12, p22]], g @ m @ g.T + q, rtol=1e-14)
+    # plane, state order (x, y, v_x, v_y)
+    g4 = np.kron(g, np.eye(2))
+    q4 = np.kron(q, np.eye(2))
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(4, 4))
+    m4 = a @ a.T + 4 * np.eye(4)
+    np.testing.assert_allclose(sym4_to_array(plane_predict_cov(sym4_from_array(m4), k)),
+                               g4 @ m4 @ g4.T + q4, rtol=1e-13)
+    i11, i12, i22 = inverse_2x2(m[0, 0], m[0, 1], m[1, 1])
+    np.testing.assert_allclose([[i11, i12], [i12, i22]], np.linalg.inv(m), rtol=1e-14)
+
+
+@pytest.mark.parametrize("x,v,h", [(28.0, 3.0, 50.0), (-7.0, -1.5, 40.25), (300.0, 9.0, 60.0)])
+def test_fisher_constants_give_the_fisher_terms(x, v, h):
+    """K1..K3 of the design and the plane bounds: ι²/σ1² = K1 s⁻⁵, κ²/σ2² = K2 x² s⁻³,
+    ν²/σ3² = K3 x² s⁻³, ζ²/σ3² = K3 H⁴ v² s⁻⁵ against the Jacobian and noise variances."""
+    k = _k(h)
+    iota, kappa, zeta, nu = jacobian_terms(x, v, k)
+    s1, s2, s3 = noise_variances(x, k)
+    h2, k1, k2, k3 = fisher_constants(h, k)
+    s = x * x + h * h
+    assert h2 == h * h
+    assert k1 * s**-5 == pytest.approx(iota**2 / s1, rel=1e-13)
+    assert k2 * x * x * s**-3 == pytest.approx(kappa**2 / s2, rel=1e-13)
+    assert k3 * x * x * s**-3 == pytest.approx(nu**2 / s3, rel=1e-13)
+    assert k3 * h2 * h2 * v * v * s**-5 == pytest.approx(zeta**2 / s3, rel=1e-13)
 
 
 # ---------------------------------------------------------------------------- radar: h

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from uavisac.params import (
@@ -15,6 +16,7 @@ from uavisac.params import (
     ModelConstants,
     ParameterError,
     SystemParams,
+    check_alpha,
     dbm_to_w,
     parse_param_assignments,
 )
@@ -196,3 +198,29 @@ def test_parse_param_assignments():
         parse_param_assignments(["altitude_m"])
     with pytest.raises(ParameterError, match=r"altitude_m='abc'"):
         parse_param_assignments(["altitude_m=abc"])
+
+
+
+@pytest.mark.parametrize("alpha,expected", [(0, 0.0), (1, 1.0), (0.25, 0.25),
+                                            (np.float32(0.5), 0.5), (np.int64(1), 1.0)])
+def test_check_alpha_accepts_reals_in_the_unit_interval(alpha, expected):
+    a = check_alpha(alpha)
+    assert type(a) is float and a == expected
+
+
+@pytest.mark.parametrize("alpha,what", [(True, "is not a number"), ("0.5", "is not a number"),
+                                        (None, "is not a number"), (-0.1, "out of range"),
+                                        (1.5, "out of range"), (math.nan, "out of range"),
+                                        (math.inf, "out of range")])
+def test_check_alpha_names_the_parameter_and_the_range(alpha, what):
+    with pytest.raises(ParameterError, match=rf"^parameter alpha=.* {what}; allowed: \[0, 1\]$"):
+        check_alpha(alpha)
+
+
+def test_solver_and_steady_state_share_the_alpha_check():
+    from uavisac.bounds.steady_state import steady_state
+    from uavisac.design.sp1 import optimal_state
+
+    for solve in (optimal_state, steady_state):
+        with pytest.raises(ParameterError, match=r"^parameter alpha=2 out of range"):
+            solve(SystemParams(), alpha=2)

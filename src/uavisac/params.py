@@ -50,10 +50,23 @@ class ParameterError(ValueError):
 
 
 def check_alpha(alpha) -> float:
-    """The position weight α as a float, or :class:`ParameterError` naming it.
+    """The position weight α given apart from :class:`SystemParams` (the ``alpha=`` argument
+    of the SP1 solver and of the steady state), checked.
 
-    The check of an ``alpha`` given apart from :class:`SystemParams` (the solvers' and the
-    steady state's ``alpha=`` argument): a real number (Python or NumPy, not bool) in [0, 1].
+    Parameters
+    ----------
+    alpha : real number
+        Weight of the position bound (1 − α weighs velocity), dimensionless: a Python or
+        NumPy real, not a bool, in [0, 1].
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        Naming ``alpha``, its value and the allowed range.
     """
     if isinstance(alpha, bool) or not isinstance(alpha, numbers.Real):
         raise ParameterError(f"parameter alpha={alpha!r} is not a number; allowed: [0, 1]")
@@ -64,13 +77,27 @@ def check_alpha(alpha) -> float:
 
 
 def qos_radius_from_gain(snr_const_m2, qos_gain, altitude_m):
-    """QoS radius x_c = (snr_const_m2 / qos_gain − H²)^(1/2), m, from the gain
-    qos_gain = 2^γ_C − 1 (+inf for qos_gain <= 0, nan if the threshold cannot be met at this
-    altitude, 0 for a relative excess below 1e-12, which is rounding at x_c = 0).
+    """QoS radius x_c = (snr_const_m2 / qos_gain − H²)^(1/2) of (P1.k a).
 
-    Here for :attr:`SystemParams.qos_radius_m` (so that this module imports nothing of the
-    package); the same function is the compiled kernel of the plane's per-altitude radius,
-    registered by :mod:`uavisac.model.communication` (``math`` only, which numba compiles).
+    The one source of x_c: :attr:`uavisac.params.SystemParams.qos_radius_m` calls it here
+    (this module imports nothing of the package), and :mod:`uavisac.model.communication`
+    registers the same function as the compiled kernel of the plane's per-altitude radius
+    (``math`` only, which numba compiles).
+
+    Parameters
+    ----------
+    snr_const_m2 : float
+        Communication SNR constant P_A N_t λ² / (16 π² σ_C²), m² (SNR = this / d²).
+    qos_gain : float
+        2^γ_C − 1 for the rate threshold γ_C (bps/Hz).
+    altitude_m : float
+        UAV altitude H, m.
+
+    Returns
+    -------
+    float
+        x_c in m: +inf for qos_gain <= 0, nan if the threshold cannot be met at this
+        altitude, 0 for a relative excess below 1e-12 (rounding at x_c = 0).
     """
     if not qos_gain > 0.0:
         return math.inf
