@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import numbers
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
@@ -46,6 +47,64 @@ class ParameterError(ValueError):
 
     The message names the parameter, its value and what is allowed.
     """
+
+
+def check_alpha(alpha) -> float:
+    """The position weight α given apart from :class:`SystemParams` (the ``alpha=`` argument
+    of the SP1 solver and of the steady state), checked.
+
+    Parameters
+    ----------
+    alpha : real number
+        Weight of the position bound (1 − α weighs velocity), dimensionless: a Python or
+        NumPy real, not a bool, in [0, 1].
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        Naming ``alpha``, its value and the allowed range.
+    """
+    if isinstance(alpha, bool) or not isinstance(alpha, numbers.Real):
+        raise ParameterError(f"parameter alpha={alpha!r} is not a number; allowed: [0, 1]")
+    a = float(alpha)
+    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
+        raise ParameterError(f"parameter alpha={alpha!r} out of range; allowed: [0, 1]")
+    return a
+
+
+def qos_radius_from_gain(snr_const_m2, qos_gain, altitude_m):
+    """QoS radius x_c = (snr_const_m2 / qos_gain − H²)^(1/2) of (P1.k a).
+
+    The one source of x_c: :attr:`uavisac.params.SystemParams.qos_radius_m` calls it here
+    (this module imports nothing of the package), and :mod:`uavisac.model.communication`
+    registers the same function as the compiled kernel of the plane's per-altitude radius
+    (``math`` only, which numba compiles).
+
+    Parameters
+    ----------
+    snr_const_m2 : float
+        Communication SNR constant P_A N_t λ² / (16 π² σ_C²), m² (SNR = this / d²).
+    qos_gain : float
+        2^γ_C − 1 for the rate threshold γ_C (bps/Hz).
+    altitude_m : float
+        UAV altitude H, m.
+
+    Returns
+    -------
+    float
+        x_c in m: +inf for qos_gain <= 0, nan if the threshold cannot be met at this
+        altitude, 0 for a relative excess below 1e-12 (rounding at x_c = 0).
+    """
+    if not qos_gain > 0.0:
+        return math.inf
+    r2 = snr_const_m2 / qos_gain - altitude_m**2
+    if r2 < 0.0:
+        return 0.0 if r2 > -1e-12 * altitude_m**2 else math.nan
+    return math.sqrt(r2)
 
 
 def read_toml(path, what: str) -> dict:
@@ -463,9 +522,9 @@ class SystemParams:
     @property
     def qos_radius_m(self) -> float:
         """QoS radius x_c of (P1.k a): the largest ``|x|`` with rate >= γ_C, m (inf if γ_C = 0)."""
-        from uavisac.model.communication import qos_radius
-
-        return qos_radius(self.snr_const_m2, self.altitude_m, self.rate_threshold_bps_hz)
+        return float(qos_radius_from_gain(self.snr_const_m2,
+                                          2.0**self.rate_threshold_bps_hz - 1.0,
+                                          self.altitude_m))
 
     def constants(self) -> ModelConstants:
         """The flat constants used by the numerical kernels."""
