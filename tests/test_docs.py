@@ -141,8 +141,8 @@ def test_reexported_names_resolve_to_their_definition():
         "uavisac.engine.montecarlo.run_montecarlo"
     assert canonical_name("uavisac.sweep.SweepSpec") == "uavisac.sweep.spec.SweepSpec"
     assert canonical_name("uavisac.SystemParams") == "uavisac.params.SystemParams"
-    assert canonical_name("uavisac.engine.realtime.rt_plan") == \
-        "uavisac.engine.realtime.rt_plan"  # a numba dispatcher
+    assert canonical_name("uavisac.engine.realtime.rt_update") == \
+        "uavisac.engine.realtime.rt_update"  # a numba dispatcher
     assert canonical_name("uavisac.model") == "uavisac.model"
     assert canonical_name("uavisac.model.no_such_function") is None
 
@@ -262,8 +262,8 @@ def test_readme_commands_use_existing_commands_options_and_files():
         for word in c[2:]:
             if word.startswith("--"):
                 assert word in options, (c, word)
-            elif word.startswith("examples/"):
-                assert (ROOT / word).is_file(), word
+            elif word.startswith("examples/"):  # a file, or a policy PATH.py:NAME
+                assert (ROOT / word.split(":")[0]).is_file(), word
 
 
 def test_readme_parts_included_by_the_docs_exist_once():
