@@ -57,9 +57,14 @@ def test_optimal_state_options_and_params(capsys):
     xi = 4 * 120.0**2 - 5 * 36.0**2
     chi = (120.0 / d["x_star_m"]) ** 2
     assert xi * chi**3 - 12 * 120.0**2 * chi - 8 * 120.0**2 == pytest.approx(0, abs=1e-6 * xi)
-    # --alpha overrides --param alpha
-    d2 = _json(capsys, ["optimal-state", "--param", "alpha=1", "--alpha", "0", "--json"])
+    # --alpha and --param alpha are one level: the same value is accepted, another refused
+    d2 = _json(capsys, ["optimal-state", "--param", "alpha=0", "--alpha", "0", "--json"])
     assert d2["alpha"] == 0.0
+    with pytest.raises(SystemExit) as exc:
+        main(["optimal-state", "--param", "alpha=1", "--alpha", "0", "--json"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "given twice" in err and "--param alpha=1" in err and "(--alpha)" in err
     # x* = 0 gives CRB_v = +inf, written as null (strict JSON)
     d3 = _json(capsys, ["optimal-state", "--altitude", "30", "--alpha", "1", "--json"])
     assert d3["x_star_m"] == 0.0 and d3["crb_vel_m2ps2"] is None
@@ -81,13 +86,27 @@ def test_optimal_state_human_readable(capsys):
 def test_params_lists_every_parameter(capsys):
     main(["params"])
     out = capsys.readouterr().out
-    lines = out.strip().splitlines()
+    params_part, _, scenario_part = out.strip().partition("\n\n")
+    lines = params_part.splitlines()
     assert len(lines) == len(PARAM_SPECS) + 1
     for name, spec in PARAM_SPECS.items():
         line = next(ln for ln in lines if ln.split()[0] == name)
         default = SystemParams().to_dict()[name]
         assert float(line.split()[1]) == pytest.approx(default)
         assert spec.unit in line and spec.meaning in line
+    # the second table: every scenario key with its default and how to set it
+    import dataclasses
+
+    from uavisac.simulation.scenario import Scenario
+
+    rows = scenario_part.splitlines()[2:]
+    fields = dataclasses.fields(Scenario)
+    assert [r.split()[0] for r in rows] == [f.name for f in fields]
+    for row, f in zip(rows, fields, strict=True):
+        if isinstance(f.default, float):
+            assert float(row.split()[1]) == f.default
+    tau = next(r for r in rows if r.startswith("object_speed_tau_s"))
+    assert "--scenario-param" in tau and " s " in tau
 
 
 @pytest.mark.parametrize("args,needle", [

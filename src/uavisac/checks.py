@@ -147,7 +147,9 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
         warnings.append(
             f"the object is faster than the UAV (max_speed_mps={outrun[2]:g}) in "
             f"{100 * outrun[0]:.3g} % of {outrun[1]}: the CV random walk's speed grows as "
-            "sqrt(q~ t); set the scenario's object_speed_tau_s for a bounded speed")
+            "sqrt(q~ t); for a bounded speed set the scenario key object_speed_tau_s "
+            "(--scenario-param object_speed_tau_s=5, or object_speed_tau_s = 5 in the "
+            "scenario file)")
     return Health(nonfinite, warnings, flags)
 
 

@@ -514,44 +514,149 @@ def _check_declarations() -> None:
 _check_declarations()
 
 
-def parse_param_assignments(items: list[str] | tuple[str, ...]) -> dict[str, float]:
-    """Parse ``NAME=VALUE`` strings (CLI ``--param``) into a dict, checking the names.
+def parse_assignment(item: str, option: str = "--param") -> tuple[str, str]:
+    """``NAME=VALUE`` split into its stripped name and value text (``option`` in messages).
 
     Raises
     ------
     ParameterError
-        For a malformed item, an unknown name or a value that is not a number.
+        For an item without ``=`` or with an empty name.
     """
-    out: dict[str, float] = {}
+    name, eq, text = item.partition("=")
+    if not eq or not name.strip():
+        raise ParameterError(f"{option} {item!r} is not of the form NAME=VALUE")
+    return name.strip(), text.strip()
+
+
+def parse_number(name: str, text: str, kind: type = float, what: str = "parameter"
+                 ) -> float | int:
+    """The number ``text`` of ``name`` (an int when ``kind`` is int and it is integral)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ParameterError(
+            f"{what} {name}={text!r} is not a number; allowed: a finite real number"
+        ) from None
+    if kind is int and value.is_integer():
+        return int(value)
+    return value
+
+
+def parse_param_assignments(items: list[str] | tuple[str, ...]) -> dict[str, float]:
+    """Parse ``NAME=VALUE`` strings (CLI ``--param``) into a dict, checking the names.
+
+    A name given twice with the same value is accepted, with different values refused
+    (:func:`merge_sources`).
+
+    Raises
+    ------
+    ParameterError
+        For a malformed item, an unknown name, a value that is not a number or a name given
+        twice with different values.
+    """
+    return merge_sources(param_sources(items))
+
+
+def param_sources(items: list[str] | tuple[str, ...]) -> list[tuple[str, dict[str, Any]]]:
+    """``--param NAME=VALUE`` items as sources of :func:`merge_sources` (names checked)."""
+    sources = []
     for item in items:
-        if "=" not in item:
-            raise ParameterError(f"--param {item!r} is not of the form NAME=VALUE")
-        name, _, text = item.partition("=")
-        name = name.strip()
+        name, text = parse_assignment(item)
         SystemParams.check_names([name])
-        try:
-            value = float(text)
-        except ValueError:
-            raise ParameterError(
-                f"parameter {name}={text!r} is not a number; allowed: a finite real number"
-            ) from None
-        if PARAM_SPECS[name].kind is int and value.is_integer():
-            value = int(value)
-        set_once(out, name, value, "the command line")
-    return out
+        sources.append((f"--param {name}={text}",
+                        {name: parse_number(name, text, PARAM_SPECS[name].kind)}))
+    return sources
 
 
-def set_once(values: dict[str, Any], name: str, value: Any, where: str) -> None:
+def set_once(values: dict[str, Any], name: str, value: Any, where: str,
+             origins: dict[str, str] | None = None, what: str = "parameter") -> None:
     """``values[name] = value``, refusing a second, different value for the same name.
 
-    ``where`` names the source in the message (e.g. ``"--param"``, ``"the command line"``).
+    ``where`` names the source of ``value`` in the message (e.g. ``"--alpha"``); ``origins``
+    (name -> where), when given, remembers the source of each value so that a refusal names
+    both places; ``what`` names the kind of name (``"parameter"``, ``"scenario key"``).
 
     Raises
     ------
     ParameterError
         If ``name`` is already set to another value.
     """
-    if name in values and values[name] != value:
-        raise ParameterError(f"parameter {name} is given twice on {where} with different "
-                             f"values ({values[name]!r} and {value!r}); give it once")
+    if name in values and not _same_value(values[name], value):
+        first = origins.get(name, "?") if origins is not None else where
+        raise ParameterError(
+            f"{what} {name} is given twice with different values: {values[name]!r} "
+            f"({first}) and {value!r} ({where}); give it once")
     values[name] = value
+    if origins is not None:
+        origins.setdefault(name, where)
+
+
+def _same_value(a: Any, b: Any) -> bool:
+    if isinstance(a, int | float) and isinstance(b, int | float) and not (
+            isinstance(a, bool) or isinstance(b, bool)):
+        return float(a) == float(b)
+    return a == b
+
+
+def merge_sources(*levels, what: str = "parameter") -> dict[str, Any]:
+    """Values from several sources by uavisac's one precedence rule.
+
+    Each level is a sequence of ``(where, mapping)`` sources, ``where`` naming the source in
+    messages (``"--alpha"``, ``"[params] of scenario file 'a.toml'"``). A later level
+    overrides an earlier one (defaults < scenario file < command line); within one level a
+    name given twice (by two sources, or twice in one) with different values is refused,
+    naming both places, and the same value twice is accepted.
+
+    Returns
+    -------
+    dict
+        name -> value.
+
+    Raises
+    ------
+    ParameterError
+        For a name given twice in one level with different values.
+    """
+    out: dict[str, Any] = {}
+    for level in levels:
+        seen: dict[str, Any] = {}
+        origins: dict[str, str] = {}
+        for where, mapping in level:
+            for name, value in mapping.items():
+                set_once(seen, name, value, where, origins, what)
+        out.update(seen)
+    return out
+
+
+#: Parameters that only the plane geometry reads (the line geometry's kernels ignore them:
+#: a non-default value with geometry "line" is refused, :func:`check_geometry_params`).
+PLANE_ONLY_PARAMS = ("a4", "min_altitude_m", "max_altitude_m", "max_climb_mps")
+
+
+def check_geometry_params(params: SystemParams | Mapping[str, Any], geometry: str,
+                          where: str = "") -> None:
+    """Refuse a plane-only parameter (:data:`PLANE_ONLY_PARAMS`) other than its default in
+    the line geometry (the line would silently ignore it). ``params``: the parameters, or a
+    mapping of some names to values; ``where`` prefixes the message (e.g.
+    ``"grid point geometry=line, a4=2: "``).
+
+    Raises
+    ------
+    ParameterError
+        Naming the parameter, its value and the geometry.
+    """
+    if geometry != "line":
+        return
+    values = params.to_dict() if isinstance(params, SystemParams) else params
+    for name in PLANE_ONLY_PARAMS:
+        if name not in values:
+            continue
+        value, default = values[name], _PARAM_DEFAULTS[name]
+        if value != default:
+            raise ParameterError(
+                f"{where}parameter {name}={value!r} applies to the plane geometry only; "
+                f"this run has geometry='line' (allowed there: the default {default:g}, or "
+                "set geometry plane)")
+
+
+_PARAM_DEFAULTS = {f.name: f.default for f in dataclasses.fields(SystemParams)}

@@ -1,10 +1,13 @@
 """Options and input resolution shared by the run commands (simulate, montecarlo, sweep).
 
-Precedence: command-line flags (``--alpha``, ``--altitude``, ``--slots``, ``--seed``,
-``--policy``) and ``--param NAME=VALUE`` override the scenario file (``--config``), which
-overrides the defaults. A name given twice with different values on the command line
-(``--alpha 0.2 --param alpha=0.9``, or two ``--param`` items) is refused, as is a scenario
-file that sets a name both at the top level and in ``[params]``.
+Precedence (one rule, :func:`uavisac.params.merge_sources`): command-line flags
+(``--alpha``, ``--altitude``, ``--slots``, ``--seed``, ``--policy``), ``--param NAME=VALUE``
+and ``--scenario-param NAME=VALUE`` override the scenario file (``--config``), which
+overrides the defaults. Within one level a name given twice with different values
+(``--alpha 0.2 --param alpha=0.9``, two ``--param`` items, a scenario file's top level and
+its ``[params]``) is refused naming both places; the same value twice is accepted. A
+repeated option (``--alpha 0.2 --alpha 0.9``) is refused by the command group
+(:func:`uavisac.cli.main.check_repeated_options`).
 """
 
 from __future__ import annotations
@@ -13,7 +16,13 @@ import dataclasses
 from pathlib import Path
 
 from uavisac.design.registry import PLANE_POLICIES, POLICIES
-from uavisac.params import ParameterError, SystemParams, parse_param_assignments, set_once
+from uavisac.params import (
+    ParameterError,
+    SystemParams,
+    check_geometry_params,
+    merge_sources,
+    param_sources,
+)
 from uavisac.simulation.scenario import Scenario, load_scenario_file
 
 #: Help of ``--policy`` (from the registry, so that a new policy shows up by itself).
@@ -45,13 +54,27 @@ def check_seed(seed) -> int:
 def command_line_params(param: list[str] | None, **flags) -> dict:
     """``--param`` items plus the parameter flags (``alpha=...``, ``altitude_m=...``).
 
-    A flag that is None is not given. A name set twice with different values is refused.
+    A flag that is None is not given. A name set twice with different values is refused
+    (:func:`uavisac.params.merge_sources`, naming both places).
     """
-    values = parse_param_assignments(param or [])
+    return merge_sources(command_line_sources(param, **flags))
+
+
+def command_line_sources(param: list[str] | None, **flags) -> list:
+    """The command line's parameter sources (``--param`` items, then the flags)."""
+    sources = param_sources(param or [])
     for name, value in flags.items():
         if value is not None:
-            set_once(values, name, value, "the command line")
-    return values
+            sources.append((FLAG_NAMES.get(name, f"--{name}"), {name: value}))
+    return sources
+
+
+#: The option of each parameter flag.
+FLAG_NAMES = {"alpha": "--alpha", "altitude_m": "--altitude"}
+
+#: Help of ``--scenario-param``.
+SCENARIO_PARAM_HELP = ("NAME=VALUE: a scenario key, e.g. object_speed_tau_s=5 (repeatable; "
+                       "see `uavisac params`, table 'scenario keys').")
 
 
 def resolve_run_inputs(
@@ -63,34 +86,42 @@ def resolve_run_inputs(
     seed: int | None,
     geometry: str | None = None,
     altitude: float | None = None,
+    scenario_param: list[str] | None = None,
 ) -> RunInputs:
     """Combine defaults < scenario file < flags into validated run inputs.
 
     Raises
     ------
     ParameterError
-        For any invalid or unknown name or value (the message names it).
+        For any invalid or unknown name or value (the message names it), a name given twice
+        with different values in one level, and a plane-only parameter other than its
+        default in the line geometry.
     FileNotFoundError
         For a missing scenario file.
     """
     from uavisac.design.policies import policy_code
+    from uavisac.simulation.scenario import scenario_param_sources
 
-    cli = command_line_params(param, alpha=alpha, altitude_m=altitude)
+    cli = command_line_sources(param, alpha=alpha, altitude_m=altitude)
     scenario = Scenario()
-    file_params: dict = {}
+    file_level: list = []
     run: dict = {}
     if config is not None:
         sf = load_scenario_file(config)
-        scenario, file_params, run = sf.scenario, sf.params, sf.run
-    values = dict(file_params)
-    if "alpha" in run:  # the file's top-level alpha (never also in its [params])
-        values["alpha"] = run["alpha"]
-    values.update(cli)
-    params = SystemParams.from_mapping(values)
+        scenario, run = sf.scenario, sf.run
+        where = f"scenario file {str(config)!r}"
+        file_level = [(f"the top level of {where}",
+                       {"alpha": run["alpha"]} if "alpha" in run else {}),
+                      (f"[params] of {where}", sf.params)]
+    params = SystemParams.from_mapping(merge_sources(file_level, cli))
+    changes = merge_sources(scenario_param_sources(scenario_param), what="scenario key")
     if geometry is not None and geometry != scenario.geometry:
-        scenario = scenario.replace(geometry=geometry)
+        changes["geometry"] = geometry
     if slots is not None:
-        scenario = scenario.replace(slots=slots)
+        changes["slots"] = slots
+    if changes:
+        scenario = scenario.replace(**changes)
+    check_geometry_params(params, scenario.geometry)
     policy = policy if policy is not None else run.get("policy", "proposed")
     policy_code(policy)
     seed = check_seed(seed if seed is not None else run.get("seed", 0))

@@ -8,27 +8,30 @@ import math
 import typer
 
 from uavisac.cli.main import app
-from uavisac.params import PARAM_SPECS, SystemParams, parse_param_assignments
+from uavisac.params import PARAM_SPECS, SystemParams, check_geometry_params
 
 #: Keys of ``optimal-state --json``, in this order (further keys follow them).
 JSON_KEYS = ("x_star_m", "v_star_mps", "phi_star_deg", "crb_pos_m2", "crb_vel_m2ps2",
              "rate_bps_hz")
 
 
-def _sp1_params(param: list[str] | None, altitude: float | None, alpha: float | None
-                ) -> SystemParams:
-    """Parameters for (SP1): ``--param`` items, then ``--altitude`` / ``--alpha`` on top.
+def _sp1_params(param: list[str] | None, altitude: float | None, alpha: float | None,
+                geometry: str = "line") -> SystemParams:
+    """Parameters for (SP1): ``--param`` items, ``--altitude`` and ``--alpha`` (one level of
+    :func:`uavisac.params.merge_sources`: a name given twice with different values is
+    refused).
 
     (SP1) relaxes the QoS constraint (opt-cstrt-a), so unless ``rate_threshold_bps_hz`` is
-    given explicitly it is set to 0 (any altitude is then valid).
+    given explicitly it is set to 0 (any altitude is then valid). A plane-only parameter
+    other than its default is refused in the line geometry.
     """
-    values: dict[str, float] = parse_param_assignments(list(param or []))
-    if altitude is not None:
-        values["altitude_m"] = altitude
-    if alpha is not None:
-        values["alpha"] = alpha
+    from uavisac.cli.common import command_line_params
+
+    values = command_line_params(param, alpha=alpha, altitude_m=altitude)
     values.setdefault("rate_threshold_bps_hz", 0.0)
-    return SystemParams.from_mapping(values)
+    params = SystemParams.from_mapping(values)
+    check_geometry_params(params, geometry)
+    return params
 
 
 def _json_number(v):
@@ -45,10 +48,10 @@ def echo_json(d: dict, keys: tuple[str, ...]) -> None:
 
 #: Options shared by the commands that evaluate one design point (optimal-state,
 #: steady-state).
-ALTITUDE_OPTION = typer.Option(None, "--altitude", help="UAV altitude H, m (overrides --param "
-                               "altitude_m).")
-ALPHA_OPTION = typer.Option(None, "--alpha", help="Weighting factor α in [0, 1] (overrides "
-                            "--param alpha).")
+ALTITUDE_OPTION = typer.Option(None, "--altitude", help="UAV altitude H, m (= --param "
+                               "altitude_m=...).")
+ALPHA_OPTION = typer.Option(None, "--alpha", help="Weighting factor α in [0, 1] (= "
+                            "--param alpha=...).")
 PARAM_OPTION = typer.Option(None, "--param", help="NAME=VALUE, repeatable (see `uavisac "
                             "params`).")
 
@@ -86,12 +89,32 @@ def optimal_state_command(
 
 @app.command("params")
 def params_command() -> None:
-    """List every parameter: default, unit, allowed range, paper symbol and meaning."""
+    """List every parameter and scenario key: default, unit, allowed range and meaning."""
+    import dataclasses
+
+    from uavisac.simulation.scenario import SCENARIO_KEYS, Scenario
+
     defaults = SystemParams().to_dict()
     rows = [(name, f"{defaults[name]:g}", spec.unit, spec.allowed(), spec.symbol, spec.meaning)
             for name, spec in PARAM_SPECS.items()]
-    head = ("name", "default", "unit", "allowed", "symbol", "meaning")
-    widths = [max(len(r[i]) for r in [*rows, head]) for i in range(5)]
+    _table(("name", "default", "unit", "allowed", "symbol", "meaning"), rows)
+    typer.echo("")
+    typer.echo("scenario keys (a scenario file's top level; on simulate and montecarlo also "
+               "--scenario-param NAME=VALUE unless another option is named):")
+    scen = {f.name: getattr(Scenario(), f.name) for f in dataclasses.fields(Scenario)}
+    rows = [(name, _text(scen[name]), k.unit or "-", k.allowed, k.geometry, k.option,
+             k.meaning) for name, k in SCENARIO_KEYS.items()]
+    _table(("name", "default", "unit", "allowed", "geometry", "set with", "meaning"), rows)
+
+
+def _text(v) -> str:
+    return "none" if v is None else f"{v:g}" if isinstance(v, int | float) else str(v)
+
+
+def _table(head: tuple[str, ...], rows: list[tuple[str, ...]]) -> None:
+    """Columns padded to their widest cell; the last column (the meaning) is not padded."""
+    n = len(head) - 1
+    widths = [max(len(r[i]) for r in [*rows, head]) for i in range(n)]
     for r in [head, *rows]:
-        typer.echo("  ".join(c.ljust(w) for c, w in zip(r[:5], widths, strict=True))
-                   + "  " + r[5])
+        typer.echo("  ".join(c.ljust(w) for c, w in zip(r[:n], widths, strict=True))
+                   + "  " + r[n])

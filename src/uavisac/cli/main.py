@@ -21,18 +21,94 @@ import sys
 
 import typer
 from typer import Abort, Exit
+from typer.core import TyperGroup
 
 try:  # typer >= 0.20 vendors click
-    from typer._click.exceptions import ClickException, NoArgsIsHelpError
+    from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 except ImportError:  # pragma: no cover - older typer on real click
-    from click.exceptions import (
+    from click.exceptions import (  # type: ignore[no-redef]
         ClickException,
-        NoArgsIsHelpError,  # type: ignore[no-redef]
+        NoArgsIsHelpError,
+        UsageError,
     )
 
 from uavisac.params import ParameterError
 
+#: The order of ``uavisac --help``: from the parameters through single designs and runs to
+#: sweeps and figures (a command not listed follows, in registration order).
+COMMAND_ORDER = ("params", "optimal-state", "steady-state", "simulate", "montecarlo",
+                 "sweep", "plot", "figure", "reproduce")
+
+
+def check_repeated_options(command, args: list[str]) -> None:
+    """Refuse an option of ``command`` given twice in ``args`` with different values.
+
+    click keeps the last of a repeated option silently (``--alpha 0.2 --alpha 0.9`` would
+    run with 0.9); options declared repeatable (``--param``, ``--sel``, ...) and flags are
+    not checked here. The same value twice is accepted; numbers are compared as numbers
+    (``--alpha 0.5 --alpha .5`` is one value).
+
+    Raises
+    ------
+    click.UsageError
+        Naming the option and both values.
+    """
+    options = {}
+    for p in getattr(command, "params", ()):
+        if (getattr(p, "param_type_name", "") == "option" and not p.multiple
+                and not getattr(p, "is_flag", False) and not getattr(p, "count", False)):
+            for name in [*p.opts, *p.secondary_opts]:
+                options[name] = p
+    seen: dict[str, tuple[str, object]] = {}
+    i = 0
+    while i < len(args):
+        token = args[i]
+        if token == "--":
+            break
+        name, eq, text = token.partition("=")
+        p = options.get(name if eq and name.startswith("--") else token)
+        if p is None:
+            i += 1
+            continue
+        if not (eq and name.startswith("--")):
+            if i + 1 >= len(args):
+                break  # click reports the missing value
+            name, text = token, args[i + 1]
+            i += 1
+        i += 1
+        value = _option_value(text)
+        key = p.name
+        if key in seen and seen[key][1] != value:
+            raise UsageError(f"option {name} is given twice with different values "
+                             f"({seen[key][0]} and {text}); give it once")
+        seen.setdefault(key, (text, value))
+
+
+def _option_value(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+class _Group(TyperGroup):
+    """The ``uavisac`` command group: commands listed in :data:`COMMAND_ORDER`, and a
+    repeated option with different values refused (:func:`check_repeated_options`)."""
+
+    def list_commands(self, ctx) -> list[str]:
+        names = list(super().list_commands(ctx))
+        first = [n for n in COMMAND_ORDER if n in names]
+        return first + [n for n in names if n not in first]
+
+    def resolve_command(self, ctx, args):
+        cmd_name, cmd, rest = super().resolve_command(ctx, args)
+        if cmd is not None:
+            check_repeated_options(cmd, list(rest))
+        return cmd_name, cmd, rest
+
+
 app = typer.Typer(
+    cls=_Group,
     name="uavisac",
     help="UAV-enabled ISAC target tracking: bounds, optimal state, closed loop, Monte Carlo.",
     add_completion=False,

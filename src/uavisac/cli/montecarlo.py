@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from uavisac.cli.common import POLICY_HELP, resolve_run_inputs
+from uavisac.cli.common import POLICY_HELP, SCENARIO_PARAM_HELP, resolve_run_inputs
 from uavisac.cli.main import app
 from uavisac.cli.progress import ProgressBar
 from uavisac.params import ParameterError
@@ -56,6 +56,8 @@ def montecarlo_command(
     seed: int | None = typer.Option(None, "--seed", help="Run seed in [0, 2**64 - 1]."),
     param: list[str] | None = typer.Option(
         None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    scenario_param: list[str] | None = typer.Option(
+        None, "--scenario-param", help=SCENARIO_PARAM_HELP),
     geometry: str | None = typer.Option(
         None, "--geometry", help="line (default) or plane (overrides the scenario file)."),
     trace_trial: list[int] | None = typer.Option(
@@ -79,7 +81,7 @@ def montecarlo_command(
     if isinstance(trials, bool) or trials < 1:
         raise ParameterError(f"trials={trials!r} is not allowed; allowed: an integer >= 1")
     inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry=geometry,
-                                altitude=altitude)
+                                altitude=altitude, scenario_param=scenario_param)
     traced = sorted(set(trace_trial or ()))
     if traced and (traced[0] < 0 or traced[-1] >= trials):
         raise ParameterError(f"--trace-trial {traced[-1] if traced[-1] >= trials else traced[0]}"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from uavisac.cli.common import POLICY_HELP, resolve_run_inputs
+from uavisac.cli.common import POLICY_HELP, SCENARIO_PARAM_HELP, resolve_run_inputs
 from uavisac.cli.main import app
 
 #: Files a simulate run writes into its output directory.
@@ -30,10 +30,14 @@ def simulate_command(
     seed: int | None = typer.Option(None, "--seed", help="Run seed in [0, 2**64 - 1]."),
     param: list[str] | None = typer.Option(
         None, "--param", help="NAME=VALUE, repeatable (see `uavisac params`)."),
+    scenario_param: list[str] | None = typer.Option(
+        None, "--scenario-param", help=SCENARIO_PARAM_HELP),
     geometry: str | None = typer.Option(
         None, "--geometry", help="line (default) or plane (overrides the scenario file)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace the results of "
                                    "another run in OUT instead of refusing."),
+    quiet: bool = typer.Option(False, "--quiet", help="No notes on stderr (as montecarlo "
+                               "--quiet; warnings and errors are still printed)."),
 ) -> None:
     """Simulate one trial of the closed loop: design, fly, measure, EKF (Sec. II-A, III-A)."""
     from uavisac import checks
@@ -42,7 +46,7 @@ def simulate_command(
     from uavisac.simulation.simulator import simulate, write_outputs
 
     inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry=geometry,
-                                altitude=altitude)
+                                altitude=altitude, scenario_param=scenario_param)
     n_slots = inputs.scenario.slots
     checks.check_memory(checks.simulate_memory_bytes(n_slots, inputs.scenario.geometry),
                         f"simulate with slots={n_slots}")
@@ -55,7 +59,7 @@ def simulate_command(
         "params": inputs.params.to_dict(), "scenario": dataclasses.asdict(inputs.scenario),
         "policy": inputs.policy, "alpha": inputs.alpha, "seed": inputs.seed})
     output.claim_out_dir(out_dir, "simulate", ident, overwrite, RESULT_FILES)
-    if note:
+    if note and not quiet:
         print(f"uavisac: {note}", file=sys.stderr, flush=True)
     result = simulate(inputs.params, inputs.scenario, inputs.policy, inputs.alpha, inputs.seed)
     health = checks.assess_simulation(result)

@@ -28,7 +28,7 @@ def steady_state_command(
     """
     from uavisac.bounds.steady_state import steady_state
 
-    params = _sp1_params(param, altitude, alpha)
+    params = _sp1_params(param, altitude, alpha, geometry)
     s = steady_state(params, geometry=geometry)
     if as_json:
         echo_json(s.to_dict(), JSON_KEYS)

@@ -49,7 +49,13 @@ from typing import Any
 
 import numpy as np
 
-from uavisac.params import ParameterError, SystemParams, check_names, read_toml
+from uavisac.params import (
+    ParameterError,
+    SystemParams,
+    check_names,
+    merge_sources,
+    read_toml,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,6 +216,93 @@ def scenario_names() -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(Scenario))
 
 
+@dataclasses.dataclass(frozen=True)
+class ScenarioKeySpec:
+    """Documentation of one scenario key (``uavisac params``, ``--scenario-param``).
+
+    Attributes
+    ----------
+    unit, meaning : str
+    geometry : str
+        ``"line"``, ``"plane"`` or ``"both"``: the geometries the key applies to.
+    allowed : str
+        The allowed values as text (checked by :class:`Scenario`).
+    option : str
+        How to set it on the command line (``--scenario-param`` unless it has its own).
+    """
+
+    unit: str
+    meaning: str
+    geometry: str = "both"
+    allowed: str = "finite"
+    option: str = "--scenario-param"
+
+
+#: Every scenario key, documented (an import-time check keeps this and the fields equal).
+SCENARIO_KEYS: dict[str, ScenarioKeySpec] = {
+    "slots": ScenarioKeySpec("1", "horizon N in slots", allowed="integer >= 1",
+                             option="--slots"),
+    "object_pos_m": ScenarioKeySpec("m", "initial object position", "line"),
+    "object_vel_mps": ScenarioKeySpec("m/s", "initial object velocity", "line"),
+    "uav_pos_m": ScenarioKeySpec("m", "initial UAV position", "line"),
+    "uav_vel_mps": ScenarioKeySpec("m/s", "initial UAV velocity", "line"),
+    "prior_std_pos_m": ScenarioKeySpec("m", "prior standard deviation of the relative "
+                                       "position (per axis)", allowed="> 0"),
+    "prior_std_vel_mps": ScenarioKeySpec("m/s", "prior standard deviation of the relative "
+                                         "velocity (per axis)", allowed="> 0"),
+    "trajectory_csv": ScenarioKeySpec("", "CSV file of the object's given path",
+                                      allowed="a file", option="scenario file"),
+    "geometry": ScenarioKeySpec("", "line or plane", allowed="line, plane",
+                                option="--geometry"),
+    "object_x_m": ScenarioKeySpec("m", "initial object x", "plane"),
+    "object_y_m": ScenarioKeySpec("m", "initial object y", "plane"),
+    "object_vx_mps": ScenarioKeySpec("m/s", "initial object velocity along x", "plane"),
+    "object_vy_mps": ScenarioKeySpec("m/s", "initial object velocity along y", "plane"),
+    "uav_x_m": ScenarioKeySpec("m", "initial UAV x", "plane"),
+    "uav_y_m": ScenarioKeySpec("m", "initial UAV y", "plane"),
+    "uav_vx_mps": ScenarioKeySpec("m/s", "initial UAV velocity along x", "plane"),
+    "uav_vy_mps": ScenarioKeySpec("m/s", "initial UAV velocity along y", "plane"),
+    "object_turn_rate_dps": ScenarioKeySpec("deg/s", "coordinated-turn rate of the truth "
+                                            "(0: constant velocity)", "plane",
+                                            allowed="[-360, 360]"),
+    "object_speed_tau_s": ScenarioKeySpec("s", "time constant of the object's mean-reverting "
+                                          "velocity (0: the CV random walk, unbounded "
+                                          "speed)", allowed="0 or > 0"),
+}
+if set(SCENARIO_KEYS) != set(scenario_names()):  # pragma: no cover - a programming error
+    raise RuntimeError("SCENARIO_KEYS and the Scenario fields differ: "
+                       f"{sorted(set(SCENARIO_KEYS) ^ set(scenario_names()))}")
+
+#: Scenario keys that ``--scenario-param NAME=VALUE`` sets (the numeric ones without an
+#: option of their own).
+SCENARIO_PARAM_KEYS = tuple(n for n, k in SCENARIO_KEYS.items() if k.option ==
+                            "--scenario-param")
+
+
+def scenario_param_sources(items) -> list[tuple[str, dict[str, float]]]:
+    """``--scenario-param NAME=VALUE`` items as sources of :func:`uavisac.params.merge_sources`.
+
+    Raises
+    ------
+    ParameterError
+        For a malformed item, a name that is not a settable scenario key (with the closest
+        suggestion) or a value that is not a number.
+    """
+    from uavisac.params import parse_assignment, parse_number
+
+    sources = []
+    for item in items or ():
+        name, text = parse_assignment(item, "--scenario-param")
+        if name in SCENARIO_KEYS and name not in SCENARIO_PARAM_KEYS:
+            raise ParameterError(f"--scenario-param {item!r}: {name} is set with "
+                                 f"{SCENARIO_KEYS[name].option}, not --scenario-param")
+        check_names([name], SCENARIO_PARAM_KEYS, "scenario key",
+                    "allowed: see `uavisac params`, table 'scenario keys'")
+        sources.append((f"--scenario-param {name}={text}",
+                        {name: parse_number(name, text, what="scenario key")}))
+    return sources
+
+
 RUN_KEYS = ("policy", "alpha", "seed")
 
 
@@ -231,10 +324,8 @@ def load_scenario_file(path: Path) -> ScenarioFile:
         raise ParameterError(f"scenario file {str(path)!r}: [params] must be a table")
     SystemParams.check_names(params)
     run = {key: data.pop(key) for key in RUN_KEYS if key in data}
-    for key in run:
-        if key in params:
-            raise ParameterError(f"scenario file {str(path)!r} sets {key} twice (top level "
-                                 f"{run[key]!r} and [params] {params[key]!r}); keep one")
+    merge_sources([(f"the top level of scenario file {str(path)!r}", run),
+                   (f"[params] of scenario file {str(path)!r}", params)])  # no conflict
     check_names(data, scenario_names() + RUN_KEYS + ("params",), "scenario key")
     if "trajectory_csv" in data and not Path(data["trajectory_csv"]).is_absolute():
         data["trajectory_csv"] = str(path.parent / data["trajectory_csv"])

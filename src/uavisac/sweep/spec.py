@@ -39,7 +39,15 @@ from typing import Any
 
 import numpy as np
 
-from uavisac.params import PARAM_SPECS, ParameterError, SystemParams, check_names, read_toml
+from uavisac.params import (
+    PARAM_SPECS,
+    PLANE_ONLY_PARAMS,
+    ParameterError,
+    SystemParams,
+    check_geometry_params,
+    check_names,
+    read_toml,
+)
 from uavisac.simulation.scenario import Scenario, load_scenario_file
 
 #: Version of the canonical spec layout stored in a sweep store.
@@ -208,8 +216,13 @@ def _normalise_axis(name: str, values: Any) -> tuple[Any, ...]:
     return tuple(out)
 
 
-def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSpec:
+def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None,
+               geometry_option: str = "spec geometry") -> SweepSpec:
     """Validate spec data (the parsed TOML) into a :class:`SweepSpec`.
+
+    ``geometry_option`` names the source of ``data["geometry"]`` in messages (``--geometry``
+    when it came from the command line). A top-level geometry that contradicts a
+    ``geometry`` grid axis is refused.
 
     Raises
     ------
@@ -236,7 +249,15 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None) -> SweepSp
             path = Path(base_dir) / path
         sf = load_scenario_file(path)
         scenario, file_params, run = sf.scenario, sf.params, sf.run
+    grid_geos = data.get("grid", {}).get("geometry") if isinstance(data.get("grid"),
+                                                                     dict) else None
     if "geometry" in data:
+        if isinstance(grid_geos, list) and any(g != data["geometry"] for g in grid_geos):
+            shown = ", ".join(map(str, grid_geos))
+            raise ParameterError(
+                f"{geometry_option} {data['geometry']!r} contradicts the grid's geometry "
+                f"axis [{shown}]; give the geometry once (in the grid or "
+                f"{'with --geometry' if geometry_option == '--geometry' else 'at the top level'})")
         scenario = scenario.replace(geometry=data["geometry"])
     slots = _check_int("slots", data.get("slots", scenario.slots), 1)
     scenario = scenario.replace(slots=slots)
@@ -281,6 +302,13 @@ def _validate_geometries(spec: SweepSpec) -> None:
 
     geos = dict(spec.grid).get("geometry", (spec.scenario.geometry,))
     pols = dict(spec.grid).get("policy", (spec.policy,))
+    if "line" in geos:  # plane-only parameters would be silently ignored on the line
+        where = "grid point geometry=line: " if len(geos) > 1 else ""
+        check_geometry_params(spec.base_params, "line", where)
+        for name, values in spec.grid:
+            for v in values if name in PLANE_ONLY_PARAMS else ():
+                check_geometry_params({name: v}, "line",
+                                      f"grid point geometry=line, {name}={_fmt(v)}: ")
     for g in geos:
         scen = spec.scenario if g == spec.scenario.geometry else spec.scenario.replace(
             geometry=g)
@@ -312,9 +340,11 @@ def load_spec(path: Path, geometry: str | None = None) -> SweepSpec:
     (``--geometry``) overrides its ``geometry`` key."""
     path = Path(path)
     data = read_toml(path, "sweep spec")
-    if geometry is not None:
+    option = "spec geometry"
+    if geometry is not None:  # overrides the spec's geometry key (one level up)
         data["geometry"] = geometry
-    return parse_spec(data, base_dir=path.parent)
+        option = "--geometry"
+    return parse_spec(data, base_dir=path.parent, geometry_option=option)
 
 
 __all__ = ["GridPoint", "SweepSpec", "axis_names", "load_spec", "parse_spec"]

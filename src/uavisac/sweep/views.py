@@ -124,14 +124,25 @@ def _fmt(v: Any) -> str:
 
 
 def parse_sel(items: list[str] | None) -> dict[str, str]:
-    """``NAME=VALUE`` strings into a dict."""
-    out = {}
+    """``NAME=VALUE`` strings into a dict; an axis fixed twice with different values is
+    refused (the same value twice is accepted; numbers compare as numbers)."""
+    from uavisac.params import parse_assignment
+
+    out: dict[str, str] = {}
     for item in items or []:
-        name, eq, value = item.partition("=")
-        if not eq or not name.strip():
-            raise ParameterError(f"--sel {item!r} is not of the form NAME=VALUE")
-        out[name.strip()] = value.strip()
+        name, value = parse_assignment(item, "--sel")
+        if name in out and not _same_text(out[name], value):
+            raise ParameterError(f"--sel {name} is given twice with different values "
+                                 f"({out[name]} and {value}); give it once")
+        out.setdefault(name, value)
     return out
+
+
+def _same_text(a: str, b: str) -> bool:
+    try:
+        return float(a) == float(b)
+    except ValueError:
+        return a == b
 
 
 def select_view(ds, x: str, y: str, hue: str | None = None, facet: str | None = None,
