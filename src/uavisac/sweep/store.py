@@ -7,7 +7,11 @@ Layout
 * every per-slot statistic of the engine (``engine.montecarlo.STATS_UNITS``) as a float64
   variable over (axes..., slot), chunked one chunk per grid point × all slots;
 * ``done`` (uint8 over the axes, one chunk per point): 1 once the point's data are complete;
-* attributes ``uavisac_sweep_spec`` (the canonical spec JSON) and ``uavisac_version``.
+* attributes ``uavisac_sweep_spec`` (the canonical spec JSON), ``uavisac_grid_checksum``
+  (its SHA-256: the grid's axes and values) and ``uavisac_version``. Every open (``plot``,
+  :func:`open_sweep`, a resumed ``sweep``) checks the spec against that checksum and every
+  grid coordinate (and ``slot``) against the spec's values (:func:`check_grid`): a removed
+  or edited coordinate is refused, naming it.
 
 Writing and crash safety
 ------------------------
@@ -51,6 +55,9 @@ CHECKSUM = "checksum"
 WARNINGS = "warnings"
 ATTR_VERSION = "uavisac_version"
 ATTR_ENGINE = "uavisac_engine_sources"
+#: SHA-256 of the canonical spec JSON (:func:`grid_digest`): the spec attribute is checked
+#: against it, and the coordinates against the spec, on every open (:func:`check_grid`).
+ATTR_GRID = "uavisac_grid_checksum"
 DONE = "done"
 _PARTIAL = re.compile(r"\.[0-9a-f]{32}\.partial$")
 
@@ -116,6 +123,7 @@ def template(spec: SweepSpec):
         ATTR_SPEC: spec.canonical_json(),
         ATTR_VERSION: _version(),
         ATTR_ENGINE: engine_stamp(),
+        ATTR_GRID: grid_digest(spec.canonical_json()),
         "description": "uavisac parameter sweep: per-slot Monte Carlo statistics per grid "
                        "point; use only points with done == 1 (uavisac.sweep.open_sweep)",
         "seeds": "every grid point uses the spec seed (common random numbers)",
@@ -286,6 +294,60 @@ class StoreDamage(SweepStoreError):
     """A store whose layout is damaged (a variable missing or unreadable)."""
 
 
+def grid_digest(spec_json: str) -> str:
+    """Checksum of a store's spec (hex SHA-256 of its canonical JSON, which holds the grid's
+    axes and values; the coordinates must equal them, :func:`check_grid`)."""
+    import hashlib
+
+    return hashlib.sha256(spec_json.encode("utf-8")).hexdigest()
+
+
+def check_grid(path: Path, attrs: dict) -> None:
+    """Refuse a store whose spec attribute or grid coordinates were altered.
+
+    The spec attribute must match the store's grid checksum (:data:`ATTR_GRID`; stores made
+    before it was recorded have none, and only their coordinates are checked), every grid
+    axis of the spec must be a coordinate array holding exactly the spec's values, and
+    ``slot`` must be 0..N. Reads only the coordinates (small).
+
+    Raises
+    ------
+    StoreDamage
+        Naming the first thing that differs.
+    """
+    import zarr
+
+    where = f"store {str(path)!r}"
+    tail = "; the store cannot be trusted (run its sweep again with --overwrite)"
+    spec_json = attrs[ATTR_SPEC]
+    if ATTR_GRID in attrs and attrs[ATTR_GRID] != grid_digest(str(spec_json)):
+        raise StoreDamage(f"{where}: the spec attribute {ATTR_SPEC!r} does not match the "
+                          f"store's grid checksum (edited after the sweep){tail}")
+    try:
+        spec = json.loads(spec_json)
+        expected = [(str(name), list(values)) for name, values in spec["grid"]]
+        expected.append(("slot", list(range(int(spec["slots"]) + 1))))
+    except (TypeError, ValueError, KeyError) as exc:
+        raise StoreDamage(f"{where}: the spec attribute {ATTR_SPEC!r} is not a sweep spec "
+                          f"({type(exc).__name__}){tail}") from None
+    for name, values in expected:
+        try:
+            stored = zarr.open_array(str(Path(path) / name), mode="r")[...]
+            stored = [v.item() if hasattr(v, "item") else v for v in np.asarray(stored)]
+        except Exception:  # noqa: BLE001 - removed, truncated or undecodable
+            raise StoreDamage(f"{where}: the coordinate {name!r} of the grid is missing or "
+                              f"unreadable{tail}") from None
+        if stored != values:
+            diff = next((i for i, (a, b) in enumerate(zip(stored, values, strict=False))
+                         if a != b), min(len(stored), len(values)))
+            got = stored[diff] if diff < len(stored) else "nothing"
+            want = values[diff] if diff < len(values) else "nothing"
+            raise StoreDamage(
+                f"{where}: the coordinate {name!r} differs from the spec's grid (value "
+                f"{diff}: stored {got!r}, spec {want!r}; {len(stored)} stored values, "
+                f"{len(values)} in the spec){tail}")
+
+
 def _open_arrays(path: Path) -> dict[str, Any]:
     """Every array of the store layout, opened; StoreDamage naming the first that fails."""
     import zarr
@@ -380,6 +442,7 @@ def check_store(path: Path, spec: SweepSpec, overwrite: bool = False) -> str:
                  and attrs.get(ATTR_ENGINE) == engine_stamp())
     if same_spec and same_code:
         _open_arrays(path)  # a store with a damaged layout cannot be resumed
+        check_grid(path, attrs)  # nor one whose grid's coordinates were altered
         return "resume"
     if same_spec and attrs.get(ATTR_VERSION) != _version():
         why = f"uavisac {attrs.get(ATTR_VERSION)} (this is {_version()})"
@@ -460,8 +523,9 @@ def open_sweep(path: Path, verify: bool = True):
     Raises
     ------
     SweepStoreError
-        For a path that is not a sweep store, a damaged layout, or (``verify``) a done point
-        whose data do not match its checksum (the message names the point).
+        For a path that is not a sweep store, a damaged layout, an altered spec attribute
+        or grid coordinate (:func:`check_grid`), or (``verify``) a done point whose data do
+        not match its checksum (the message names the point).
     """
     import xarray as xr
 
@@ -469,6 +533,7 @@ def open_sweep(path: Path, verify: bool = True):
     if not path.exists():
         raise FileNotFoundError(f"sweep store {str(path)!r} not found")
     attrs = read_attrs(path)
+    check_grid(path, attrs)
     if verify:
         bad = damaged_points(path)
         if bad:
