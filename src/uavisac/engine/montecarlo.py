@@ -447,6 +447,39 @@ def chunk_trials(trials: int, slots: int, threads: int) -> int:
     return min(blocks * BLOCK, BLOCK * math.ceil(trials / BLOCK))
 
 
+#: Target wall time of a chunk after the first, s: the running sums are checkpointed and
+#: progress is reported about this often, whatever the policy's cost per trial-step.
+CHECKPOINT_S = 5.0
+#: A chunk is at most this many times the previous one (a noisy first measurement cannot
+#: make the second chunk overshoot the target by much).
+CHUNK_GROWTH = 8
+
+
+def _next_chunk(last_n: int, last_s: float, threads: int, max_n: int,
+                target_s: float = CHECKPOINT_S) -> int:
+    """Trials of the next chunk, sized from the last one to take about ``target_s``.
+
+    ``last_n`` trials took ``last_s`` seconds. The result is a multiple of BLOCK × threads
+    (one block per thread at least), at most :data:`CHUNK_GROWTH` × ``last_n`` and at most
+    ``max_n`` (the block-sum buffer, a multiple of BLOCK). Chunk sizes never change the
+    statistics: every chunk but the last is a multiple of BLOCK, so chunks start at
+    multiples of BLOCK (see the module docstring).
+    """
+    unit = BLOCK * max(1, int(threads))
+    want = float(max_n) if last_s <= 0 else last_n * float(target_s) / last_s
+    if not want >= 0:  # a NaN target
+        want = 0.0
+    want = min(want, float(CHUNK_GROWTH * max(last_n, unit)), float(max_n))
+    return int(min(max_n, max(unit, unit * int(want // unit))))
+
+
+def _max_chunk(trials: int, slots: int) -> int:
+    """Largest chunk of an adaptive run: the block sums within :data:`CHUNK_BYTES`."""
+    per_block_bytes = (slots + 1) * N_ACC * 8
+    blocks = max(1, CHUNK_BYTES // per_block_bytes)
+    return min(blocks * BLOCK, BLOCK * math.ceil(trials / BLOCK))
+
+
 def _check_int(name: str, value, lo: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < lo:
         raise ParameterError(f"{name}={value!r} is not allowed; allowed: an integer >= {lo}")
@@ -506,6 +539,7 @@ def run_montecarlo(
     threads: int | None = None,
     chunk: int | None = None,
     checkpoint=None,
+    checkpoint_s: float = CHECKPOINT_S,
 ) -> MonteCarloResult:
     """Run ``trials`` closed-loop trials in parallel and return per-slot statistics.
 
@@ -534,7 +568,11 @@ def run_montecarlo(
         numba threads (default: numba's current setting); restored afterwards.
     chunk : int, optional
         Trials per chunk (rounded up to a multiple of :data:`BLOCK`); statistics do not
-        depend on it.
+        depend on it. Default: adaptive — the first chunk is one block per thread (progress
+        shows early), later ones are sized from the measured rate to take about
+        ``checkpoint_s`` each (:func:`_next_chunk`).
+    checkpoint_s : float
+        Target seconds per chunk of an adaptive run (checkpoint and progress interval).
     checkpoint : path-like, optional
         File where the running sums are saved atomically after every chunk. If it exists and
         was written by the same run (same inputs and kernel sources), the run resumes after
@@ -571,10 +609,13 @@ def run_montecarlo(
             raise ParameterError(f"threads={threads} out of range; allowed: 1.."
                                  f"{numba.config.NUMBA_NUM_THREADS}")
     use_threads = threads if threads is not None else n_threads
-    if chunk is None:
-        chunk_n = chunk_trials(trials, n_slots, use_threads)
+    adaptive = chunk is None
+    if adaptive:  # chunk_n: the block-sum buffer; the first chunk: one block per thread
+        chunk_n = _max_chunk(trials, n_slots)
+        next_n = min(chunk_n, BLOCK * use_threads)
     else:
         chunk_n = BLOCK * math.ceil(_check_int("chunk", chunk, 1) / BLOCK)
+        next_n = chunk_n
 
     k = run.k
     lq11, lq21, lq22 = run.lq
@@ -603,15 +644,21 @@ def run_montecarlo(
         if progress is not None and start:
             progress(start * n_slots, total_steps)
         t0 = time.perf_counter()
-        for first in range(start, trials, chunk_n):
-            n = min(chunk_n, trials - first)
+        first = start
+        while first < trials:
+            n = min(next_n, trials - first)
+            t_chunk = time.perf_counter()
             run_chunk(first, n, n_slots, key, *args, block_sums, trace_ids, traces)
+            if adaptive:
+                next_n = _next_chunk(n, time.perf_counter() - t_chunk, use_threads, chunk_n,
+                                     checkpoint_s)
             for b in range((n + BLOCK - 1) // BLOCK):
                 totals += block_sums[b]
+            first += n
             if checkpoint is not None:
-                _save_checkpoint(checkpoint, run_id, first + n, totals, traces)
+                _save_checkpoint(checkpoint, run_id, first, totals, traces)
             if progress is not None:
-                progress((first + n) * n_slots, total_steps)
+                progress(first * n_slots, total_steps)
         loop_s = time.perf_counter() - t0
         total_steps = (trials - start) * n_slots  # run in this call
     finally:
