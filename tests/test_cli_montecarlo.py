@@ -96,3 +96,81 @@ def test_checkpoint_spent_after_success_and_foreign_one_refused(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
     r = subprocess.run(base + ["--seed", "2", "--overwrite"], capture_output=True, text=True)
     assert r.returncode == 0 and not (out / CHECKPOINT).exists()
+
+
+def test_plain_progress_lines_at_most_every_interval():
+    """Issue 17, defect 8: off a terminal, one plain line per interval with rate and ETA."""
+    from uavisac.cli.progress import PlainProgress
+
+    t = [0.0]
+    out = io.StringIO()
+    bar = PlainProgress("trial-steps", 10_000, every_s=10.0, clock=lambda: t[0], stream=out)
+    for k in range(1, 10):  # 1000 steps every 3 s from t = 3 s (the first report: base)
+        t[0] = 3.0 * k
+        bar.update(1000 * k)
+    lines = out.getvalue().splitlines()
+    # printed at t = 12, 24 (>= 10 s after the last line), none at completion
+    assert len(lines) == 2, lines
+    assert lines[0].startswith("uavisac: progress: 4000 of 1e+04 trial-steps (40 %)")
+    # rate from the first report (1000 at 3 s): 3000 steps in 9 s = 333 steps/s
+    assert "333 trial-steps/s" in lines[0] and "ETA 18 s" in lines[0]  # 6000 / 333.3
+    assert "8000 of" in lines[1] and "ETA 6 s" in lines[1]
+    bar.update(10_000)
+    assert len(out.getvalue().splitlines()) == 2
+
+
+def test_plain_progress_when_stderr_is_not_a_terminal(tmp_path, capsys, monkeypatch):
+    from uavisac.cli import progress
+
+    monkeypatch.setattr(progress, "PLAIN_EVERY_S", 0.0)
+    main(["montecarlo", "--trials", str(64 * 20), "--slots", "3", "--threads", "1",
+          "--out", str(tmp_path / "a")])
+    err = capsys.readouterr().err.splitlines()
+    # adaptive chunks of 64, 512, 704 trials: the first sets the rate's base (no rate yet),
+    # the second has a rate, the third is the end (the command's own output)
+    assert len(err) == 2, err
+    assert err[0] == "uavisac: progress: 192 of 3840 trial-steps (5 %)"
+    assert err[1].startswith("uavisac: progress: 1728 of 3840 trial-steps (45 %), ")
+    assert "trial-steps/s, ETA" in err[1]
+    main(["montecarlo", "--trials", str(64 * 20), "--slots", "3", "--threads", "1",
+          "--quiet", "--out", str(tmp_path / "b")])
+    assert capsys.readouterr().err == ""
+
+
+def test_finished_run_is_not_recomputed(tmp_path, capsys, monkeypatch):
+    """Issue 17, defect 8: the same command on a complete --out says so and exits 0."""
+    from uavisac.engine import montecarlo as mc
+
+    csv_path = tmp_path / "road.csv"
+    csv_path.write_text("time_s,position_m\n0,0\n10,100\n")
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('trajectory_csv = "road.csv"\n')
+    out = tmp_path / "mc"
+    args = ["montecarlo", "--trials", "64", "--slots", "4", "--config", str(cfg),
+            "--trace-trial", "1", "--out", str(out)]
+    main(args)
+    first = capsys.readouterr()
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+
+    def no_run(**kw):
+        raise AssertionError("recomputed")
+
+    monkeypatch.setattr(mc, "run_montecarlo", no_run)
+    main(args)  # exit 0 (no SystemExit), nothing recomputed or rewritten
+    again = capsys.readouterr()
+    assert "already holds the complete results of this run" in again.err
+    assert len(again.err.splitlines()) == 1
+    assert again.out.splitlines() == [ln for ln in first.out.splitlines()
+                                      if ln.startswith(str(out))]
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    # a changed trajectory file is another run: recomputed, not "already complete"
+    csv_path.write_text("time_s,position_m\n0,0\n10,120\n")
+    with pytest.raises(SystemExit):
+        main(args)
+    assert "AssertionError: recomputed" in capsys.readouterr().err
+    # so is a missing result file
+    csv_path.write_text("time_s,position_m\n0,0\n10,100\n")
+    (out / "traces.nc").unlink()
+    with pytest.raises(SystemExit):
+        main(args)
+    assert "AssertionError: recomputed" in capsys.readouterr().err

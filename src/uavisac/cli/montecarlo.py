@@ -11,16 +11,18 @@ import typer
 
 from uavisac.cli.common import POLICY_HELP, SCENARIO_PARAM_HELP, resolve_run_inputs
 from uavisac.cli.main import app
-from uavisac.cli.progress import ProgressBar
+from uavisac.cli.progress import PlainProgress, ProgressBar
 from uavisac.params import ParameterError
 
 
 class _Progress:
-    """Trial-steps done of total, rate and ETA (the engine's progress callback)."""
+    """Trial-steps done of total, rate and ETA (the engine's progress callback): a bar on a
+    terminal, else plain lines at most every ~10 s (``cli.progress.PlainProgress``)."""
 
-    def __init__(self, total: int):
-        self._bar = ProgressBar("trial-steps", total)
-        self._t0 = time.perf_counter()
+    def __init__(self, total: int, plain: bool = False):
+        self._bar = PlainProgress("trial-steps", total) if plain else ProgressBar(
+            "trial-steps", total)
+        self._base: tuple[int, float] | None = None
 
     def __enter__(self):
         self._bar.__enter__()
@@ -30,8 +32,13 @@ class _Progress:
         self._bar.__exit__(*exc)
 
     def __call__(self, done: int, total: int) -> None:
-        dt = time.perf_counter() - self._t0
-        self._bar.update(done, f"{done / dt:.3g} steps/s" if dt > 0 else "")
+        # the rate from the first report on (not counting compiling or resumed trials)
+        now = time.perf_counter()
+        if self._base is None:
+            self._base = (done, now)
+        done0, t0 = self._base
+        rate = f"{(done - done0) / (now - t0):.3g} steps/s" if now > t0 and done > done0 else ""
+        self._bar.update(done, rate)
 
 
 #: Checkpoint of the running sums inside the output directory.
@@ -70,8 +77,10 @@ def montecarlo_command(
 ) -> None:
     """Monte Carlo over many trials of the closed loop: RMSE, PCRBs, NEES, QoS per slot.
 
-    The running sums are checkpointed in OUT after every chunk: an interrupted run resumes
-    where it stopped when the same command is run again, with bit-identical results.
+    The running sums are checkpointed in OUT about every 5 s (chunks sized by elapsed
+    time): an interrupted run resumes where it stopped when the same command is run again,
+    with bit-identical results; the same command on a complete OUT says so and recomputes
+    nothing. Off a terminal, progress is one plain line at most every 10 s.
     """
     from uavisac import checks
     from uavisac import io as output
@@ -92,6 +101,7 @@ def montecarlo_command(
                         f"montecarlo with slots={n_slots} and {len(traced)} traced trials")
 
     from uavisac.engine.montecarlo import (
+        _run_identity,
         checkpoint_next_trial,
         run_montecarlo,
         write_outputs,
@@ -107,6 +117,18 @@ def montecarlo_command(
         "policy": inputs.policy, "alpha": inputs.alpha, "seed": inputs.seed,
         "trials": trials, "trace_trials": traced})
     ckpt = out_dir / CHECKPOINT
+    run_id = _run_identity(inputs.params, inputs.scenario, inputs.policy, inputs.alpha,
+                           trials, inputs.seed, traced)
+    if not overwrite:
+        done = _finished_results(out_dir, ident, run_id, bool(traced))
+        if done is not None:
+            if not quiet:
+                _note(f"--out {str(out_dir)!r} already holds the complete results of this "
+                      "run (same inputs and engine); nothing recomputed (--overwrite "
+                      "recomputes)")
+            for p in done:
+                typer.echo(str(p))
+            return
     state = output.claim_out_dir(out_dir, "montecarlo", ident, overwrite, RESULT_FILES)
     if overwrite and ckpt.exists():
         ckpt.unlink()
@@ -119,12 +141,11 @@ def montecarlo_command(
     if not quiet and checks.engine_is_compiled(inputs.scenario.geometry) is False:
         _note("compiling the Monte Carlo engine for this geometry (once after installation "
               "or an update, 15-60 s)")
-    show = not quiet and sys.stderr.isatty()
     kwargs = dict(params=inputs.params, scenario=inputs.scenario, policy=inputs.policy,
                   alpha=inputs.alpha, trials=trials, seed=inputs.seed,
                   trace_trials=tuple(traced), threads=threads, checkpoint=ckpt)
-    if show:
-        with _Progress(total) as bar:
+    if not quiet:
+        with _Progress(total, plain=not sys.stderr.isatty()) as bar:
             result = run_montecarlo(progress=bar, **kwargs)
     else:
         result = run_montecarlo(**kwargs)
@@ -134,7 +155,8 @@ def montecarlo_command(
     paths = write_outputs(result, out_dir)
     output.update_json(out_dir / "summary.json", {
         "warnings": health.warnings, "nonfinite": health.nonfinite,
-        "status": "ok" if health.ok else "failed: statistics not finite"})
+        "status": "ok" if health.ok else "failed: statistics not finite",
+        "run_id": run_id})
     ckpt.unlink(missing_ok=True)  # the results are written: the checkpoint is spent
     for w in health.warnings:
         _note(f"warning: {w}")
@@ -153,6 +175,37 @@ def montecarlo_command(
         f"rmse_pos_m={m['rmse_pos_m']:.4g} rmse_vel_mps={m['rmse_vel_mps']:.4g} "
         f"nees_mean={m['nees_mean']:.4g} qos_violation_rate={m['qos_violation_rate']:.4g}"
     )
+
+
+def _finished_results(out_dir: Path, ident: str, run_id: str, traced: bool
+                      ) -> list[Path] | None:
+    """The result files of ``out_dir`` if it holds this very run, complete; else None.
+
+    Complete: the manifest names this command and inputs (``ident``) in state "complete",
+    every result file is there, and ``summary.json`` records this ``run_id`` (the engine's
+    identity: inputs, a given path's samples and the kernel sources, so a changed
+    trajectory file or engine is recomputed).
+    """
+    import json
+
+    from uavisac.io import read_manifest
+
+    man = read_manifest(out_dir)
+    if not man or (man.get("command"), man.get("identity"), man.get("state")) != (
+            "montecarlo", ident, "complete"):
+        return None
+    names = ["stats.csv", "stats.nc", *(["traces.nc"] if traced else []), "summary.json"]
+    paths = [out_dir / n for n in names]
+    if not all(p.is_file() for p in paths):
+        return None
+    try:
+        summary = json.loads((out_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(summary, dict) or summary.get("run_id") != run_id or summary.get(
+            "status") != "ok":
+        return None
+    return paths
 
 
 def _note(text: str) -> None:
