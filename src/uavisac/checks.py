@@ -17,7 +17,10 @@
   below what a diverged filter shows (NEES 1e3–1e23, error/σ in the thousands).
 * :func:`check_memory` — an estimate of the memory a run needs, refused with the number
   when it exceeds the memory available.
-* :func:`duration_note` — a line with the estimated duration of a job longer than a day.
+* :func:`duration_note` — a line with the estimated duration (:func:`estimate_seconds`, the
+  one estimate of ``montecarlo`` and ``sweep``) of a job longer than a day (a sweep: longer
+  than its own threshold);
+* :func:`check_run_size` — a run's trial-steps, refused beyond :data:`MAX_TRIAL_STEPS`.
 """
 
 from __future__ import annotations
@@ -55,6 +58,13 @@ ENGINE_STEPS_PER_S_PER_CORE = 2.5e6
 SIMULATE_S_PER_SLOT = 80e-6
 #: Durations above this are announced before the run starts, s.
 LONG_JOB_S = 86_400.0
+#: Largest run accepted, trial-steps (trials × slots; × points for a sweep): about six
+#: years at the declared rate on 2 cores; beyond it (or beyond int64) a size is a slip.
+MAX_TRIAL_STEPS = 1e15
+#: Client time per sweep point besides its trial-steps, s: the task's round trip, the
+#: statistics' checks and the store writes (26 chunk files), serial in the client. Measured
+#: 0.05-0.09 s per point on the 2-vCPU VM (write_point alone 53-88 ms); the larger is used.
+SWEEP_POINT_S = 0.09
 
 
 @dataclasses.dataclass(frozen=True)
@@ -258,15 +268,47 @@ def _gb(n: float) -> str:
 
 
 # ---------------------------------------------------------------------------- duration
-def duration_note(trial_steps: float, steps_per_s: float, what: str, resumes: bool = True
-                  ) -> str | None:
-    """A line announcing the estimated duration when it exceeds a day, else None."""
-    seconds = float(trial_steps) / steps_per_s
-    if seconds <= LONG_JOB_S:
+def check_run_size(trials: int, slots: int, what: str, points: int = 1) -> int:
+    """The trial-steps ``trials × slots × points`` of a run; refused beyond
+    :data:`MAX_TRIAL_STEPS` (an absurd size, or one that overflows the engine's int64).
+
+    Raises
+    ------
+    ParameterError
+        Naming the sizes and the limit.
+    """
+    steps = int(trials) * int(slots) * int(points)  # Python ints: exact, never overflow
+    if steps > MAX_TRIAL_STEPS:
+        sizes = f"trials={trials} × slots={slots}" + (f" × {points} points" if points != 1
+                                                       else "")
+        years = MAX_TRIAL_STEPS / (2 * ENGINE_STEPS_PER_S_PER_CORE) / (365 * 86_400)
+        raise ParameterError(
+            f"{what} has {float(steps):.3g} trial-steps ({sizes}); allowed: at most "
+            f"{MAX_TRIAL_STEPS:.0e} trial-steps (about {years:.2g} years on 2 cores at "
+            f"{ENGINE_STEPS_PER_S_PER_CORE:.2g} trial-steps/s per core); use fewer trials "
+            "or slots")
+    return steps
+
+
+def estimate_seconds(trial_steps: float, steps_per_s: float, points: int = 0,
+                     point_s: float = SWEEP_POINT_S) -> float:
+    """Estimated duration of a job, s: ``trial_steps`` at ``steps_per_s`` plus
+    ``point_s`` per sweep point (``points``; 0 for a single run)."""
+    return float(trial_steps) / steps_per_s + int(points) * point_s
+
+
+def duration_note(trial_steps: float, steps_per_s: float, what: str, resumes: bool = True,
+                  points: int = 0, threshold_s: float | None = None) -> str | None:
+    """A line announcing the estimated duration (:func:`estimate_seconds`) when it exceeds
+    ``threshold_s`` (default :data:`LONG_JOB_S`, a day), else None."""
+    seconds = estimate_seconds(trial_steps, steps_per_s, points)
+    if seconds <= (LONG_JOB_S if threshold_s is None else threshold_s):
         return None
     tail = " (interrupt with Ctrl-C; it resumes where it stopped)" if resumes else ""
+    per_point = (f" and {SWEEP_POINT_S:g} s per point" if points else "")
     return (f"note: {what} has {float(trial_steps):.3g} trial-steps; at about "
-            f"{steps_per_s:.2g} trial-steps/s it will take about {_duration(seconds)}{tail}")
+            f"{steps_per_s:.2g} trial-steps/s{per_point} it will take about "
+            f"{_duration(seconds)}{tail}")
 
 
 def _duration(seconds: float) -> str:
@@ -274,7 +316,9 @@ def _duration(seconds: float) -> str:
         return f"{seconds / (365 * 86_400):.3g} years"
     if seconds >= 2 * 86_400:
         return f"{seconds / 86_400:.3g} days"
-    return f"{seconds / 3600:.3g} hours"
+    if seconds >= 7200:
+        return f"{seconds / 3600:.3g} hours"
+    return f"{seconds / 60:.3g} minutes"
 
 
 def engine_is_compiled(geometry: str = "line") -> bool | None:

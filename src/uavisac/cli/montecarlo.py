@@ -96,6 +96,7 @@ def montecarlo_command(
         raise ParameterError(f"--trace-trial {traced[-1] if traced[-1] >= trials else traced[0]}"
                              f" out of range; allowed: 0..{trials - 1}")
     n_slots = inputs.scenario.slots
+    checks.check_run_size(trials, n_slots, "this run")  # absurd sizes, int64 overflow
     checks.check_memory(checks.montecarlo_memory_bytes(n_slots, len(traced),
                                                        inputs.scenario.geometry),
                         f"montecarlo with slots={n_slots} and {len(traced)} traced trials")

@@ -95,11 +95,13 @@ class PlainProgress:
 
 
 def format_seconds(seconds: float) -> str:
-    """A duration as ``42 s``, ``3.5 min``, ``2.1 h`` or ``3.2 days``."""
+    """A duration as ``42 s``, ``3.5 min``, ``2.1 h``, ``3.2 days`` or ``6.3 years``."""
     if seconds < 120:
         return f"{seconds:.0f} s"
     if seconds < 7200:
         return f"{seconds / 60:.2g} min"
     if seconds < 2 * 86_400:
         return f"{seconds / 3600:.2g} h"
-    return f"{seconds / 86_400:.3g} days"
+    if seconds < 2 * 365 * 86_400:
+        return f"{seconds / 86_400:.3g} days"
+    return f"{seconds / (365 * 86_400):.3g} years"

@@ -8,14 +8,16 @@ from pathlib import Path
 import typer
 
 from uavisac.cli.main import InputError, app
-from uavisac.cli.progress import ProgressBar
+from uavisac.cli.progress import PlainProgress, ProgressBar
 
 
 class _Progress:
-    """Points done of total, trial-steps per second and ETA (the sweep's progress callback)."""
+    """Points done of total, trial-steps per second and ETA (the sweep's progress callback):
+    a bar on a terminal, else plain lines at most every ~10 s."""
 
-    def __init__(self, total: int):
+    def __init__(self, total: int, plain: bool = False):
         self._total = total
+        self._plain = plain
         self._bar = None
 
     def __enter__(self):
@@ -28,7 +30,8 @@ class _Progress:
     def __call__(self, done: int, total: int, steps: int, seconds: float) -> None:
         rate = f"{steps / seconds:.3g} trial-steps/s" if seconds > 0 and steps else ""
         if self._bar is None:  # created at the first report: resumed points count as done
-            self._bar = ProgressBar("points", total, completed=done).__enter__()
+            self._bar = (PlainProgress("points", total) if self._plain else
+                         ProgressBar("points", total, completed=done)).__enter__()
         self._bar.update(done, rate)
 
 
@@ -49,20 +52,25 @@ def sweep_command(
         None, "--geometry", help="line or plane (overrides the spec's geometry key)."),
 ) -> None:
     """Monte Carlo at every point of a parameter grid into a resumable Zarr store."""
-    from uavisac import checks
     from uavisac.cli.main import RunFailure, resumable
     from uavisac.io import check_out_dir
     from uavisac.sweep import SweepRunError, SweepStoreError, load_spec, run_sweep
-    from uavisac.sweep.runner import default_workers
+    from uavisac.sweep.runner import (
+        NOTE_BYTES,
+        NOTE_S,
+        check_disk,
+        default_workers,
+        estimate_sweep,
+    )
 
     spec = load_spec(spec_file, geometry=geometry)
     store = _store_path(out, check_out_dir)
     n_workers = workers if workers is not None else default_workers()
-    steps = spec.n_points * spec.trials * spec.slots
-    long_note = checks.duration_note(
-        steps, checks.ENGINE_STEPS_PER_S_PER_CORE * max(1, n_workers),
-        f"this sweep ({spec.n_points} points)")
-    show = not quiet and sys.stderr.isatty()
+    estimate = estimate_sweep(spec, store, n_workers, overwrite)  # refuses absurd sizes
+    check_disk(estimate, store)
+    long_note = None
+    if estimate.seconds >= NOTE_S or estimate.store_bytes >= NOTE_BYTES:
+        long_note = estimate.note(n_workers if scheduler is None else "the cluster's")
 
     def note(text: str) -> None:
         if not quiet or not text.startswith("warning"):
@@ -72,8 +80,8 @@ def sweep_command(
     try:
         if long_note and not quiet:
             note(long_note)
-        if show:
-            with _Progress(spec.n_points) as bar:
+        if not quiet:
+            with _Progress(spec.n_points, plain=not sys.stderr.isatty()) as bar:
                 report = run_sweep(spec, store, workers=workers, scheduler=scheduler,
                                    overwrite=overwrite, progress=bar, notify=note)
         else:

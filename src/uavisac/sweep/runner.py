@@ -78,6 +78,117 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+#: Estimates at or above these are told before a sweep starts (s, bytes).
+NOTE_S = 600.0
+NOTE_BYTES = 2**30
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepEstimate:
+    """Estimated cost of the points of a sweep that are still to compute.
+
+    Attributes
+    ----------
+    points : int
+        Points to compute (not done in the store yet).
+    trial_steps : int
+        Their trial-steps.
+    seconds : float
+        Estimated duration, s (:func:`uavisac.checks.estimate_seconds`: the declared engine
+        rate per worker plus the client's time per point).
+    store_bytes : int
+        Estimated disk space of their chunk files, bytes (:func:`point_store_bytes`).
+    """
+
+    points: int
+    trial_steps: int
+    seconds: float
+    store_bytes: int
+
+    def note(self, workers: int | str) -> str:
+        """One line with the estimate (``workers``: their number, or a word)."""
+        from uavisac import checks
+
+        return (f"note: this sweep has {self.points} points to compute "
+                f"({float(self.trial_steps):.3g} trial-steps); it will take about "
+                f"{checks._duration(self.seconds)} on {workers} "
+                f"worker{'' if workers == 1 else 's'} (at "
+                f"{checks.ENGINE_STEPS_PER_S_PER_CORE:.2g} trial-steps/s per worker and "
+                f"{checks.SWEEP_POINT_S:g} s per point) and about "
+                f"{_size(self.store_bytes)} of disk in the store (interrupt with Ctrl-C; it "
+                "resumes where it stopped)")
+
+
+def point_store_bytes(spec: SweepSpec, block: int = 4096) -> int:
+    """Disk space of one grid point in the store, bytes: a chunk file per statistic (one
+    directory entry per point with the file; 8 bytes per slot, uncompressed) and three
+    small per-point files (checksum, warnings, done), each rounded up to ``block`` (the
+    file system's allocation unit). Measured: 207 kB per point at 3 slots, 305 kB at 600
+    (4 kB blocks); this estimate: 213 kB and 307 kB."""
+    from uavisac.sweep.store import POINT_VARS, stat_names
+
+    data = 8 * (spec.slots + 1) + 64  # + the chunk's header
+    per_stat = block + block * -(-data // block)  # its directory and the file
+    return len(stat_names()) * per_stat + len(POINT_VARS) * block
+
+
+def estimate_sweep(spec: SweepSpec, store: Path, workers: int, overwrite: bool = False
+                   ) -> SweepEstimate:
+    """Estimated time and disk of the points of ``spec`` that ``store`` lacks (all of them
+    for a new store or with ``overwrite``)."""
+    from uavisac import checks
+
+    todo = spec.n_points
+    if not overwrite:
+        with contextlib.suppress(Exception):  # no store, or not this spec's: all points
+            if check_store(store, spec) == "resume":
+                todo = int((~done_mask(store)).sum())
+    steps = checks.check_run_size(spec.trials, spec.slots, "this sweep", todo)
+    seconds = checks.estimate_seconds(steps, checks.ENGINE_STEPS_PER_S_PER_CORE
+                                      * max(1, int(workers)), todo)
+    block = _block_size(Path(store))
+    return SweepEstimate(todo, steps, seconds, todo * point_store_bytes(spec, block))
+
+
+def _existing_parent(path: Path) -> Path:
+    path = Path(path).absolute()
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _block_size(store: Path) -> int:
+    try:
+        return max(512, int(os.statvfs(_existing_parent(store)).f_frsize))
+    except (OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 4096
+
+
+def check_disk(estimate: SweepEstimate, store: Path) -> None:
+    """Refuse (ParameterError) a sweep whose store cannot fit on the free disk space of the
+    store's file system (``shutil.disk_usage`` of its first existing parent)."""
+    import shutil
+
+    where = _existing_parent(Path(store))
+    try:
+        free = shutil.disk_usage(where).free
+    except OSError:
+        return
+    if estimate.store_bytes > free:
+        raise ParameterError(
+            f"this sweep needs about {_size(estimate.store_bytes)} of disk for "
+            f"{estimate.points} points in --out {str(store)!r}, more than the "
+            f"{_size(free)} free on its file system ({str(where)!r}); free space, choose "
+            "another --out or split the sweep")
+
+
+def _size(n: float) -> str:
+    for unit, k in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= k:
+            return f"{n / k:.3g} {unit}"
+    return f"{int(n)} bytes"
+
+
 def local_cluster(workers: int):
     """A LocalCluster of ``workers`` processes with one thread each.
 
