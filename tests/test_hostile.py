@@ -118,7 +118,7 @@ def _cases(d: Path):
          "not a uavisac sweep store", None),
         # precedence and duplicates
         ("sim-dup-file", [*sim, "--config", d / "dup.toml", "--out", out / "d"], 2,
-         "sets alpha twice", None),
+         "given twice", None),
         ("sim-dup-flag", [*sim, "--alpha", "0.2", "--param", "alpha=0.3", "--out", out / "d2"],
          2, "given twice", None),
         ("sim-dup-param", [*sim, "--param", "alpha=0.2", "--param", "alpha=0.3", "--out",
