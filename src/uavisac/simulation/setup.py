@@ -17,7 +17,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from uavisac.params import LineConstants, ModelConstants, ParameterError, SystemParams
+from uavisac.params import (
+    LineConstants,
+    ModelConstants,
+    ParameterError,
+    SystemParams,
+    check_geometry_params,
+)
 from uavisac.simulation.scenario import Scenario
 
 
@@ -178,6 +184,7 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy,
     alpha = resolve_alpha(params, alpha)
     geometry = scenario.geometry
     geom = get_geometry(geometry)
+    check_geometry_params(params, geometry)  # a plane-only parameter on the line: refused
     if isinstance(policy, PolicySpec):
         spec = policy if policy.geometry == geometry else get_policy(policy.ref, geometry)
     else:
