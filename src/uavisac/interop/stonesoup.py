@@ -18,7 +18,7 @@ module is the bridge, one component per piece of uavisac:
   α PCRB_r + (1 − α) PCRB_v (:func:`~uavisac.bounds.plane.plane_predicted_pcrb`);
 - :class:`UavisacDesignManager` (a ``SensorManager``): the design step, the global (P1)
   solver over the QoS disc and the speed disc
-  (:func:`~uavisac.design.p1_plane.plane_design_step`);
+  (:func:`~uavisac.design.plane_policies.plane_design_step`);
 - :class:`UavisacIteratedKalmanUpdater`, :class:`UavisacKalmanUpdater`: Stone Soup's
   iterated and extended Kalman updaters with the noise at the prediction and uavisac's
   number of linearisations;
