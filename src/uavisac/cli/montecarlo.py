@@ -144,7 +144,8 @@ def montecarlo_command(
     if note and not quiet:
         _note(note)
     if not quiet and checks.engine_is_compiled(inputs.scenario.geometry, inputs.policy) is False:
-        _note("compiling the Monte Carlo engine for this geometry (once after installation "
+        _note("compiling the Monte Carlo engine for this geometry and policy (once after "
+              "installation "
               "or an update; measured ~20 s line, ~70 s plane: docs/benchmarks.md)")
     kwargs = dict(params=inputs.params, scenario=inputs.scenario, policy=inputs.policy,
                   alpha=inputs.alpha, trials=trials, seed=inputs.seed,
