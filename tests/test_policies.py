@@ -9,8 +9,11 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from uavisac.design.p1 import p1_objective, p1_value
-from uavisac.design.policies import POLICIES, design_step, policy_code
+from uavisac.design import registry
+from uavisac.design.context import LineContext, LineInfo
+from uavisac.design.p1 import feasible_interval, p1_objective, p1_value
+from uavisac.design.policies import POLICIES, design_step
+from uavisac.design.step import line_design, policy_kernel, work_factory
 from uavisac.params import ParameterError, SystemParams
 
 K = SystemParams().constants()
@@ -26,15 +29,16 @@ def _prior(rng):
     return a, b, d
 
 
-def test_policy_codes():
-    assert POLICIES == {"proposed": 0, "paper-sca": 1, "fixed-angle": 2, "right-above": 3,
-                        "receding-horizon": 4}
-    for name, code in POLICIES.items():
-        assert policy_code(name) == code
+def test_policy_names():
+    assert POLICIES == ("proposed", "paper-sca", "fixed-angle", "right-above",
+                        "receding-horizon")
+    for name in POLICIES:
+        spec = registry.get_policy(name, "line")
+        assert spec.name == name and spec.geometry == "line" and spec.builtin
     with pytest.raises(ParameterError, match=r"'hover'.*proposed, paper-sca, fixed-angle"):
-        policy_code("hover")
+        registry.get_policy("hover", "line")
     with pytest.raises(ParameterError):
-        policy_code(None)
+        registry.get_policy(None, "line")
 
 
 @pytest.mark.parametrize(
@@ -51,7 +55,7 @@ def test_policy_codes():
     ],
 )
 def test_fixed_angle(eta, x_star, expected):
-    x, it, ok = design_step(2, eta, 0.0, *R, 0.5, x_star, math.nan, K)
+    x, it, ok = design_step("fixed-angle", eta, 0.0, *R, 0.5, x_star, math.nan, K)
     assert x == pytest.approx(expected, abs=1e-12)
     assert it == 0 and ok
 
@@ -61,12 +65,12 @@ def test_fixed_angle(eta, x_star, expected):
     [(3.0, 0.0), (-5.9, 0.0), (10.0, 4.0), (-10.0, -4.0), (6.0, 0.0), (50.0, 44.0)],
 )
 def test_right_above(eta, expected):
-    x, it, ok = design_step(3, eta, 1.0, *R, 0.5, 20.0, math.nan, K)
+    x, it, ok = design_step("right-above", eta, 1.0, *R, 0.5, 20.0, math.nan, K)
     assert x == pytest.approx(expected, abs=1e-12)
     assert it == 0 and ok
 
 
-@pytest.mark.parametrize("policy", [0, 1, 2, 3])
+@pytest.mark.parametrize("policy", ["proposed", "paper-sca", "fixed-angle", "right-above"])
 @pytest.mark.parametrize(("eta", "expected"), [(XC + 10.0, XC + 4.0), (-XC - 7.0, -XC - 1.0)])
 def test_qos_out_of_reach(policy, eta, expected):
     x, it, ok = design_step(policy, eta, eta - 1.0, *R, 0.5, 20.0, 0.0, K)
@@ -74,9 +78,9 @@ def test_qos_out_of_reach(policy, eta, expected):
     assert it == 0 and not ok
 
 
-def test_unknown_code_is_nan():
-    x, it, ok = design_step(7, 1.0, 0.0, *R, 0.5, 20.0, 0.0, K)
-    assert math.isnan(x) and it == 0 and not ok
+def test_unknown_name_refused():
+    with pytest.raises(ParameterError, match=r"unknown policy 'hover'; allowed: proposed"):
+        design_step("hover", 1.0, 0.0, *R, 0.5, 20.0, 0.0, K)
 
 
 def _brute_min(eta, xhat, r, a):
@@ -101,7 +105,7 @@ def test_proposed_matches_brute_force():
         r = _prior(rng)
         a = rng.uniform()
         _, fstar = _brute_min(eta, xhat, r, a)
-        x, it, ok = design_step(0, eta, xhat, *r, a, 20.0, math.nan, K)
+        x, it, ok = design_step("proposed", eta, xhat, *r, a, 20.0, math.nan, K)
         assert ok and max(-XC, eta - W) <= x <= min(XC, eta + W)
         assert p1_value(x, xhat, *r, a, K) <= fstar * (1 + 1e-9)
 
@@ -131,38 +135,62 @@ def test_paper_sca_matches_written_out_iteration():
         a = rng.uniform()
         x0 = eta + rng.uniform(-W, W)
         x_ref, it_ref = _sca_reference(eta, xhat, r, a, x0)
-        x, it, ok = design_step(1, eta, xhat, *r, a, 20.0, x0, K)
+        x, it, ok = design_step("paper-sca", eta, xhat, *r, a, 20.0, x0, K)
         assert ok
         assert x == pytest.approx(x_ref, abs=1e-9)
         assert it == it_ref
 
 
-@numba.njit(error_model="numpy")
-def _compiled(policies, eta, xhat, r11, r12, r22, alpha, x_star, x_init, k):
-    n = eta.size
-    xs = np.empty(n)
-    its = np.empty(n, dtype=np.int64)
-    oks = np.empty(n, dtype=np.bool_)
-    for i in range(n):
-        xs[i], its[i], oks[i] = design_step(policies[i], eta[i], xhat[i], r11[i], r12[i],
-                                            r22[i], alpha[i], x_star, x_init[i], k)
-    return xs, its, oks
+def _compiled(name):
+    """An njit loop designing one slot per entry with the policy ``name``'s kernel (what the
+    engine compiles), one compiled function per policy."""
+    spec = registry.get_policy(name, "line")
+    kernel = policy_kernel(spec)
+    new_work = work_factory(spec)
+    n_state = spec.state_length
+    options = spec.options_for(SystemParams())
+
+    @numba.njit(error_model="numpy")
+    def run(eta, xhat, r11, r12, r22, alpha, x_star, x_init, k):
+        n = eta.size
+        xs = np.empty(n)
+        its = np.empty(n, dtype=np.int64)
+        oks = np.empty(n, dtype=np.bool_)
+        work = new_work()
+        for i in range(n):
+            state = np.full(n_state, np.nan)
+            lo, hi, feasible = feasible_interval(eta[i], k)
+            ctx = LineContext(1, eta[i], xhat[i], np.nan, x_init[i], lo, hi, feasible,
+                              alpha[i], x_star, LineInfo(r11[i], r12[i], r22[i]), options, k)
+            d = line_design(kernel, ctx, state, work)
+            xs[i] = d.x_m
+            its[i] = d.iterations
+            oks[i] = d.qos_ok
+        return xs, its, oks
+
+    return run
 
 
 def test_numba_compiled_matches_python():
     rng = np.random.default_rng(9)
     n = 200
+    names = ("proposed", "paper-sca", "fixed-angle", "right-above")
     pol = np.tile(np.arange(4), n // 4)
     xhat = rng.uniform(-90, 90, n)
     eta = xhat + rng.uniform(-9, 9, n)
     pr = np.array([_prior(rng) for _ in range(n)])
     alpha = rng.uniform(0, 1, n)
     x_init = np.where(rng.uniform(size=n) < 0.2, np.nan, eta + rng.uniform(-W, W, n))
-    xs, its, oks = _compiled(pol, eta, xhat, pr[:, 0], pr[:, 1], pr[:, 2], alpha, 21.3,
-                             x_init, K)
+    xs = np.empty(n)
+    its = np.empty(n, dtype=np.int64)
+    oks = np.empty(n, dtype=np.bool_)
+    for c, name in enumerate(names):
+        m = pol == c
+        xs[m], its[m], oks[m] = _compiled(name)(eta[m], xhat[m], pr[m, 0], pr[m, 1],
+                                                pr[m, 2], alpha[m], 21.3, x_init[m], K)
     assert not oks.all() and oks.any()  # both feasible and out-of-reach cases occur
     for i in range(n):
-        x, it, ok = design_step(int(pol[i]), eta[i], xhat[i], *pr[i], alpha[i], 21.3,
+        x, it, ok = design_step(names[pol[i]], eta[i], xhat[i], *pr[i], alpha[i], 21.3,
                                 x_init[i], K)
         assert xs[i] == pytest.approx(x, rel=1e-12, abs=1e-12)
         assert its[i] == it and oks[i] == ok
