@@ -14,10 +14,16 @@ import numpy as np
 import pytest
 
 from uavisac.bounds import fisher_information
-from uavisac.design import receding
+from uavisac.design import receding, registry
 from uavisac.design.p1 import feasible_interval
-from uavisac.design.policies import design_step, policy_code
-from uavisac.design.receding import HOLD_EXPLICIT, plan_cost, plan_receding
+from uavisac.design.policies import design_step, line_receding_horizon
+from uavisac.design.receding import (
+    HOLD_EXPLICIT,
+    RecedingOptions,
+    plan_cost,
+    plan_receding,
+    receding_options,
+)
 from uavisac.design.sp1 import optimal_state
 from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation import Scenario, simulate
@@ -93,7 +99,7 @@ def test_plan_cost_matches_numpy_recursion(hold):
             r, xhat, _ = _case(rng, p)
             plans = xhat + np.cumsum(rng.uniform(-6, 6, size=(3, 4)), axis=1)
             ref = _reference_cost(plans, xhat, r, alpha, p)
-            got = [plan_cost(pl, 4, xhat, *r, alpha, k) for pl in plans]
+            got = [plan_cost(pl, 4, xhat, *r, alpha, k, float(hold)) for pl in plans]
             np.testing.assert_allclose(got, ref, rtol=1e-9)
 
 
@@ -126,18 +132,19 @@ def test_plans_against_brute_force(kk, n_grid, hold, monkeypatch):
     for h, alpha in ((50.0, 0.5), (100.0, 0.0), (200.0, 1.0), (30.0, 0.25)):
         p = _params(altitude_m=h, horizon_slots=kk, horizon_hold_slots=hold)
         k = p.constants()
+        opts = receding_options(p)
         xs = optimal_state(p, alpha).x_star_m
         for _ in range(4):
             r, xhat, eta = _case(rng, p)
             ref, _ = _brute_force(p, xhat, eta, r, alpha, n_grid)
-            x1, evals, cost = plan_receding(eta, xhat, *r, alpha, xs, k)
+            x1, evals, cost = plan_receding(eta, xhat, *r, alpha, xs, k, None, opts)
             assert evals > 0
             lo, hi, _ = feasible_interval(eta, k)
             assert lo <= x1 <= hi
             worst_kept = max(worst_kept, cost / ref - 1.0)
             # the search itself, without the preference for the steer-and-hold plan
             monkeypatch.setattr(receding, "STEER_PREFERENCE", 0.0)
-            x1, evals, cost = plan_receding(eta, xhat, *r, alpha, xs, k)
+            x1, evals, cost = plan_receding(eta, xhat, *r, alpha, xs, k, None, opts)
             monkeypatch.undo()
             worst = max(worst, cost / ref - 1.0)
             gaps.append(cost / ref - 1.0)
@@ -156,7 +163,7 @@ def test_plan_is_feasible_and_qos_constrained():
         r, xhat, eta = _case(rng, p)
         eta = float(np.clip(eta, -80.0, 80.0))
         xhat = eta - rng.uniform(-5, 5)
-        x1, _, cost = plan_receding(eta, xhat, *r, 0.3, 30.0, k)
+        x1, _, cost = plan_receding(eta, xhat, *r, 0.3, 30.0, k, None, receding_options(p))
         lo, hi, ok = feasible_interval(eta, k)
         assert ok and lo <= x1 <= hi and abs(x1) <= k.qos_radius_m
         assert math.isfinite(cost)
@@ -166,13 +173,18 @@ def test_design_step_dispatch_and_qos_out_of_reach():
     p = _params(horizon_slots=3)
     k = p.constants()
     r = (4e4, -3e2, 40.0)
-    x, it, ok = design_step(4, 30.0, 28.0, *r, 0.5, 28.4, np.nan, k)
-    x1, ev, _ = plan_receding(30.0, 28.0, *r, 0.5, 28.4, k)
+    opts = receding_options(p)
+    x, it, ok = design_step("receding-horizon", 30.0, 28.0, *r, 0.5, 28.4, np.nan, k,
+                            options=opts)
+    x1, ev, _ = plan_receding(30.0, 28.0, *r, 0.5, 28.4, k, None, opts)
     assert ok and x == x1 and it == ev
     kq = SystemParams().constants()
-    x, it, ok = design_step(4, kq.qos_radius_m + 10.0, 0.0, *r, 0.5, 28.4, np.nan, kq)
+    x, it, ok = design_step("receding-horizon", kq.qos_radius_m + 10.0, 0.0, *r, 0.5, 28.4,
+                            np.nan, kq)
     assert not ok and it == 0 and x == pytest.approx(kq.qos_radius_m + 4.0)
-    assert policy_code("receding-horizon") == 4
+    spec = registry.get_policy("receding-horizon", "line")
+    assert spec.function is line_receding_horizon
+    assert spec.state_length == receding.MAX_HORIZON and spec.options is receding_options
 
 
 def test_horizon_parameters_validated():
@@ -180,22 +192,26 @@ def test_horizon_parameters_validated():
                       ("horizon_hold_slots", 2.5)):
         with pytest.raises(ParameterError, match=name):
             SystemParams(**{name: bad})
-    assert SystemParams().constants().horizon_slots == 4.0
+    # the defaults reach the policy as its options (no longer as model constants)
+    assert receding_options(SystemParams()) == RecedingOptions(4.0, 20.0)
+    assert receding_options(SystemParams()) == (4.0, 20.0)
+    assert not hasattr(SystemParams().constants(), "horizon_slots")
 
 
 def test_numba_compiled_matches_python():
     p = _params(altitude_m=80.0, horizon_slots=4)
     k = p.constants()
+    opts = receding_options(p)
 
     @numba.njit(error_model="numpy")
-    def run(eta, xhat, r11, r12, r22, alpha, xs, k):
-        return plan_receding(eta, xhat, r11, r12, r22, alpha, xs, k)
+    def run(eta, xhat, r11, r12, r22, alpha, xs, k, opts):
+        return plan_receding(eta, xhat, r11, r12, r22, alpha, xs, k, None, opts)
 
     rng = np.random.default_rng(7)
     for _ in range(10):
         r, xhat, eta = _case(rng, p)
-        a = run(eta, xhat, *r, 0.5, 50.0, k)
-        b = plan_receding(eta, xhat, *r, 0.5, 50.0, k)
+        a = run(eta, xhat, *r, 0.5, 50.0, k, opts)
+        b = plan_receding(eta, xhat, *r, 0.5, 50.0, k, None, opts)
         assert a[1] == b[1]
         assert a[0] == pytest.approx(b[0], rel=1e-9, abs=1e-9)
 
@@ -226,17 +242,18 @@ def test_warm_start_never_worse_and_writes_the_plan_flown():
     for h, alpha in ((50.0, 0.5), (100.0, 0.0), (30.0, 1.0), (150.0, 0.25)):
         p = _params(altitude_m=h, horizon_slots=4)
         k = p.constants()
+        opts = receding_options(p)
         xs = optimal_state(p, alpha).x_star_m
         w = p.max_speed_mps * p.slot_s
         for _ in range(6):
             r, xhat, eta = _case(rng, p)
             d = eta - xhat
-            cold = plan_receding(eta, xhat, *r, alpha, xs, k)
+            cold = plan_receding(eta, xhat, *r, alpha, xs, k, None, opts)
             # a previous plan: a perturbed version of the cold one, one slot earlier
             plan = np.full(receding.MAX_HORIZON, np.nan)
             plan[1:5] = xhat + np.cumsum(rng.uniform(-0.5, 0.5, 4) * w + d)
             plan[0] = xhat
-            warm = plan_receding(eta, xhat, *r, alpha, xs, k, plan)
+            warm = plan_receding(eta, xhat, *r, alpha, xs, k, plan, opts)
             assert warm[2] <= cold[2] * (1 + 1e-12)
             assert plan[0] == warm[0]
             prev = xhat
@@ -250,9 +267,10 @@ def test_warm_start_never_worse_and_writes_the_plan_flown():
 def test_warm_start_none_or_nan_is_the_cold_search():
     p = _params(altitude_m=60.0, horizon_slots=3)
     k = p.constants()
+    opts = receding_options(p)
     rng = np.random.default_rng(2)
     r, xhat, eta = _case(rng, p)
     plan = np.full(receding.MAX_HORIZON, np.nan)
-    a = plan_receding(eta, xhat, *r, 0.5, 30.0, k)
-    b = plan_receding(eta, xhat, *r, 0.5, 30.0, k, plan)
+    a = plan_receding(eta, xhat, *r, 0.5, 30.0, k, None, opts)
+    b = plan_receding(eta, xhat, *r, 0.5, 30.0, k, plan, opts)
     assert a == b and np.isfinite(plan[:3]).all()
