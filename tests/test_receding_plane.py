@@ -19,8 +19,9 @@ from hypothesis import strategies as st
 
 from uavisac.bounds.plane import plane_fisher_information
 from uavisac.design import receding_plane as rp
-from uavisac.design.receding import HOLD_EXPLICIT, plan_cost
-from uavisac.design.registry import PLANE_POLICIES, check_plane_policy
+from uavisac.design.plane_policies import plane_receding_horizon
+from uavisac.design.receding import HOLD_EXPLICIT, plan_cost, receding_options
+from uavisac.design.registry import PLANE_POLICIES, check_plane_policy, get_policy
 from uavisac.design.sp1 import optimal_state
 from uavisac.engine.montecarlo import run_montecarlo
 from uavisac.engine.realtime import PlaneRealTimeTracker
@@ -119,7 +120,8 @@ def _plan(p, info, xhat, yhat, eta_x, eta_y, alpha, plan=None):
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         r = rp.plan_receding_plane(eta_x, eta_y, xhat, yhat, p.altitude_m,
                                    sym4_from_array(info), alpha,
-                                   optimal_state(p, alpha).x_star_m, buf, p.constants())
+                                   optimal_state(p, alpha).x_star_m, buf, p.constants(),
+                                   receding_options(p))
     return r, buf[:2 * p.horizon_slots].reshape(-1, 2)
 
 
@@ -147,7 +149,8 @@ def test_plan_cost_matches_numpy_recursion(hold):
             py = yhat + np.cumsum(rng.uniform(-6, 6, size=(3, 4)), axis=1)
             ref = _reference_cost(px, py, xhat, yhat, info, h, vz, alpha, p)
             got = [rp.plane_plan_cost(a, b, 4, xhat, yhat, sym4_from_array(info), h, vz,
-                                      alpha, k) for a, b in zip(px, py, strict=True)]
+                                      alpha, k, float(hold))
+                   for a, b in zip(px, py, strict=True)]
             np.testing.assert_allclose(got, ref, rtol=1e-8)
 
 
@@ -168,8 +171,8 @@ def test_reduction_to_the_line_plan_cost():
         full[np.ix_([1, 3], [1, 3])] = ry
         xs = xhat + np.cumsum(rng.uniform(-6, 6, size=3))
         got = rp.plane_plan_cost(xs, np.zeros(3), 3, xhat, 0.0, sym4_from_array(full),
-                                 p.altitude_m, 0.0, alpha, k)
-        line = plan_cost(xs, 3, xhat, rx[0, 0], rx[0, 1], rx[1, 1], alpha, k)
+                                 p.altitude_m, 0.0, alpha, k, 20.0)
+        line = plan_cost(xs, 3, xhat, rx[0, 0], rx[0, 1], rx[1, 1], alpha, k, 20.0)
         # the y axis: M_1 = Mp_y, then prediction only (G, Q_s of one axis)
         gy, qy = g[np.ix_([0, 2], [0, 2])], qs[np.ix_([0, 2], [0, 2])]
         m = np.linalg.inv(ry)
@@ -318,7 +321,9 @@ def test_warm_start_is_used_and_carried():
 def test_registered_in_the_plane():
     assert "receding-horizon" in PLANE_POLICIES
     check_plane_policy("receding-horizon")
-    assert rp.RECEDING_CODE == 4 and rp.PLAN_LEN == 2 * 50
+    spec = get_policy("receding-horizon", "plane")
+    assert spec.function is plane_receding_horizon and spec.options is receding_options
+    assert spec.state_length == rp.PLAN_LEN and rp.PLAN_LEN == 2 * 50
 
 
 def _scaled_diff(a, b):
