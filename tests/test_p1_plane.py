@@ -10,6 +10,7 @@ import numba
 import numpy as np
 import pytest
 
+from uavisac.design.context import PlaneContext
 from uavisac.design.p1_plane import (
     DEFAULT_MAX_ITER,
     DEFAULT_N_DIR,
@@ -19,16 +20,17 @@ from uavisac.design.p1_plane import (
     altitude_range,
     empty_set_fallback,
     feasible_altitudes,
-    plane_design_step,
     plane_fast_jet,
     plane_fast_value,
     plane_p1_value,
-    plane_policy_code,
     plane_qos_radius,
     plane_value_consts,
     project_feasible,
     solve_p1_plane,
 )
+from uavisac.design.plane_policies import plane_design_step
+from uavisac.design.registry import get_policy
+from uavisac.design.step import plane_design, policy_kernel, work_factory
 from uavisac.model.motion import process_noise_cov, transition_matrix
 from uavisac.params import ParameterError, SystemParams
 from uavisac.sym4 import Sym4, sym4_from_array
@@ -263,16 +265,21 @@ def test_projection_cases():
 
 
 # ---------------------------------------------------------------------------- policies
-def test_policy_codes_and_paper_sca_refused():
-    assert [plane_policy_code(n) for n in ("proposed", "fixed-angle", "right-above")] == [0, 2, 3]
-    with pytest.raises(ParameterError, match=r"'paper-sca' is not defined in the plane"):
-        plane_policy_code("paper-sca")
+def test_policy_names_and_paper_sca_refused():
+    for n in ("proposed", "fixed-angle", "right-above", "receding-horizon"):
+        spec = get_policy(n, "plane")
+        assert spec.name == n and spec.geometry == "plane"
+    with pytest.raises(ParameterError, match=r"'paper-sca' is not available in the plane "
+                       r"geometry.*allowed: proposed, fixed-angle, right-above, "
+                       r"receding-horizon"):
+        get_policy("paper-sca", "plane")
     with pytest.raises(ParameterError, match=r"'hover'"):
-        plane_policy_code("hover")
+        get_policy("hover", "plane")
+    # the design helper refuses them too (they have no plane kernel to design with)
     prior = Sym4(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0)
-    for code in (1, 7):
-        d = plane_design_step(code, 1.0, 0.0, 0.0, 0.0, 50.0, prior, 0.5, 20.0, K)
-        assert math.isnan(d.x_m) and not d.qos_ok
+    for name in ("paper-sca", "hover"):
+        with pytest.raises(ParameterError, match=f"'{name}'"):
+            plane_design_step(name, 1.0, 0.0, 0.0, 0.0, 50.0, prior, 0.5, 20.0, K)
 
 
 def test_closed_form_policies():
@@ -281,8 +288,8 @@ def test_closed_form_policies():
     for _ in range(100):
         ex, ey, xh, yh, hp, _, alpha = _state(rng)
         xs = rng.uniform(0, 40)
-        ra = plane_design_step(3, ex, ey, xh, yh, hp, prior, alpha, xs, K)
-        fa = plane_design_step(2, ex, ey, xh, yh, hp, prior, alpha, xs, K)
+        ra = plane_design_step("right-above", ex, ey, xh, yh, hp, prior, alpha, xs, K)
+        fa = plane_design_step("fixed-angle", ex, ey, xh, yh, hp, prior, alpha, xs, K)
         e = math.hypot(ex, ey)
         if e - W > XC:
             for d in (ra, fa):
@@ -305,9 +312,11 @@ def test_closed_form_policies():
 
 def test_fixed_angle_bearing_fallbacks():
     prior = Sym4(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0)
-    d = plane_design_step(2, 0.0, 3.0, 0.0, 0.0, 50.0, prior, 0.5, 5.0, K)  # r̂ = 0: along η
+    # r̂ = 0: along η
+    d = plane_design_step("fixed-angle", 0.0, 3.0, 0.0, 0.0, 50.0, prior, 0.5, 5.0, K)
     assert (d.x_m, d.y_m) == pytest.approx((0.0, 5.0))
-    d = plane_design_step(2, 0.0, 0.0, 0.0, 0.0, 50.0, prior, 0.5, 5.0, K)  # both 0: +x
+    # both 0: +x
+    d = plane_design_step("fixed-angle", 0.0, 0.0, 0.0, 0.0, 50.0, prior, 0.5, 5.0, K)
     assert (d.x_m, d.y_m) == pytest.approx((5.0, 0.0))
 
 
@@ -315,24 +324,24 @@ def test_empty_set_fallback_and_climbing():
     prior = Sym4(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0)
     ex, ey = 0.6 * (XC + 10), -0.8 * (XC + 10)
     assert empty_set_fallback(ex, ey, K) == pytest.approx((0.6 * (XC + 4), -0.8 * (XC + 4)))
-    for code in (0, 2, 3):
+    for code in ("proposed", "fixed-angle", "right-above"):
         d = plane_design_step(code, ex, ey, ex, ey, 50.0, prior, 0.5, 20.0, K)
         assert not d.qos_ok and d.altitude_m == 50.0 and d.iterations == 0
         assert (d.x_m, d.y_m) == pytest.approx((0.6 * (XC + 4), -0.8 * (XC + 4)))
     # climbing: out of reach at every reachable altitude → the lowest one
     top = math.sqrt(KC.snr_const_m2 / KC.qos_gain - 80.0**2)
-    for code in (0, 2, 3):
+    for code in ("proposed", "fixed-angle", "right-above"):
         d = plane_design_step(code, 86.0, 0.0, 85.0, 0.0, top + 1.5, prior, 0.5, 20.0, KC)
         assert not d.qos_ok and d.altitude_m == pytest.approx(top + 0.5)
         assert (d.x_m, d.y_m) == pytest.approx((80.0, 0.0))
     # out of reach at H_{n−1} but not lower: the closed forms take the highest feasible
     # altitude, the solver any feasible one; all meet the QoS constraint
-    for code in (0, 2, 3):
+    for code in ("proposed", "fixed-angle", "right-above"):
         d = plane_design_step(code, 86.0, 0.0, 85.0, 0.0, top + 0.5, prior, 0.5, 20.0, KC)
         assert d.qos_ok and top - 0.5 - 1e-9 <= d.altitude_m <= top
         assert math.hypot(d.x_m, d.y_m) <= plane_qos_radius(d.altitude_m, KC) * (1 + 1e-12)
         assert math.hypot(d.x_m - 86.0, d.y_m) <= W * (1 + 1e-12)
-        if code != 0:
+        if code != "proposed":
             assert d.altitude_m == pytest.approx(top, rel=1e-12)
 
 
@@ -424,24 +433,52 @@ def test_global_solver_within_0p1_percent_of_brute_force(change, n_cases):
     assert np.mean(gaps <= 1e-3) >= 0.999, np.sort(gaps)[-5:]
 
 
-@numba.njit(error_model="numpy")
-def _compiled(code, st, prior, x_star, k):
-    a = plane_design_step(code, st[0], st[1], st[2], st[3], st[4], prior, st[5], x_star, k,
-                          np.nan, np.nan)
-    b = plane_design_step(code, st[0], st[1], st[2], st[3], st[4], prior, st[5], x_star, k,
-                          a.x_m, a.y_m)
-    return a, b
+def _compiled(name):
+    """An njit function designing one slot twice with the plane policy ``name``'s kernel
+    through ``plane_design`` (what the engine compiles; the second slot warm-started from the
+    first design), one compiled function per policy."""
+    spec = get_policy(name, "plane")
+    kernel = policy_kernel(spec)
+    new_work = work_factory(spec)
+    n_state = spec.state_length
+    options = spec.options_for(P0)
+
+    @numba.njit(error_model="numpy")
+    def run(st, prior, x_star, k):
+        work = new_work()
+        state = np.full(n_state, np.nan)
+        lo, hi, feasible = feasible_altitudes(st[0], st[1], st[4], k)
+        hold = st[4]
+        if hold > hi:
+            hold = hi
+        if hold < lo:
+            hold = lo
+        reach = k.max_speed_mps * k.slot_s
+        rq = plane_qos_radius(hold, k)
+        ctx = PlaneContext(1, st[0], st[1], st[2], st[3], np.nan, np.nan, reach, rq, st[4],
+                           lo, hi, hold, feasible, st[5], x_star, prior, np.nan, np.nan,
+                           options, k)
+        a = plane_design(kernel, ctx, state, work)
+        state = np.full(n_state, np.nan)
+        ctx = PlaneContext(1, st[0], st[1], st[2], st[3], np.nan, np.nan, reach, rq, st[4],
+                           lo, hi, hold, feasible, st[5], x_star, prior, a.x_m, a.y_m,
+                           options, k)
+        b = plane_design(kernel, ctx, state, work)
+        return a, b
+
+    return run
 
 
-@pytest.mark.slow  # one numba compilation of the dispatcher (~10-15 s)
+@pytest.mark.slow  # one numba compilation per policy (~10-15 s each)
 def test_compiled_equals_python_and_warm_start():
     rng = np.random.default_rng(5)
+    compiled = {n: _compiled(n) for n in ("proposed", "fixed-angle", "right-above")}
     for k in (K, KC):
         for _ in range(3):
             ex, ey, xh, yh, hp, prior, alpha = _state(rng, k, radius=60.0)
             st = np.array([ex, ey, xh, yh, hp, alpha])
-            for code in (0, 2, 3):
-                a, b = _compiled(code, st, prior, 20.0, k)
+            for code in ("proposed", "fixed-angle", "right-above"):
+                a, b = compiled[code](st, prior, 20.0, k)
                 ref = plane_design_step(code, ex, ey, xh, yh, hp, prior, alpha, 20.0, k)
                 assert isinstance(ref, PlaneDesign)
                 assert a.qos_ok == ref.qos_ok and a.iterations == ref.iterations
