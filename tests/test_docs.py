@@ -141,8 +141,8 @@ def test_reexported_names_resolve_to_their_definition():
         "uavisac.engine.montecarlo.run_montecarlo"
     assert canonical_name("uavisac.sweep.SweepSpec") == "uavisac.sweep.spec.SweepSpec"
     assert canonical_name("uavisac.SystemParams") == "uavisac.params.SystemParams"
-    assert canonical_name("uavisac.engine.realtime.rt_plan") == \
-        "uavisac.engine.realtime.rt_plan"  # a numba dispatcher
+    assert canonical_name("uavisac.engine.realtime.rt_update") == \
+        "uavisac.engine.realtime.rt_update"  # a numba dispatcher
     assert canonical_name("uavisac.model") == "uavisac.model"
     assert canonical_name("uavisac.model.no_such_function") is None
 
