@@ -9,7 +9,8 @@ gives the fraction of cases within 0.1 % / 1 % / 10 % of the optimum, the worst 
 the median iteration count (for the global solver: f, f', f'' evaluations of the Newton
 refinement) and the time per call (numba loop over all cases, median of 7 repeats).
 
-Last, the time per call of the ``proposed`` design (``design_step``, grid
+Last, the time per call of the ``proposed`` design (its policy kernel through
+``design.step.line_design``, what the closed loop compiles; grid
 ``DEFAULT_N_GRID``) and of the global solver at other grid sizes on realistic states: those
 of closed-loop ``simulate`` runs (the trace's estimate, MSE matrix and UAV velocity give
 η, x̂, Mp⁻¹ of every slot).
@@ -26,6 +27,7 @@ import numba
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from uavisac.design.context import LineContext, LineInfo
 from uavisac.design.p1 import (
     DEFAULT_MAX_ITER,
     DEFAULT_N_GRID,
@@ -36,7 +38,8 @@ from uavisac.design.p1 import (
     solve_p1_safeguarded,
     solve_p1_sca,
 )
-from uavisac.design.policies import design_step
+from uavisac.design.registry import get_policy
+from uavisac.design.step import line_design, policy_kernel, work_factory
 from uavisac.estimation.ekf import ekf_predict, inverse_2x2
 from uavisac.model.motion import process_noise_cov, transition_matrix
 from uavisac.params import SystemParams
@@ -134,14 +137,31 @@ def closed_loop_cases(params, trials: int = 10, slots: int = 200,
             for i, name in enumerate(("eta", "xhat", "r11", "r12", "r22", "alpha"))}
 
 
-@numba.njit(error_model="numpy")
-def _run_policy(eta, xhat, r11, r12, r22, alpha, k):
-    s = 0.0
-    for i in range(eta.size):
-        x, _, _ = design_step(0, eta[i], xhat[i], r11[i], r12[i], r22[i], alpha[i], 0.0,
-                              0.0, k)
-        s += x
-    return s
+def _policy_loop(name: str):
+    """An njit loop designing every case with the line policy ``name`` (its kernel through
+    ``line_design``, as the closed loop calls it; x* = 0, ``ctx.x_keep`` = 0)."""
+    spec = get_policy(name, "line")
+    kernel = policy_kernel(spec)
+    new_work = work_factory(spec)
+    n_state = spec.state_length
+    options = spec.options_for(SystemParams())
+
+    @numba.njit(error_model="numpy")
+    def run(eta, xhat, r11, r12, r22, alpha, k):
+        s = 0.0
+        state = np.full(n_state, np.nan)
+        work = new_work()
+        for i in range(eta.size):
+            lo, hi, feasible = feasible_interval(eta[i], k)
+            ctx = LineContext(1, eta[i], xhat[i], np.nan, 0.0, lo, hi, feasible, alpha[i], 0.0,
+                              LineInfo(r11[i], r12[i], r22[i]), options, k)
+            s += line_design(kernel, ctx, state, work).x_m
+        return s
+
+    return run
+
+
+_run_policy = _policy_loop("proposed")
 
 
 def _median_ns(fn, args, n, repeats, clock=time.perf_counter):

@@ -14,9 +14,10 @@ cases within 0.1 % / 1 % / 10 % of the optimum, the worst relative gap, the medi
 count (vectorised evaluation batches of the refinement) and the CPU time per call (numba
 loop over all cases, median of repeats of the process time, which other load on a shared
 machine inflates less than the wall clock; empty sets included, they cost almost nothing).
-For the default parameters the CPU time of ``plane_design_step('proposed')`` on the feasible
-cases is printed beside the line geometry's ``design_step('proposed')`` on its own random
-cases (``benchmarks/design_gaps.py``), measured in the same run.
+For the default parameters the CPU time of the plane ``proposed`` design (its policy kernel
+through ``design.step.plane_design``, as the closed loop compiles it, scratch memory made
+once) on the feasible cases is printed beside the line geometry's ``proposed`` design on
+its own random cases (``benchmarks/design_gaps.py``), measured in the same run.
 
 Usage: ``.venv/bin/python benchmarks/design_gaps_plane.py [--cases 4000] [--seed 1]``.
 """
@@ -29,15 +30,19 @@ import time
 import numba
 import numpy as np
 
+from uavisac.design.context import PlaneContext
 from uavisac.design.p1_plane import (
     DEFAULT_MAX_ITER,
     DEFAULT_N_DIR,
     DEFAULT_N_RING,
     DEFAULT_TOL_M,
-    plane_design_step,
+    feasible_altitudes,
     plane_p1_value,
+    plane_qos_radius,
     solve_p1_plane,
 )
+from uavisac.design.registry import get_policy
+from uavisac.design.step import plane_design, policy_kernel, work_factory
 from uavisac.model.motion import process_noise_cov, transition_matrix
 from uavisac.params import SystemParams
 from uavisac.sym4 import Sym4
@@ -229,16 +234,41 @@ def _run(ex, ey, xh, yh, hp, info, alpha, n_dir, n_ring, k):
     return out
 
 
-@numba.njit(error_model="numpy")
-def _run_policy(ex, ey, xh, yh, hp, info, alpha, k):
-    acc = 0.0
-    for i in range(ex.size):
-        p = info[i]
-        d = plane_design_step(0, ex[i], ey[i], xh[i], yh[i], hp[i],
-                              Sym4(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9]),
-                              alpha[i], 0.0, k)
-        acc += d.x_m
-    return acc
+def _plane_policy_loop(name: str):
+    """An njit loop designing every case with the plane policy ``name`` (its kernel through
+    ``plane_design``, the context built as ``plane_loop.plane_plan_slot`` builds it; x* = 0,
+    no previous design)."""
+    spec = get_policy(name, "plane")
+    kernel = policy_kernel(spec)
+    new_work = work_factory(spec)
+    n_state = spec.state_length
+    options = spec.options_for(SystemParams())
+
+    @numba.njit(error_model="numpy")
+    def run(ex, ey, xh, yh, hp, info, alpha, k):
+        acc = 0.0
+        state = np.full(n_state, np.nan)
+        work = new_work()
+        for i in range(ex.size):
+            p = info[i]
+            lo, hi, feasible = feasible_altitudes(ex[i], ey[i], hp[i], k)
+            hold = hp[i]
+            if hold > hi:
+                hold = hi
+            if hold < lo:
+                hold = lo
+            ctx = PlaneContext(1, ex[i], ey[i], xh[i], yh[i], np.nan, np.nan,
+                               k.max_speed_mps * k.slot_s, plane_qos_radius(hold, k), hp[i],
+                               lo, hi, hold, feasible, alpha[i], 0.0,
+                               Sym4(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9]),
+                               np.nan, np.nan, options, k)
+            acc += plane_design(kernel, ctx, state, work).x_m
+        return acc
+
+    return run
+
+
+_run_policy = _plane_policy_loop("proposed")
 
 
 def _arrays(c):
@@ -306,8 +336,8 @@ def main() -> None:
             for _ in range(2):  # side by side, twice
                 ns = _cpu_ns(_run_policy, (*_arrays(sub), k), int(feas.sum()), 7)
                 ns_line = _cpu_ns(_run_line_policy, line_args, args.cases, 7)
-                print(f"CPU ns per call, 'proposed': plane_design_step {ns:.0f} (feasible "
-                      f"cases), line design_step {ns_line:.0f}")
+                print(f"CPU ns per call, 'proposed': plane {ns:.0f} (feasible cases), "
+                      f"line {ns_line:.0f}")
 
 
 if __name__ == "__main__":
