@@ -8,7 +8,7 @@ Here the object follows a road with a 90° bend (:func:`uavisac.simulation.paths
 80 m east at 10 m/s, a quarter circle of 20 m radius, then north), given as a path file; the
 UAV starts 20 m behind it. The filter keeps its constant-velocity model
 (:mod:`uavisac.estimation.ekf_plane`) and the design solves (P1) in the plane every slot
-(:func:`uavisac.design.p1_plane.plane_design_step`).
+(the ``proposed`` policy of the plane, :func:`uavisac.design.plane_policies.plane_proposed`).
 """
 
 # %%
