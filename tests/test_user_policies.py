@@ -92,6 +92,7 @@ def test_projection_is_counted_and_the_design_made_feasible(tmp_path):
     feasible = tr[:, F_QOS_OK] == 1.0
     assert feasible.any()
     assert (tr[feasible, F_PROJECTED] == 1.0).all()
+    assert s.summary()["metrics"]["projected_slots"] == int(feasible.sum())
     r = run_montecarlo(scenario=Scenario(slots=20), policy=f"{path}:far", trials=64, seed=2,
                        threads=2)
     rate = r.stats["projected_rate"].values[1:]

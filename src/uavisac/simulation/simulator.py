@@ -196,6 +196,7 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
         "mean_design_iters": float(np.mean(col["design_iters"])),
         "max_design_iters": int(np.max(col["design_iters"])),
         "outrun_slots": int(np.sum(speed > vmax)),
+        "projected_slots": int(np.sum(col["projected"] == 1.0)),
         "final_elev_deg": float(np.degrees(col["elev_rad"][-1])),
         **final,
     }
