@@ -152,3 +152,32 @@ def test_fig2c_optima_are_the_curve_maxima(fig2c):
     assert o["x_star_m"][4] == 0.0  # a1 = 0.15: ξ(50) = 0.09·2500 - 6480 < 0
     assert o["rate_bps_hz"][4] == pytest.approx(math.log2(1 + SNR_CONST / 2500), rel=1e-12)
     assert np.all(np.diff(o["rate_bps_hz"]) > 0)  # larger α: closer, higher rate
+
+
+def test_a_faceted_plot_keeps_its_title_clear_of_the_panels(tmp_path, monkeypatch):
+    """The suptitle of a faceted sweep plot does not overlap the facets' titles."""
+    import matplotlib.figure
+    import numpy as np
+    import xarray as xr
+
+    from uavisac.sweep.views import plot_view
+
+    view = xr.DataArray(np.arange(8.0).reshape(2, 2, 2), name="rmse_pos_m",
+                        dims=("alpha", "policy", "altitude_m"),
+                        coords={"alpha": [0.2, 0.8], "policy": ["proposed", "right-above"],
+                                "altitude_m": [30.0, 50.0]}, attrs={"units": "m"})
+    seen = {}
+    orig = matplotlib.figure.Figure.savefig
+
+    def spy(self, *a, **kw):
+        orig(self, *a, **kw)
+        r = self.canvas.get_renderer()
+        seen["sup"] = self._suptitle.get_window_extent(r)
+        seen["titles"] = [ax.title.get_window_extent(r) for ax in self.axes]
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", spy)
+    plot_view(view, "altitude_m", "policy", "alpha", tmp_path / "p.png",
+              title="a long title of the sweep store, its spec and its metric")
+    assert len(seen["titles"]) == 2
+    for t in seen["titles"]:
+        assert not seen["sup"].overlaps(t), (seen["sup"], t)

@@ -194,8 +194,9 @@ def plot_view(view, x: str, hue: str | None, facet: str | None, out: Path,
     xs = view[x].values
     categorical = xs.dtype.kind not in "fiu"
     pos = np.arange(len(xs)) if categorical else xs.astype(float)
+    # constrained layout places the title above the facets' own titles (no overlap)
     fig, axs = new_figure(1, len(facets), figsize=(4.8 * len(facets), 3.8), squeeze=False,
-                          sharey=True)
+                          sharey=True, layout="constrained")
     units = view.attrs.get("units", "")
     rows: dict[str, list] = {k: [] for k in ([facet] if facet else []) + ([hue] if hue else [])
                              + [x, view.name]}
