@@ -177,8 +177,8 @@ def test_a_faceted_plot_keeps_its_title_clear_of_the_panels(tmp_path, monkeypatc
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", spy)
     plot_view(view, "altitude_m", "policy", "alpha", tmp_path / "p.png",
-              title="Monte Carlo sweep: 64 trials × 5 slots per point, seed 0;\nsteady state = mean "
-                    "over slots 3..5")  # two lines, as `uavisac plot` writes it
+              title="Monte Carlo sweep: 64 trials × 5 slots per point, seed 0;\n"
+                    "steady state = mean over slots 3..5")  # two lines, as `uavisac plot`
     assert len(seen["titles"]) == 2
     for t in seen["titles"]:
         assert not seen["sup"].overlaps(t), (seen["sup"], t)
