@@ -103,7 +103,8 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
         (share, what, speed limit in m/s): the share of trials (at the worst slot) or of
         slots in which the object was faster than the UAV can fly; above
         :data:`OUTRUN_WARN` it is a warning (the UAV cannot keep its designed geometry; late
-        slots then describe a chase).
+        slots then describe a chase); an optional fourth item, the scenario, words the
+        warning by its truth model (:func:`outrun_cause`).
     """
     from uavisac.engine.montecarlo import nees_band
 
@@ -115,7 +116,7 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
     for name, a in arrays.items():
         bad = np.flatnonzero(~np.isfinite(a))
         if bad.size:
-            nonfinite.append(f"{name} is {a[bad[0]]!r} at slot {int(bad[0]) + 1} "
+            nonfinite.append(f"{name} is {float(a[bad[0]])!r} at slot {int(bad[0]) + 1} "
                              f"({bad.size} of {a.size} slots not finite)")
     warnings: list[str] = []
     flags = 0
@@ -124,11 +125,19 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
         mean_nees = float(np.mean(arrays["nees"])) if n else math.nan
         if n and math.isfinite(mean_nees):
             lo, hi = nees_band(int(trials) * n, dof=int(dof))
-            if mean_nees > NEES_FAR * hi or mean_nees < lo / NEES_FAR:
+            if mean_nees > NEES_FAR * hi:
                 flags |= FLAG_NEES
                 warnings.append(
-                    f"filter divergence: mean NEES {mean_nees:.4g} is far outside its 95 % "
-                    f"chi-square band [{lo:.4g}, {hi:.4g}]")
+                    f"filter overconfident/divergent: mean NEES {mean_nees:.4g} is far above "
+                    f"its 95 % chi-square band [{lo:.4g}, {hi:.4g}] (the errors are larger "
+                    "than the filter's covariance claims)")
+            elif mean_nees < lo / NEES_FAR:
+                flags |= FLAG_NEES
+                warnings.append(
+                    f"filter conservative: mean NEES {mean_nees:.4g} is far below its 95 % "
+                    f"chi-square band [{lo:.4g}, {hi:.4g}] (the covariance is much larger "
+                    "than the errors; the estimates are fine, their claimed uncertainty is "
+                    "not)")
         for q, unit, err, var in (("position", "m", arrays["rmse_pos_m"],
                                    arrays["cov_pos_pos"]),
                                   ("velocity", "m/s", arrays["rmse_vel_mps"],
@@ -144,17 +153,36 @@ def assess(rmse_pos_m, rmse_vel_mps, var_pos_m2, var_vel_m2ps2, nees, trials: in
                     f"{math.sqrt(max(var[i], 0.0)):.3g} {unit}")
     if outrun is not None and outrun[0] > OUTRUN_WARN:
         flags |= FLAG_OUTRUN
+        truth = outrun[3] if len(outrun) > 3 else None
         warnings.append(
             f"the object is faster than the UAV (max_speed_mps={outrun[2]:g}) in "
-            f"{100 * outrun[0]:.3g} % of {outrun[1]}: the CV random walk's speed grows as "
-            "sqrt(q~ t); set the scenario's object_speed_tau_s for a bounded speed")
+            f"{100 * outrun[0]:.3g} % of {outrun[1]}: {outrun_cause(truth)}")
     return Health(nonfinite, warnings, flags)
 
 
+def outrun_cause(scenario=None) -> str:
+    """Why the object outran the UAV, in terms of the scenario's truth model, and the remedy.
+
+    ``scenario`` is a :class:`uavisac.simulation.scenario.Scenario` (None: the default CV
+    random walk).
+    """
+    if scenario is not None and getattr(scenario, "trajectory_csv", None):
+        return (f"the given trajectory ({scenario.trajectory_csv}) is faster than the UAV can "
+                "fly; use a slower path or raise max_speed_mps")
+    tau = float(getattr(scenario, "object_speed_tau_s", 0.0) or 0.0)
+    if tau > 0:
+        return (f"the bounded-speed truth model (object_speed_tau_s={tau:g}) still exceeds "
+                "the UAV's speed; lower the initial object speed or process_noise, or raise "
+                "max_speed_mps")
+    return ("the CV random walk's speed grows as sqrt(q~ t); set the scenario's "
+            "object_speed_tau_s for a bounded speed")
+
+
 def assess_montecarlo_stats(stats, trials: int, dof: int = 2,
-                            max_speed_mps: float | None = None) -> Health:
+                            max_speed_mps: float | None = None, scenario=None) -> Health:
     """:func:`assess` of Monte Carlo statistics (``MonteCarloResult.stats`` or a mapping);
-    with ``max_speed_mps`` also the ``outrun_rate`` statistic."""
+    with ``max_speed_mps`` also the ``outrun_rate`` statistic (its warning worded by the
+    truth model of ``scenario``, see :func:`outrun_cause`)."""
     def col(name):
         return np.asarray(stats[name].values if hasattr(stats[name], "values")
                           else stats[name], dtype=float)[1:]
@@ -164,7 +192,7 @@ def assess_montecarlo_stats(stats, trials: int, dof: int = 2,
     outrun = None
     if max_speed_mps is not None and "outrun_rate" in stats:
         outrun = (float(np.max(col("outrun_rate"), initial=0.0)),
-                  "the trials at the worst slot", max_speed_mps)
+                  "the trials at the worst slot", max_speed_mps, scenario)
     return assess(col("rmse_pos_m"), col("rmse_vel_mps"), col("mean_cov_pos_pos"),
                   col("mean_cov_vel_vel"), col("nees_mean"), trials, extra, dof, outrun)
 
@@ -191,7 +219,8 @@ def assess_simulation(result) -> Health:
         var_v = col["cov_vx_vx"] + col["cov_vy_vy"]
         dof = 4
     vmax = result.params.max_speed_mps
-    outrun = (float(np.mean(speed > vmax)) if speed.size else 0.0, "the slots", vmax)
+    outrun = (float(np.mean(speed > vmax)) if speed.size else 0.0, "the slots", vmax,
+              result.scenario)
     return assess(err_p, err_v, var_p, var_v, col["nees"], 1,
                   {"pcrb_pos_actual": col["pcrb_pos_actual"],
                    "pcrb_vel_actual": col["pcrb_vel_actual"]}, dof, outrun)

@@ -56,14 +56,11 @@ def read_toml(path, what: str) -> dict:
     import tomllib
     from pathlib import Path
 
+    from uavisac.io import read_input_text  # a directory, a device, a BOM: see there
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{what} {str(path)!r} not found")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ParameterError(f"{what} {str(path)!r} is not UTF-8 text (byte {exc.start}: "
-                             f"{exc.reason}); save it as UTF-8") from None
+        return tomllib.loads(read_input_text(path, what))
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc).replace("\n", " ")
         raise ParameterError(f"{what} {str(path)!r} is not valid TOML: {msg}") from None

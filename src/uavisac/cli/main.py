@@ -5,13 +5,14 @@ one top-level guard of the command line; no input ends in a traceback:
 
 * exit 0: success;
 * exit 2: bad input (a :class:`~uavisac.params.ParameterError`, an :class:`InputError`, a
-  usage error, a missing file): one line ``uavisac: error: ...`` on stderr;
+  usage error, a missing file, an output that cannot or must not be written — an
+  :class:`~uavisac.io.OutputError`: a bad ``--out`` name, a read-only place, a full disk, a
+  directory in use by another run): one line ``uavisac: error: ...`` on stderr;
 * exit 130: interrupted (SIGINT, Ctrl-C): ``uavisac: interrupted; run the same command again
   to resume`` for the commands that resume (``montecarlo``, ``sweep``), else
   ``uavisac: interrupted``;
-* exit 1: any runtime failure (:class:`RunFailure`, a file system error such as a full disk
-  or a read-only directory, a memory error, a failed grid point, or an unexpected exception):
-  one line on stderr.
+* exit 1: any runtime failure (:class:`RunFailure`, another file system error, a memory
+  error, a failed grid point, or an unexpected exception): one line on stderr.
 """
 
 from __future__ import annotations
@@ -123,6 +124,9 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
+        from uavisac.io import unlock
+
+        unlock()  # the output directories' locks (the OS releases them on any exit, too)
     if status:
         raise SystemExit(status)
 

@@ -95,7 +95,7 @@ def montecarlo_command(
         write_outputs,
     )
 
-    n_threads = threads if threads is not None else _cores()
+    n_threads = _check_threads(threads)
     total = trials * n_slots
     note = checks.duration_note(total, checks.ENGINE_STEPS_PER_S_PER_CORE * n_threads,
                                 "this run")
@@ -105,43 +105,46 @@ def montecarlo_command(
         "policy": inputs.policy, "alpha": inputs.alpha, "seed": inputs.seed,
         "trials": trials, "trace_trials": traced})
     ckpt = out_dir / CHECKPOINT
-    state = output.claim_out_dir(out_dir, "montecarlo", ident, overwrite, RESULT_FILES)
-    if overwrite and ckpt.exists():
-        ckpt.unlink()
-    resumable()
-    start = checkpoint_next_trial(ckpt)  # the engine checks that it is this run's
-    if state == "same" and start:
-        _note(f"resuming at trial {start} of {trials}")
-    if note and not quiet:
-        _note(note)
-    if not quiet and checks.engine_is_compiled(inputs.scenario.geometry) is False:
-        _note("compiling the Monte Carlo engine for this geometry (once after installation "
-              "or an update, 15-60 s)")
-    show = not quiet and sys.stderr.isatty()
-    kwargs = dict(params=inputs.params, scenario=inputs.scenario, policy=inputs.policy,
-                  alpha=inputs.alpha, trials=trials, seed=inputs.seed,
-                  trace_trials=tuple(traced), threads=threads, checkpoint=ckpt)
-    if show:
-        with _Progress(total) as bar:
-            result = run_montecarlo(progress=bar, **kwargs)
-    else:
-        result = run_montecarlo(**kwargs)
-    result = _with_process_wall(result, time.perf_counter() - t_start)
-    health = checks.assess_montecarlo_stats(result.stats, result.trials, result.nees_dof,
-                                            result.params.max_speed_mps)
-    paths = write_outputs(result, out_dir)
-    output.update_json(out_dir / "summary.json", {
-        "warnings": health.warnings, "nonfinite": health.nonfinite,
-        "status": "ok" if health.ok else "failed: statistics not finite"})
-    ckpt.unlink(missing_ok=True)  # the results are written: the checkpoint is spent
-    for w in health.warnings:
-        _note(f"warning: {w}")
-    if not health.ok:
-        output.finish_out_dir(out_dir, "failed")
-        raise RunFailure(f"the statistics are not finite ({health.nonfinite[0]}); the "
-                         f"parameters make the model non-finite; results in "
-                         f"{str(out_dir)!r} are marked failed")
-    output.finish_out_dir(out_dir)
+    with output.guarded_writes(overwrite):
+        state = output.claim_out_dir(out_dir, "montecarlo", ident, overwrite, RESULT_FILES)
+        if overwrite and ckpt.exists():
+            ckpt.unlink()
+        resumable()
+        start = checkpoint_next_trial(ckpt)  # the engine checks that it is this run's
+        # Every input is checked: the notes come only now, right before the work starts.
+        if state == "same" and start:
+            _note(f"resuming at trial {start} of {trials}")
+        if note and not quiet:
+            _note(note)
+        if not quiet and checks.engine_is_compiled(inputs.scenario.geometry) is False:
+            _note("compiling the Monte Carlo engine for this geometry (once after "
+                  "installation or an update, 15-60 s)")
+        show = not quiet and sys.stderr.isatty()
+        kwargs = dict(params=inputs.params, scenario=inputs.scenario, policy=inputs.policy,
+                      alpha=inputs.alpha, trials=trials, seed=inputs.seed,
+                      trace_trials=tuple(traced), threads=threads, checkpoint=ckpt)
+        if show:
+            with _Progress(total) as bar:
+                result = run_montecarlo(progress=bar, **kwargs)
+        else:
+            result = run_montecarlo(**kwargs)
+        result = _with_process_wall(result, time.perf_counter() - t_start)
+        health = checks.assess_montecarlo_stats(result.stats, result.trials, result.nees_dof,
+                                                result.params.max_speed_mps,
+                                                scenario=result.scenario)
+        paths = write_outputs(result, out_dir)
+        output.update_json(out_dir / "summary.json", {
+            "warnings": health.warnings, "nonfinite": health.nonfinite,
+            "status": "ok" if health.ok else "failed: statistics not finite"})
+        ckpt.unlink(missing_ok=True)  # the results are written: the checkpoint is spent
+        for w in health.warnings:
+            _note(f"warning: {w}")
+        if not health.ok:
+            output.finish_out_dir(out_dir, "failed")
+            raise RunFailure(f"the statistics are not finite ({health.nonfinite[0]}); the "
+                             f"parameters make the model non-finite; results in "
+                             f"{output.shown(out_dir)} are marked failed")
+        output.finish_out_dir(out_dir)
     for p in paths:
         typer.echo(str(p))
     m = result.summary()["metrics"]
@@ -161,6 +164,19 @@ def _cores() -> int:
     import numba
 
     return numba.get_num_threads()
+
+
+def _check_threads(threads: int | None) -> int:
+    """``--threads`` (default: all cores) as an int in 1..the cores numba can use."""
+    import numba
+
+    if threads is None:
+        return _cores()
+    most = numba.config.NUMBA_NUM_THREADS
+    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= most:
+        raise ParameterError(f"threads={threads!r} out of range; allowed: 1..{most} (the "
+                             "cores available)")
+    return threads
 
 
 def _with_process_wall(result, wall_s: float):

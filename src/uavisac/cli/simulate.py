@@ -54,22 +54,24 @@ def simulate_command(
     ident = output.run_identity("simulate", {
         "params": inputs.params.to_dict(), "scenario": dataclasses.asdict(inputs.scenario),
         "policy": inputs.policy, "alpha": inputs.alpha, "seed": inputs.seed})
-    output.claim_out_dir(out_dir, "simulate", ident, overwrite, RESULT_FILES)
-    if note:
-        print(f"uavisac: {note}", file=sys.stderr, flush=True)
-    result = simulate(inputs.params, inputs.scenario, inputs.policy, inputs.alpha, inputs.seed)
-    health = checks.assess_simulation(result)
-    paths = write_outputs(result, out_dir)
-    output.update_json(out_dir / "summary.json", {
-        "warnings": health.warnings, "nonfinite": health.nonfinite,
-        "status": "ok" if health.ok else "failed: results not finite"})
-    for w in health.warnings:
-        print(f"uavisac: warning: {w}", file=sys.stderr, flush=True)
-    if not health.ok:
-        output.finish_out_dir(out_dir, "failed")
-        raise RunFailure(f"the results are not finite ({health.nonfinite[0]}); results in "
-                         f"{str(out_dir)!r} are marked failed")
-    output.finish_out_dir(out_dir)
+    with output.guarded_writes(overwrite):
+        output.claim_out_dir(out_dir, "simulate", ident, overwrite, RESULT_FILES)
+        if note:
+            print(f"uavisac: {note}", file=sys.stderr, flush=True)
+        result = simulate(inputs.params, inputs.scenario, inputs.policy, inputs.alpha,
+                          inputs.seed)
+        health = checks.assess_simulation(result)
+        paths = write_outputs(result, out_dir)
+        output.update_json(out_dir / "summary.json", {
+            "warnings": health.warnings, "nonfinite": health.nonfinite,
+            "status": "ok" if health.ok else "failed: results not finite"})
+        for w in health.warnings:
+            print(f"uavisac: warning: {w}", file=sys.stderr, flush=True)
+        if not health.ok:
+            output.finish_out_dir(out_dir, "failed")
+            raise RunFailure(f"the results are not finite ({health.nonfinite[0]}); results "
+                             f"in {output.shown(out_dir)} are marked failed")
+        output.finish_out_dir(out_dir)
     for p in paths:
         typer.echo(str(p))
     m = result.summary()["metrics"]

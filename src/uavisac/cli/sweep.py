@@ -90,13 +90,18 @@ def sweep_command(
 
 
 def _store_path(text: str, check_out_dir) -> Path:
-    """The ``--out`` store path: not empty, not an existing file, in a writable directory."""
-    if not str(text).strip():
-        raise InputError("--out is empty; name the store directory, e.g. --out sweep.zarr")
-    path = Path(text)
+    """The ``--out`` store path: a valid name, not an existing file, not the current
+    directory or one of its parents, in a writable directory."""
+    from uavisac.io import check_name, shown
+
+    path = check_name(text, "--out", what="the store directory, e.g. --out sweep.zarr")
     if path.exists() and not path.is_dir():
-        raise InputError(f"--out {str(path)!r} exists and is not a directory (a sweep store "
+        raise InputError(f"--out {shown(path)} exists and is not a directory (a sweep store "
                          "is a directory); choose another --out")
+    here = Path.cwd().resolve()
+    if path.resolve() == here or path.resolve() in here.parents:
+        raise InputError(f"--out {shown(text)} is the current directory (or one of its "
+                         "parents); name the store directory, e.g. --out sweep.zarr")
     check_out_dir(path.parent if str(path.parent) else ".", option="--out's parent")
     return path
 
@@ -111,26 +116,35 @@ def plot_command(
     facet: str | None = typer.Option(None, "--facet", help="Grid axis drawn as panels."),
     sel: list[str] | None = typer.Option(None, "--sel", help="NAME=VALUE: fix a grid axis "
                                          "(repeatable); other axes must be singletons."),
-    out: Path | None = typer.Option(None, "--out", help="Figure file (.png, .pdf, .svg; "
-                                    "default <y>-vs-<x>.png); the data go to the same name "
-                                    ".csv."),
+    out: str | None = typer.Option(None, "--out", help="Figure file (.png, .pdf, .svg; "
+                                   "default <y>-vs-<x>.png); the data go to the same name "
+                                   ".csv."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing figure "
+                                   "file and its .csv instead of refusing."),
 ) -> None:
     """Plot a metric's steady-state value against a grid axis of a sweep store."""
+    from uavisac import io as output
     from uavisac.sweep import SweepStoreError, open_sweep
-    from uavisac.sweep.views import parse_sel, plot_view, select_view
+    from uavisac.sweep.views import check_figure_name, parse_sel, plot_view, select_view
 
+    out_path = output.check_name(out if out is not None else f"{y}-vs-{x}.png", "--out",
+                                 what="an output file, e.g. --out plot.png")
+    check_figure_name(out_path)
     try:
         ds = open_sweep(store)
     except SweepStoreError as exc:
         raise InputError(str(exc)) from None
     view = select_view(ds, x, y, hue=hue, facet=facet, sel=parse_sel(sel))
+    title = plot_title(ds)
+    output.check_out_file(out_path, overwrite, companions=(".csv",))
     done = ds["done"].values
     if not done.all():
         typer.echo(f"note: {int((~done).sum())} of {done.size} grid points are not done yet "
                    "(shown as gaps)", err=True)
-    out = out if out is not None else Path(f"{y}-vs-{x}.png")
-    for p in plot_view(view, x, hue, facet, out, title=plot_title(ds)):
-        typer.echo(str(p))
+    with output.guarded_writes(overwrite):
+        output.own([out_path, out_path.with_suffix(".csv")])
+        for p in plot_view(view, x, hue, facet, out_path, title=title):
+            typer.echo(str(p))
 
 
 def plot_title(ds) -> str:

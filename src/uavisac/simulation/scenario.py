@@ -111,6 +111,7 @@ class Scenario:
     object_speed_tau_s: float = 0.0
 
     def __post_init__(self) -> None:
+        _check_trajectory_name(self.trajectory_csv)
         if self.geometry not in GEOMETRIES:
             raise ParameterError(
                 f"scenario geometry={self.geometry!r} is not allowed; allowed: "
@@ -236,9 +237,17 @@ def load_scenario_file(path: Path) -> ScenarioFile:
             raise ParameterError(f"scenario file {str(path)!r} sets {key} twice (top level "
                                  f"{run[key]!r} and [params] {params[key]!r}); keep one")
     check_names(data, scenario_names() + RUN_KEYS + ("params",), "scenario key")
+    _check_trajectory_name(data.get("trajectory_csv"))
     if "trajectory_csv" in data and not Path(data["trajectory_csv"]).is_absolute():
         data["trajectory_csv"] = str(path.parent / data["trajectory_csv"])
     return ScenarioFile(Scenario(**data), params, run)
+
+
+def _check_trajectory_name(value: Any) -> None:
+    """``trajectory_csv`` must be None or a non-empty file name (a string)."""
+    if value is not None and (not isinstance(value, str) or not value.strip()):
+        raise ParameterError(f"scenario trajectory_csv={value!r} is not allowed; allowed: the "
+                             'name of a CSV file, e.g. trajectory_csv = "road.csv"')
 
 
 def load_trajectory(path: Path, slots: int, slot_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -255,16 +264,17 @@ def load_path(path: Path, slots: int, slot_s: float, pos_cols: tuple[str, ...],
     Positions (columns ``pos_cols``) are interpolated linearly; velocities from the columns
     ``vel_cols`` when all are present, else by differences of the sampled positions.
     """
-    if not path.is_file():
-        raise FileNotFoundError(f"trajectory file {str(path)!r} not found")
+    import io
     import warnings
 
+    from uavisac.io import read_input_text
+
+    text = read_input_text(path, "trajectory file")  # a UTF-8 byte-order mark is accepted
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # an empty file is a warning of genfromtxt
-            table = np.genfromtxt(path, delimiter=",", names=True, dtype=float,
-                                  encoding="utf-8")
-    except (ValueError, IndexError, UserWarning, UnicodeDecodeError) as exc:
+            table = np.genfromtxt(io.StringIO(text), delimiter=",", names=True, dtype=float)
+    except (ValueError, IndexError, UserWarning) as exc:
         why = " ".join(str(exc).split())
         raise ParameterError(f"trajectory file {str(path)!r} could not be read: {why}; "
                              "allowed: a CSV with a header time_s,position_m[,velocity_mps] "
@@ -290,15 +300,21 @@ def load_path(path: Path, slots: int, slot_s: float, pos_cols: tuple[str, ...],
     npos = len(pos_cols)
     out = np.empty((ts.size, 2 * npos))
     have_vel = all(c in names for c in vel_cols)
-    for i, p in enumerate(ps):
-        out[:, i] = np.interp(ts, t, p)
-        if have_vel:
-            v = np.atleast_1d(table[vel_cols[i]])
-            if not np.all(np.isfinite(v)):
-                raise ParameterError(
-                    f"trajectory file {str(path)!r}: column {vel_cols[i]!r} is not finite")
-            out[:, npos + i] = np.interp(ts, t, v)
-        else:
-            out[:, npos + i] = (np.gradient(out[:, i], slot_s) if ts.size > 1
-                                else np.zeros(ts.size))
+    with np.errstate(all="ignore"):  # huge values are refused below, not warned about
+        for i, p in enumerate(ps):
+            out[:, i] = np.interp(ts, t, p)
+            if have_vel:
+                v = np.atleast_1d(table[vel_cols[i]])
+                if not np.all(np.isfinite(v)):
+                    raise ParameterError(
+                        f"trajectory file {str(path)!r}: column {vel_cols[i]!r} is not finite")
+                out[:, npos + i] = np.interp(ts, t, v)
+            else:
+                out[:, npos + i] = (np.gradient(out[:, i], slot_s) if ts.size > 1
+                                    else np.zeros(ts.size))
+    if not np.all(np.isfinite(out)):
+        what = "the positions or velocities" if have_vel else "the velocities (differences)"
+        raise ParameterError(
+            f"trajectory file {str(path)!r}: its values are too large — {what} sampled "
+            "at the slots are not finite; allowed: positions and speeds well below 1e300")
     return out

@@ -285,7 +285,8 @@ def _compute(spec, writer, client, as_completed, pending, already, total, progre
             stats = dict(zip(res["names"], res["data"], strict=True))
             health = checks.assess_montecarlo_stats(stats, spec.trials,
                                                     nees_dof(point.scenario.geometry),
-                                                    point.params.max_speed_mps)
+                                                    point.params.max_speed_mps,
+                                                    scenario=point.scenario)
             if not health.ok:
                 raise SweepRunError(f"grid point {point.label()}: the statistics are not "
                                     f"finite ({health.nonfinite[0]}); the point is not marked "

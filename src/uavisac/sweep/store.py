@@ -59,6 +59,10 @@ class SweepStoreError(ValueError):
     """The output store cannot be used (another spec, not a sweep store, in use, ...)."""
 
 
+class StoreDamage(SweepStoreError):
+    """A store whose layout is damaged (a variable missing or unreadable)."""
+
+
 def _version() -> str:
     from uavisac import __version__
 
@@ -131,7 +135,8 @@ def store_encoding(ds, spec: SweepSpec) -> dict:
 
 
 def read_attrs(path: Path) -> dict[str, Any]:
-    """Root attributes of the store at ``path`` (refuses a directory that is not one)."""
+    """Root attributes of the store at ``path`` (refuses a directory that is not one, and a
+    store whose spec attribute is not a JSON object)."""
     import zarr
 
     try:
@@ -140,8 +145,16 @@ def read_attrs(path: Path) -> dict[str, Any]:
     except Exception:  # noqa: BLE001 - any failure means "not a sweep store"
         attrs = {}
     if ATTR_SPEC not in attrs:
-        raise SweepStoreError(f"{str(path)!r} exists and is not a uavisac sweep store; "
-                              "choose another --out")
+        raise SweepStoreError(f"{str(path)!r} is not a uavisac sweep store (a directory made "
+                              "by `uavisac sweep`)")
+    try:
+        spec = json.loads(attrs[ATTR_SPEC])
+    except (TypeError, ValueError):
+        spec = None
+    if not isinstance(spec, dict) or not isinstance(spec.get("grid"), list):
+        raise StoreDamage(f"store {str(path)!r} is damaged: its attribute {ATTR_SPEC!r} is "
+                          "not the JSON of a sweep spec; re-create it with `uavisac sweep "
+                          "SPEC --out STORE --overwrite`")
     return attrs
 
 
@@ -282,10 +295,6 @@ def point_digest(data: np.ndarray, flags: int = 0) -> np.uint64:
     return np.uint64(int.from_bytes(h.digest()[:8], "big"))
 
 
-class StoreDamage(SweepStoreError):
-    """A store whose layout is damaged (a variable missing or unreadable)."""
-
-
 def _open_arrays(path: Path) -> dict[str, Any]:
     """Every array of the store layout, opened; StoreDamage naming the first that fails."""
     import zarr
@@ -367,7 +376,15 @@ def check_store(path: Path, spec: SweepSpec, overwrite: bool = False) -> str:
     if not path.is_dir():
         raise SweepStoreError(f"{str(path)!r} exists and is not a uavisac sweep store; "
                               "choose another --out")
-    attrs = read_attrs(path)
+    try:
+        attrs = read_attrs(path)
+    except StoreDamage:
+        if not overwrite:
+            raise
+        attrs = {}
+    except SweepStoreError as exc:
+        raise SweepStoreError(f"{exc}; choose another --out") from None
+    os.close(_lock(path))  # refuse a store in use before anything else happens
     if overwrite:
         return "replace"
     if attrs.get(ATTR_FORMAT) != STORE_FORMAT:

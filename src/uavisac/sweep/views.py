@@ -169,15 +169,22 @@ def select_view(ds, x: str, y: str, hue: str | None = None, facet: str | None = 
     return view.compute()
 
 
+def check_figure_name(out: Path) -> str:
+    """The format of the figure file ``out`` (png without a suffix); other suffixes refused."""
+    out = Path(out)
+    fmt = out.suffix.lstrip(".").lower() or "png"
+    if fmt not in ("png", "pdf", "svg"):
+        raise ParameterError(f"--out {str(out)!r}: use a .png, .pdf or .svg file name")
+    return fmt
+
+
 def plot_view(view, x: str, hue: str | None, facet: str | None, out: Path,
               title: str | None = None) -> list[Path]:
     """Plot a view (from :func:`select_view`) to ``out`` and its data to ``out``.csv."""
     from uavisac.io import atomic_write_bytes, new_figure, write_csv
 
     out = Path(out)
-    fmt = out.suffix.lstrip(".").lower() or "png"
-    if fmt not in ("png", "pdf", "svg"):
-        raise ParameterError(f"--out {str(out)!r}: use a .png, .pdf or .svg file name")
+    fmt = check_figure_name(out)
     facets = list(view[facet].values) if facet else [None]
     hues = list(view[hue].values) if hue else [None]
     xs = view[x].values
