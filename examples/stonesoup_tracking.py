@@ -1,9 +1,12 @@
 """Two objects on the ground, one UAV with uavisac's radar and trajectory design, tracked
 by a Stone Soup tracker with data association, scored by Stone Soup's OSPA metric.
 
-Run: ``python examples/stonesoup_tracking.py --out DIR [--steps 100] [--seed 1]``; writes
-``DIR/stonesoup_tracking.png`` (top view, OSPA over time, each track's position standard
-deviation) and ``DIR/stonesoup_tracking.csv`` (OSPA per step). Needs ``uavisac[stonesoup]``.
+Run: ``python examples/stonesoup_tracking.py --out DIR [--steps 100] [--seed 1]
+[--overwrite]``; writes ``DIR/stonesoup_tracking.png`` (top view, OSPA over time, each
+track's position standard deviation) and ``DIR/stonesoup_tracking.csv`` (OSPA per step).
+Needs ``uavisac[stonesoup]``. Its output goes through uavisac's output guard, like ``uavisac
+figure``: files it wrote before are replaced, any other file of the same name needs
+``--overwrite``; a bad argument or ``--out`` is one line on stderr and exit status 2.
 
 Which part is whose
 -------------------
@@ -33,13 +36,38 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import sys
 from pathlib import Path
 
 import numpy as np
 
+#: Allowed ``--steps`` (each is one design solve and one tracker update) and ``--seed``
+#: (Stone Soup's simulator seeds NumPy's legacy RandomState: 32 bits).
+MAX_STEPS = 100_000
+MAX_SEED = 2**32 - 1
 
-def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False) -> dict:
+
+def check_args(steps, seed) -> tuple[int, int]:
+    """``steps`` in 1..MAX_STEPS and ``seed`` in 0..MAX_SEED as ints, else ParameterError."""
+    from uavisac.params import ParameterError
+
+    for name, value, lo, hi in (("steps", steps, 1, MAX_STEPS), ("seed", seed, 0, MAX_SEED)):
+        if (isinstance(value, bool) or not isinstance(value, int | np.integer)
+                or not lo <= value <= hi):
+            raise ParameterError(f"--{name} {value!r} is not allowed; allowed: an integer in "
+                                 f"[{lo}, {hi}]")
+    return int(steps), int(seed)
+
+
+def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False,
+         overwrite: bool = False) -> dict:
     """Run the scenario for ``steps`` slots; write the figure and CSV into ``out_dir``.
+
+    Raises
+    ------
+    uavisac.params.ParameterError
+        For ``steps`` or ``seed`` out of range (:func:`check_args`), and (its subclass
+        ``uavisac.io.OutputError``) for an ``out_dir`` that cannot or must not be written.
 
     Returns
     -------
@@ -52,6 +80,21 @@ def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False) ->
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from uavisac import io as output
+    from uavisac.params import SystemParams
+
+    steps, seed = check_args(steps, seed)
+    out_dir = output.check_out_dir(out_dir)
+    with output.guarded_writes(overwrite):
+        output.claim_figure_dir(out_dir)
+        try:
+            return _run(out_dir, steps, seed, keep_figure, SystemParams(), plt)
+        finally:
+            output.unlock(out_dir)
+
+
+def _run(out_dir: Path, steps: int, seed: int, keep_figure: bool, params, plt) -> dict:
     from stonesoup.dataassociator.neighbour import GNNWith2DAssignment
     from stonesoup.hypothesiser.distance import DistanceHypothesiser
     from stonesoup.measures import Euclidean, Mahalanobis
@@ -62,6 +105,7 @@ def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False) ->
     from stonesoup.types.state import GaussianState
     from stonesoup.types.track import Track
 
+    from uavisac import io as output
     from uavisac.interop.stonesoup import (
         UavisacDesignManager,
         UavisacIteratedKalmanUpdater,
@@ -69,11 +113,7 @@ def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False) ->
         transition_model,
         uav_platform,
     )
-    from uavisac.params import SystemParams
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    params = SystemParams()
     rng = np.random.default_rng(seed)
     t0 = datetime.datetime(2026, 1, 1)
     dt = datetime.timedelta(seconds=params.slot_s)
@@ -83,8 +123,8 @@ def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False) ->
               np.array([30.0, 7.0, 25.0, 5.0])]     # B: drifts away from A
     motion = transition_model(params)
     sim = MultiTargetGroundTruthSimulator(
-        transition_model=transition_model(params, seed=seed), initial_state=GaussianState(StateVector(starts[0]),
-                                                             np.eye(4), timestamp=t0),
+        transition_model=transition_model(params, seed=seed),
+        initial_state=GaussianState(StateVector(starts[0]), np.eye(4), timestamp=t0),
         birth_rate=0.0, death_probability=0.0, number_steps=steps + 1, timestep=dt,
         preexisting_states=[StateVector(s) for s in starts], seed=seed)
 
@@ -161,23 +201,55 @@ def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False) ->
               title="position standard deviation")
     ax[2].legend(fontsize=8)
     fig.tight_layout()
+    import io
+
     png = out_dir / "stonesoup_tracking.png"
-    fig.savefig(png, dpi=110)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
     if not keep_figure:
         plt.close(fig)
-    np.savetxt(out_dir / "stonesoup_tracking.csv",
-               np.column_stack([times, ospa_m, sd[0], sd[1]]), delimiter=",",
-               header="time_s,ospa_m,pos_sd_A_m,pos_sd_B_m", comments="")
+    csv = out_dir / "stonesoup_tracking.csv"
+    try:  # both through uavisac's output guard (atomic, never a device, a link, ...)
+        output.atomic_write_bytes(png, buf.getvalue())
+        output.write_csv(csv, {"time_s": np.asarray(times, dtype=float),
+                               "ospa_m": np.asarray(ospa_m, dtype=float),
+                               "pos_sd_A_m": sd[0], "pos_sd_B_m": sd[1]})
+    finally:
+        output.record_figure_files(out_dir, [p for p in (png, csv) if p.is_file()])
     return {"time_s": times, "ospa_m": ospa_m, "ospa_cutoff_m": cutoff_m,
             "n_tracks": len(tracks), "pos_sd_m": sd, "png": png,
             "figure": fig if keep_figure else None}
 
 
-if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit status 2 (not argparse's usage block)
+        print(f"stonesoup_tracking: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def cli(argv=None) -> int:
+    """The command line: one line on stderr and exit status 2 for bad input."""
+    from uavisac.params import ParameterError
+
+    ap = _Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="output directory")
-    ap.add_argument("--steps", type=int, default=100)
-    ap.add_argument("--seed", type=int, default=1)
-    a = ap.parse_args()
-    r = main(a.out, a.steps, a.seed)
+    ap.add_argument("--steps", type=int, default=100, help=f"slots, 1..{MAX_STEPS}")
+    ap.add_argument("--seed", type=int, default=1, help=f"seed, 0..{MAX_SEED}")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="replace files of the same names that this example did not write")
+    a = ap.parse_args(argv)
+    try:
+        r = main(a.out, a.steps, a.seed, overwrite=a.overwrite)
+    except ParameterError as exc:  # bad --steps / --seed / --out (an OutputError)
+        print(f"stonesoup_tracking: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:
+        print(f"stonesoup_tracking: error: {exc.name} is not installed; from the clone: "
+              "pip install -e '.[stonesoup]'", file=sys.stderr)
+        return 1
     print(f"wrote {r['png']}; median OSPA {np.median(r['ospa_m'][1:]):.4f} m")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(cli())

@@ -282,6 +282,15 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
             os.unlink(tmp)
 
 
+def _free_bytes(directory: Path) -> int:
+    """Bytes available to this user in ``directory``'s file system (large if unknown)."""
+    try:
+        st = os.statvfs(directory)
+    except OSError:
+        return 2**62
+    return st.f_bavail * st.f_frsize
+
+
 def atomic_write_netcdf(ds, path: Path) -> Path:
     """Write an xarray Dataset as netCDF-4 through a temporary file and an atomic rename."""
     path = Path(path)
@@ -297,6 +306,8 @@ def atomic_write_netcdf(ds, path: Path) -> Path:
             raise
         except Exception as exc:  # noqa: BLE001 - the netCDF library's own errors
             why = " ".join(str(exc).replace(tmp, os.fspath(path)).split())
+            if _free_bytes(path.parent) < int(getattr(ds, "nbytes", 0)) + 2**16:
+                why = f"No space left on device ({why})"  # HDF5 says only "HDF error"
             raise OutputError(f"{shown(path)} cannot be written: {why}") from None
         os.chmod(tmp, file_mode())
         check_target(path)
@@ -410,9 +421,10 @@ def check_out_file(text: str | os.PathLike, overwrite: bool, companions: Sequenc
     and are not regular files, or exist without ``overwrite``.
     """
     path = check_name(text, option, what="an output file")
-    if path.name in ("", ".", "..") or str(text).endswith(os.sep):
-        raise OutputError(f"{option} {shown(text)} names a directory; name a file, e.g. "
-                          f"{option} plot.png")
+    if path.name in ("", ".", "..") or str(text).endswith(os.sep) or (
+            path.is_dir() and not path.is_symlink()):
+        raise OutputError(f"{option} {shown(text)} is a directory; name a file, e.g. "
+                          f"{option} {shown(path / 'plot.png')}")
     parent = path.parent
     check_out_dir(parent if str(parent) else ".", option=f"{option}'s directory")
     for p in (path, *(path.with_suffix(s) for s in companions)):

@@ -12,11 +12,13 @@ one top-level guard of the command line; no input ends in a traceback:
   to resume`` for the commands that resume (``montecarlo``, ``sweep``), else
   ``uavisac: interrupted``;
 * exit 1: any runtime failure (:class:`RunFailure`, another file system error, a memory
-  error, a failed grid point, or an unexpected exception): one line on stderr.
+  error, a failed grid point, or an unexpected exception): one line on stderr;
+* no Python warning of a library on stderr (unless asked for with ``-W``/``PYTHONWARNINGS``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 
@@ -106,6 +108,23 @@ def _register() -> None:
                 raise
 
 
+@contextlib.contextmanager
+def _library_warnings_quiet():
+    """Within a command, no Python warning reaches stderr unless the user asks for them
+    (``python -W ...``, ``PYTHONWARNINGS``).
+
+    Library warnings (a NumPy RuntimeWarning on an overflow, a Zarr or xarray warning) would
+    come before, or instead of, the command's own one-line message; the commands check what
+    matters themselves (non-finite inputs and results, damaged stores) and say it once.
+    """
+    import warnings
+
+    with warnings.catch_warnings():
+        if not sys.warnoptions:
+            warnings.simplefilter("ignore")
+        yield
+
+
 def _on_sigint(signum, frame):
     raise Interrupted()
 
@@ -119,8 +138,9 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError:  # pragma: no cover - not the main thread (e.g. an embedding test)
         old = None
     try:
-        _register()
-        status = _run(argv)
+        with _library_warnings_quiet():
+            _register()
+            status = _run(argv)
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)

@@ -183,8 +183,8 @@ def _lock(path: Path) -> int:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         os.close(fd)
-        raise SweepStoreError(f"store {str(path)!r} is in use by another uavisac sweep"
-                              ) from None
+        raise SweepStoreError(f"store {str(path)!r} is in use by another uavisac sweep; "
+                              "wait for it to finish or choose another --out") from None
     return fd
 
 
