@@ -45,6 +45,8 @@ import numpy as np
 #: (Stone Soup's simulator seeds NumPy's legacy RandomState: 32 bits).
 MAX_STEPS = 100_000
 MAX_SEED = 2**32 - 1
+#: Files written into the output directory.
+FILES = ("stonesoup_tracking.png", "stonesoup_tracking.csv")
 
 
 def check_args(steps, seed) -> tuple[int, int]:
@@ -89,6 +91,8 @@ def main(out_dir, steps: int = 100, seed: int = 1, keep_figure: bool = False,
     with output.guarded_writes(overwrite):
         output.claim_figure_dir(out_dir)
         try:
+            for name in FILES:  # refused before the run, not after it
+                output.check_target(out_dir / name)
             return _run(out_dir, steps, seed, keep_figure, SystemParams(), plt)
         finally:
             output.unlock(out_dir)
@@ -203,12 +207,12 @@ def _run(out_dir: Path, steps: int, seed: int, keep_figure: bool, params, plt) -
     fig.tight_layout()
     import io
 
-    png = out_dir / "stonesoup_tracking.png"
+    png = out_dir / FILES[0]
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     if not keep_figure:
         plt.close(fig)
-    csv = out_dir / "stonesoup_tracking.csv"
+    csv = out_dir / FILES[1]
     try:  # both through uavisac's output guard (atomic, never a device, a link, ...)
         output.atomic_write_bytes(png, buf.getvalue())
         output.write_csv(csv, {"time_s": np.asarray(times, dtype=float),

@@ -73,7 +73,7 @@ def _cases(d: Path):
         ("sim-out-empty", [*sim, "--out", ""], 2, "--out is empty", None),
         ("sim-out-devnull", [*sim, "--out", "/dev/null"], 2, "not a directory", None),
         ("sim-out-file", [*sim, "--out", d / "file.txt"], 2, "not a directory", None),
-        ("sim-out-under-file", [*sim, "--out", d / "file.txt" / "x"], 2, "cannot be created",
+        ("sim-out-under-file", [*sim, "--out", d / "file.txt" / "x"], 2, "leads through",
          None),
         ("mc-out-devnull", [*mc, "--out", "/dev/null"], 2, "not a directory", None),
         ("mc-out-empty", [*mc, "--out", ""], 2, "--out is empty", None),

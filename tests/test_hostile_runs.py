@@ -250,7 +250,7 @@ def test_out_not_writable(tmp_path, monkeypatch, capsys):
     assert err.count("\n") == 1 and "not writable" in err and "Read-only" in err
 
 
-def test_full_disk_is_one_line_exit_1(tmp_path, monkeypatch, capsys):
+def test_full_disk_is_one_line_exit_2_naming_the_path(tmp_path, monkeypatch, capsys):
     from uavisac import io as output
 
     real = output.os.fsync
@@ -262,9 +262,10 @@ def test_full_disk_is_one_line_exit_1(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(output.os, "fsync", full)
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--slots", "3", "--out", str(tmp_path / "full")])
-    assert exc.value.code == 1
+    assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "No space left on device" in err
+    assert str(tmp_path / "full") in err and ".tmp" not in err
     assert not [p for p in (tmp_path / "full").iterdir() if p.suffix == ".tmp"]
 
 

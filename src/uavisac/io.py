@@ -20,9 +20,9 @@ The output guard
 * **Errors** while writing (a read-only place, "No space left on device", ...) are one
   :class:`OutputError` naming the user's path, never a temporary file (exit status 2).
 * **One writer at a time** (:func:`lock_out_dir`): a command that writes into a directory
-  holds an exclusive ``flock`` on :data:`LOCK` inside it until it exits (the operating
-  system releases it on any exit, a crash included); a second run on the same directory is
-  refused.
+  holds an exclusive ``flock`` on the directory until it exits (the operating system
+  releases it on any exit, a crash included); a second run on the same directory, with or
+  without ``--overwrite``, is refused.
 
 Output directories of the run commands (:func:`claim_out_dir`): a run records itself in
 :data:`MANIFEST` inside its directory; a non-empty directory holding anything else —
@@ -82,6 +82,12 @@ def shown(path: str | os.PathLike) -> str:
         raw = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
         return f"'{raw}'"
     return repr(text)
+
+
+def what_is(path: str | os.PathLike) -> str:
+    """What exists at ``path`` (following links), in words: "a file", "a device", ..."""
+    st = os.stat(path)
+    return "a file" if stat.S_ISREG(st.st_mode) else _kind(st)
 
 
 def _kind(st: os.stat_result) -> str:
@@ -370,10 +376,8 @@ def new_figure(*args, **kwargs):
 MANIFEST = ".uavisac-run.json"
 #: Files written by ``uavisac figure`` / ``reproduce`` into a directory (rewritten freely).
 FIGURE_RECORD = ".uavisac-figures.json"
-#: Lock file of a directory being written (an exclusive ``flock`` held by the writer).
-LOCK = ".uavisac-lock"
 #: Names of uavisac's own bookkeeping files (not "other files" of a directory).
-BOOKKEEPING = (MANIFEST, FIGURE_RECORD, LOCK)
+BOOKKEEPING = (MANIFEST, FIGURE_RECORD)
 
 _locks: dict[str, int] = {}
 
@@ -426,44 +430,37 @@ def check_out_file(text: str | os.PathLike, overwrite: bool, companions: Sequenc
         raise OutputError(f"{option} {shown(text)} is a directory; name a file, e.g. "
                           f"{option} {shown(path / 'plot.png')}")
     parent = path.parent
-    check_out_dir(parent if str(parent) else ".", option=f"{option}'s directory")
+    check_out_dir(parent if str(parent) else ".", option=f"{option} {shown(text)}: its "
+                  "directory")
     for p in (path, *(path.with_suffix(s) for s in companions)):
         check_target(p, option, overwrite=overwrite)
     return path
 
 
 def lock_out_dir(out_dir: Path, option: str = "--out") -> None:
-    """Hold an exclusive lock on ``out_dir`` (its :data:`LOCK` file) until :func:`unlock`
-    or the end of the process; another process holding it is refused (OutputError)."""
+    """Hold an exclusive ``flock`` on the directory ``out_dir`` itself until :func:`unlock`
+    or the end of the process (the operating system releases it on any exit); a directory
+    locked by another process is refused (OutputError). No file is created (a refused run
+    leaves the directory as it was); a sweep store is locked the same way."""
     import fcntl
 
     key = _key(out_dir)
     if key in _locks:
         return
-    lock = Path(out_dir) / LOCK
-    check_target(lock, option, overwrite=True)
     try:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, file_mode())
+        fd = os.open(out_dir, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
     except OSError as exc:
-        raise OutputError(f"{option} {shown(out_dir)}: cannot create its lock file: "
+        raise OutputError(f"{option} {shown(out_dir)} cannot be opened: "
                           f"{os_error_text(exc)}") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as exc:
-        try:
-            holder = os.read(fd, 32).decode(errors="replace").strip()
-        except OSError:
-            holder = ""
         os.close(fd)
         if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN):
-            raise OutputError(f"{option} {shown(out_dir)}: cannot lock it: "
+            raise OutputError(f"{option} {shown(out_dir)} cannot be locked: "
                               f"{os_error_text(exc)}") from None
-        who = f" (process {holder})" if holder.isdigit() else ""
-        raise OutputError(f"{option} {shown(out_dir)} is in use by another uavisac run{who}; "
+        raise OutputError(f"{option} {shown(out_dir)} is in use by another uavisac run; "
                           f"wait for it to finish or choose another {option}") from None
-    with contextlib.suppress(OSError):
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
     _locks[key] = fd
 
 

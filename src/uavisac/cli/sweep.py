@@ -92,17 +92,18 @@ def sweep_command(
 def _store_path(text: str, check_out_dir) -> Path:
     """The ``--out`` store path: a valid name, not an existing file, not the current
     directory or one of its parents, in a writable directory."""
-    from uavisac.io import check_name, shown
+    from uavisac.io import check_name, shown, what_is
 
     path = check_name(text, "--out", what="the store directory, e.g. --out sweep.zarr")
     if path.exists() and not path.is_dir():
-        raise InputError(f"--out {shown(path)} exists and is not a directory (a sweep store "
-                         "is a directory); choose another --out")
+        raise InputError(f"--out {shown(path)} exists and is {what_is(path)}, not a directory "
+                         "(a sweep store is a directory); choose another --out")
     here = Path.cwd().resolve()
     if path.resolve() == here or path.resolve() in here.parents:
         raise InputError(f"--out {shown(text)} is the current directory (or one of its "
                          "parents); name the store directory, e.g. --out sweep.zarr")
-    check_out_dir(path.parent if str(path.parent) else ".", option="--out's parent")
+    check_out_dir(path.parent if str(path.parent) else ".",
+                  option=f"--out {shown(text)}: its directory")
     return path
 
 
