@@ -5,17 +5,20 @@ one top-level guard of the command line; no input ends in a traceback:
 
 * exit 0: success;
 * exit 2: bad input (a :class:`~uavisac.params.ParameterError`, an :class:`InputError`, a
-  usage error, a missing file): one line ``uavisac: error: ...`` on stderr;
+  usage error, a missing file, an output that cannot or must not be written — an
+  :class:`~uavisac.io.OutputError`: a bad ``--out`` name, a read-only place, a full disk, a
+  directory in use by another run): one line ``uavisac: error: ...`` on stderr;
 * exit 130: interrupted (SIGINT, Ctrl-C): ``uavisac: interrupted; run the same command again
   to resume`` for the commands that resume (``montecarlo``, ``sweep``), else
   ``uavisac: interrupted``;
-* exit 1: any runtime failure (:class:`RunFailure`, a file system error such as a full disk
-  or a read-only directory, a memory error, a failed grid point, or an unexpected exception):
-  one line on stderr.
+* exit 1: any runtime failure (:class:`RunFailure`, another file system error, a memory
+  error, a failed grid point, or an unexpected exception): one line on stderr;
+* no Python warning of a library on stderr (unless asked for with ``-W``/``PYTHONWARNINGS``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 
@@ -182,6 +185,23 @@ def _register() -> None:
                 raise
 
 
+@contextlib.contextmanager
+def _library_warnings_quiet():
+    """Within a command, no Python warning reaches stderr unless the user asks for them
+    (``python -W ...``, ``PYTHONWARNINGS``).
+
+    Library warnings (a NumPy RuntimeWarning on an overflow, a Zarr or xarray warning) would
+    come before, or instead of, the command's own one-line message; the commands check what
+    matters themselves (non-finite inputs and results, damaged stores) and say it once.
+    """
+    import warnings
+
+    with warnings.catch_warnings():
+        if not sys.warnoptions:
+            warnings.simplefilter("ignore")
+        yield
+
+
 def _on_sigint(signum, frame):
     raise Interrupted()
 
@@ -195,11 +215,15 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError:  # pragma: no cover - not the main thread (e.g. an embedding test)
         old = None
     try:
-        _register()
-        status = _run(argv)
+        with _library_warnings_quiet():
+            _register()
+            status = _run(argv)
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
+        from uavisac.io import unlock
+
+        unlock()  # the output directories' locks (the OS releases them on any exit, too)
     if status:
         raise SystemExit(status)
 
