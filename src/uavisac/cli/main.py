@@ -39,8 +39,8 @@ from uavisac.params import ParameterError
 
 #: The order of ``uavisac --help``: from the parameters through single designs and runs to
 #: sweeps and figures (a command not listed follows, in registration order).
-COMMAND_ORDER = ("params", "optimal-state", "steady-state", "simulate", "montecarlo",
-                 "sweep", "plot", "figure", "reproduce")
+COMMAND_ORDER = ("params", "policies", "optimal-state", "steady-state", "simulate",
+                 "montecarlo", "sweep", "plot", "figure", "reproduce")
 
 
 def check_repeated_options(command, args: list[str]) -> None:
