@@ -39,10 +39,25 @@ from uavisac.sym4 import Sym4
 _cache.install()
 
 # state vector of the tracker
-(R_XHAT, R_VHAT, R_M11, R_M12, R_M22, R_UAV_POS, R_UAV_VEL,
- R_XP, R_VP, R_P11, R_P12, R_P22, R_PLANNED, R_SLOT, R_POLICY) = range(15)
-#: Length of the tracker's state before the policy's own (its ``state_length`` floats).
-N_RSTATE = R_POLICY
+def state_layout(*fields: tuple[str, int]) -> tuple[dict[str, int], int]:
+    """Offsets of consecutive fields ``(name, length)`` in a float state vector, and its
+    length: the trackers' layouts are derived from their fields, not numbered by hand."""
+    offsets, n = {}, 0
+    for name, length in fields:
+        offsets[name] = n
+        n += length
+    return offsets, n
+
+
+_R, N_RSTATE = state_layout(
+    ("xhat", 1), ("vhat", 1), ("m11", 1), ("m12", 1), ("m22", 1),  # posterior
+    ("uav_pos", 1), ("uav_vel", 1),                                # the UAV
+    ("xp", 1), ("vp", 1), ("p11", 1), ("p12", 1), ("p22", 1),     # the slot's prediction
+    ("planned", 1), ("slot", 1))
+(R_XHAT, R_VHAT, R_M11, R_M12, R_M22, R_UAV_POS, R_UAV_VEL, R_XP, R_VP, R_P11, R_P12, R_P22,
+ R_PLANNED, R_SLOT) = _R.values()
+#: The policy's own state (its ``state_length`` floats) follows the tracker's.
+R_POLICY = N_RSTATE
 # waypoint output
 (W_UAV_POS, W_UAV_VEL, W_DESIGN, W_ITERS, W_QOS_OK, W_PCRB_POS, W_PCRB_VEL) = range(7)
 N_WAYPOINT = 7
@@ -322,10 +337,13 @@ __all__ = ["Estimate", "RealTimeTracker", "Waypoint", "line_tracker_functions"]
 # state vector of the plane tracker: posterior (4 + 10), UAV (x, y, vx, vy, h), prediction
 # (4 + 10), M_p^-1 (10), previous design (2), planned flag, slot, the slot's vz, the
 # policy's own state (its ``state_length`` floats)
+_PR, N_PRSTATE = state_layout(
+    ("est", 14), ("uav_x", 1), ("uav_y", 1), ("uav_vx", 1), ("uav_vy", 1), ("uav_h", 1),
+    ("pred", 14), ("info", 10), ("prev_x", 1), ("prev_y", 1), ("planned", 1), ("slot", 1),
+    ("uav_vz", 1))
 (PR_EST, PR_UAV_X, PR_UAV_Y, PR_UAV_VX, PR_UAV_VY, PR_UAV_H, PR_PRED, PR_INFO, PR_PREV_X,
- PR_PREV_Y, PR_PLANNED, PR_SLOT, PR_UAV_VZ, PR_POLICY) = (0, 14, 15, 16, 17, 18, 19, 33, 43,
-                                                          44, 45, 46, 47, 48)
-N_PRSTATE = PR_POLICY
+ PR_PREV_Y, PR_PLANNED, PR_SLOT, PR_UAV_VZ) = _PR.values()
+PR_POLICY = N_PRSTATE
 # waypoint of the plane tracker
 (PW_UAV_X, PW_UAV_Y, PW_UAV_VX, PW_UAV_VY, PW_UAV_H, PW_UAV_VZ, PW_DES_X, PW_DES_Y, PW_ITERS,
  PW_QOS_OK, PW_PCRB_POS, PW_PCRB_VEL) = range(12)
