@@ -109,12 +109,13 @@ def test_plain_progress_lines_at_most_every_interval():
         t[0] = 3.0 * k
         bar.update(1000 * k)
     lines = out.getvalue().splitlines()
-    # printed at t = 12, 24 (>= 10 s after the last line), none at completion
+    # the first report (t = 3 s) starts the clock (a compile before it prints nothing);
+    # printed at t = 15, 27 (>= 10 s after the last line), none at completion
     assert len(lines) == 2, lines
-    assert lines[0].startswith("uavisac: progress: 4000 of 1e+04 trial-steps (40 %)")
-    # rate from the first report (1000 at 3 s): 3000 steps in 9 s = 333 steps/s
-    assert "333 trial-steps/s" in lines[0] and "ETA 18 s" in lines[0]  # 6000 / 333.3
-    assert "8000 of" in lines[1] and "ETA 6 s" in lines[1]
+    assert lines[0].startswith("uavisac: progress: 5000 of 1e+04 trial-steps (50 %)")
+    # rate from the first report (1000 at 3 s): 4000 steps in 12 s = 333 steps/s
+    assert "333 trial-steps/s" in lines[0] and "ETA 15 s" in lines[0]  # 5000 / 333.3
+    assert "9000 of" in lines[1] and "ETA 3 s" in lines[1]
     bar.update(10_000)
     assert len(out.getvalue().splitlines()) == 2
 

@@ -19,6 +19,7 @@ from uavisac.cli.main import main
 from uavisac.params import PARAM_SPECS, ParameterError, ParamSpec, SystemParams
 
 POLICIES = ("proposed", "paper-sca", "fixed-angle", "right-above")
+PLANE_POLICIES = ("proposed", "fixed-angle", "right-above")
 
 
 #: Companions that a coupling rule needs at some bounds (min <= max altitude).
@@ -45,17 +46,22 @@ BOUNDS = [(name, end) for name in PARAM_SPECS for end in ("lo", "hi")
 def test_each_bound_keeps_every_kernel_finite(name, end):
     from uavisac.design.sp1 import optimal_state
     from uavisac.engine import run_montecarlo
+    from uavisac.params import PLANE_ONLY_PARAMS
     from uavisac.simulation import Scenario, simulate
 
     value = getattr(PARAM_SPECS[name], end)
     p = _at(name, end)
     assert getattr(p, name) == value
-    for policy in POLICIES:
+    # a plane-only parameter is refused on the line (issue 17, defect 5): its bounds are
+    # checked where it acts, in the plane geometry with the plane's policies
+    plane = name in PLANE_ONLY_PARAMS
+    scen = Scenario(slots=15, geometry="plane") if plane else Scenario(slots=15)
+    for policy in (PLANE_POLICIES if plane else POLICIES):
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # no overflow / invalid-value warnings either
-            res = simulate(p, Scenario(slots=15), policy, None, seed=2)
+            res = simulate(p, scen, policy, None, seed=2)
         assert assess_simulation(res).ok, (name, value, policy)
-        mc = run_montecarlo(p, Scenario(slots=15), policy, None, trials=64, seed=2, threads=1)
+        mc = run_montecarlo(p, scen, policy, None, trials=64, seed=2, threads=1)
         assert assess_montecarlo_stats(mc.stats, 64).ok, (name, value, policy)
     s = optimal_state(p.replace(rate_threshold_bps_hz=0.0))
     assert math.isfinite(s.x_star_m) and math.isfinite(s.phi_star_deg)

@@ -16,7 +16,6 @@ from uavisac.design.p1_plane import (
     DEFAULT_N_DIR,
     DEFAULT_N_RING,
     DEFAULT_TOL_M,
-    PlaneDesign,
     altitude_range,
     empty_set_fallback,
     feasible_altitudes,
@@ -30,7 +29,7 @@ from uavisac.design.p1_plane import (
 )
 from uavisac.design.plane_policies import plane_design_step
 from uavisac.design.registry import get_policy
-from uavisac.design.step import plane_design, policy_kernel, work_factory
+from uavisac.design.step import Design, plane_design, policy_kernel, work_factory
 from uavisac.model.motion import process_noise_cov, transition_matrix
 from uavisac.params import ParameterError, SystemParams
 from uavisac.sym4 import Sym4, sym4_from_array
@@ -487,7 +486,7 @@ def test_compiled_equals_python_and_warm_start():
             for code in ("proposed", "fixed-angle", "right-above"):
                 a, b = compiled[code](st, prior, 20.0, k)
                 ref = plane_design_step(code, ex, ey, xh, yh, hp, prior, alpha, 20.0, k)
-                assert isinstance(ref, PlaneDesign)
+                assert isinstance(ref, Design) and not ref.projected
                 assert a.qos_ok == ref.qos_ok and a.iterations == ref.iterations
                 assert (a.x_m, a.y_m, a.altitude_m) == pytest.approx(
                     (ref.x_m, ref.y_m, ref.altitude_m), rel=1e-9, abs=1e-9)

@@ -77,8 +77,9 @@ class PlainProgress:
     def update(self, completed: int, rate: str = "") -> None:
         """Record ``completed`` units done; print a line if ``every_s`` has passed."""
         now = self._clock()
-        if self._base is None:
+        if self._base is None:  # work starts: the first line comes every_s after this
             self._base = (int(completed), now)
+            self._last_print = now
         if now - self._last_print < self._every or completed >= self._total:
             return
         self._last_print = now
