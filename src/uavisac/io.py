@@ -636,3 +636,19 @@ def read_input_text(path: str | os.PathLike, what: str) -> str:
     except UnicodeDecodeError as exc:
         raise ParameterError(f"{what} {shown(path)} is not UTF-8 text (byte {exc.start}: "
                              f"{exc.reason}); save it as UTF-8") from None
+
+
+def read_toml(path, what: str) -> dict:
+    """Read a TOML file; a missing file is FileNotFoundError, bad TOML a ParameterError.
+
+    ``what`` names the file in messages (e.g. "scenario file").
+    """
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        return tomllib.loads(read_input_text(path, what))
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc).replace("\n", " ")
+        raise ParameterError(f"{what} {str(path)!r} is not valid TOML: {msg}") from None

@@ -107,24 +107,6 @@ def qos_radius_from_gain(snr_const_m2, qos_gain, altitude_m):
     return math.sqrt(r2)
 
 
-def read_toml(path, what: str) -> dict:
-    """Read a TOML file; a missing file is FileNotFoundError, bad TOML a ParameterError.
-
-    ``what`` names the file in messages (e.g. "scenario file").
-    """
-    import tomllib
-    from pathlib import Path
-
-    from uavisac.io import read_input_text  # a directory, a device, a BOM: see there
-
-    path = Path(path)
-    try:
-        return tomllib.loads(read_input_text(path, what))
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc).replace("\n", " ")
-        raise ParameterError(f"{what} {str(path)!r} is not valid TOML: {msg}") from None
-
-
 def check_names(names, known, what: str, allowed: str | None = None) -> None:
     """Raise :class:`ParameterError` for the first name not in ``known``.
 

@@ -125,10 +125,8 @@ def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
     Design
         ``design.step.Design`` (x_m, y_m, altitude_m, iterations, qos_ok, projected).
     """
-    from uavisac.design.context import PlaneContext
-    from uavisac.design.p1_plane import feasible_altitudes, plane_qos_radius
     from uavisac.design.registry import PolicySpec, get_policy
-    from uavisac.design.step import plane_design, policy_kernel, work_factory
+    from uavisac.design.step import plane_context, plane_design, policy_kernel, work_factory
     from uavisac.params import SystemParams
 
     spec = policy if isinstance(policy, PolicySpec) else get_policy(policy, "plane")
@@ -136,15 +134,8 @@ def plane_design_step(policy, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alph
         options = spec.options_for(SystemParams())
     if state is None:
         state = np.full(spec.state_length, np.nan)
-    lo, hi, feasible = feasible_altitudes(eta_x, eta_y, h_prev, k)
-    hold = h_prev
-    if hold > hi:
-        hold = hi
-    if hold < lo:
-        hold = lo
-    ctx = PlaneContext(slot, eta_x, eta_y, xhat, yhat, vxhat, vyhat, k.max_speed_mps * k.slot_s,
-                       plane_qos_radius(hold, k), h_prev, lo, hi, hold, feasible, alpha,
-                       x_star, prior_info, prev_x, prev_y, options, k)
+    ctx = plane_context(slot, eta_x, eta_y, xhat, yhat, vxhat, vyhat, h_prev, prior_info,
+                        prev_x, prev_y, alpha, x_star, options, k)
     return plane_design(policy_kernel(spec), ctx, state,
                         work if work is not None else work_factory(spec)())
 

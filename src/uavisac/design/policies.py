@@ -137,19 +137,16 @@ def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k,
     """
     import numpy as np
 
-    from uavisac.design.context import LineContext, LineInfo
-    from uavisac.design.p1 import feasible_interval
     from uavisac.design.registry import PolicySpec, get_policy
-    from uavisac.design.step import line_design, policy_kernel, work_factory
+    from uavisac.design.step import line_context, line_design, policy_kernel, work_factory
     from uavisac.params import SystemParams
 
     spec = policy if isinstance(policy, PolicySpec) else get_policy(policy, "line")
     if options is None:
         options = spec.options_for(SystemParams())
     state = np.full(spec.state_length, np.nan) if plan is None else plan
-    lo, hi, feasible = feasible_interval(eta, k)
-    ctx = LineContext(slot, eta, xhat_prev, np.nan, x_init, lo, hi, feasible, alpha, x_star,
-                      LineInfo(r11, r12, r22), options, k)
+    ctx = line_context(slot, eta, xhat_prev, np.nan, x_init, r11, r12, r22, alpha, x_star,
+                       options, k)
     d = line_design(policy_kernel(spec), ctx, state, work_factory(spec)())
     return d.x_m, d.iterations, d.qos_ok
 

@@ -25,7 +25,14 @@ from typing import NamedTuple
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.design.p1_plane import empty_set_fallback, plane_qos_radius, project_feasible
+from uavisac.design.context import LineContext, LineInfo, PlaneContext
+from uavisac.design.p1 import feasible_interval
+from uavisac.design.p1_plane import (
+    empty_set_fallback,
+    feasible_altitudes,
+    plane_qos_radius,
+    project_feasible,
+)
 
 #: Relative tolerance of the feasibility test of a design (of the speed radius v_max ΔT).
 PROJECT_TOL = 1e-9
@@ -97,6 +104,32 @@ def policy_kernel(spec):
         kernel = plane_kernel
     kernel.__qualname__ = kernel.__name__ = f"{kernel.__name__}_{spec.ident}_{spec.geometry}"
     return jitable(inline="always")(kernel)
+
+
+@jitable(inline="always")
+def line_context(n, eta, xhat, vhat, x_keep, r11, r12, r22, alpha, x_star, options, k):
+    """The :class:`~uavisac.design.context.LineContext` of slot ``n`` (its feasible interval
+    by ``p1.feasible_interval``): the one place it is built."""
+    lo, hi, feasible = feasible_interval(eta, k)
+    return LineContext(n, eta, xhat, vhat, x_keep, lo, hi, feasible, alpha, x_star,
+                       LineInfo(r11, r12, r22), options, k)
+
+
+@jitable(inline="always")
+def plane_context(n, eta_x, eta_y, xhat, yhat, vxhat, vyhat, h_prev, info, prev_x, prev_y,
+                  alpha, x_star, options, k):
+    """The :class:`~uavisac.design.context.PlaneContext` of slot ``n``: the feasible
+    altitudes (``p1_plane.feasible_altitudes``), the held altitude H_{n−1} clamped to them,
+    the QoS radius there and the speed radius; the one place it is built."""
+    alt_lo, alt_hi, feasible = feasible_altitudes(eta_x, eta_y, h_prev, k)
+    hold = h_prev
+    if hold > alt_hi:
+        hold = alt_hi
+    if hold < alt_lo:
+        hold = alt_lo
+    return PlaneContext(n, eta_x, eta_y, xhat, yhat, vxhat, vyhat, k.max_speed_mps * k.slot_s,
+                        plane_qos_radius(hold, k), h_prev, alt_lo, alt_hi, hold, feasible,
+                        alpha, x_star, info, prev_x, prev_y, options, k)
 
 
 @jitable(inline="always")
@@ -201,5 +234,5 @@ def work_factory(spec):
     return jitable(inline="always")(new_work)
 
 
-__all__ = ["PROJECT_TOL", "Design", "line_design", "plane_design", "policy_kernel",
-           "work_factory"]
+__all__ = ["PROJECT_TOL", "Design", "line_context", "line_design", "plane_context",
+           "plane_design", "policy_kernel", "work_factory"]

@@ -27,9 +27,7 @@ import numpy as np
 
 from uavisac._jit import jitable
 from uavisac.bounds.pcrb import measurement_crb, predicted_pcrb
-from uavisac.design.context import LineContext, LineInfo
-from uavisac.design.p1 import feasible_interval
-from uavisac.design.step import line_design
+from uavisac.design.step import line_context, line_design
 from uavisac.estimation.ekf import UPDATE_ITERATIONS, ekf_predict, iekf_update, inverse_2x2
 from uavisac.model.communication import rate_bps_hz
 from uavisac.model.radar import measurement, noise_variances
@@ -198,9 +196,7 @@ def plan_slot(n, xhat, vhat, m11, m12, m22, uav_pos_old, uav_vel_old, policy, al
     r11, r12, r22 = inverse_2x2(p11, p12, p22)
     eta = x_keep + uav_vel_old * dt
     # 2. design
-    lo, hi, feasible = feasible_interval(eta, k)
-    ctx = LineContext(n, eta, xhat, vhat, x_keep, lo, hi, feasible, alpha, x_star,
-                      LineInfo(r11, r12, r22), options, k)
+    ctx = line_context(n, eta, xhat, vhat, x_keep, r11, r12, r22, alpha, x_star, options, k)
     d = line_design(policy, ctx, state, work)
     xd = d.x_m
     # 3. fly

@@ -31,9 +31,7 @@ import numpy as np
 
 from uavisac._jit import jitable
 from uavisac.bounds.plane import plane_pcrb_blocks, plane_prior_blocks
-from uavisac.design.context import PlaneContext
-from uavisac.design.p1_plane import feasible_altitudes, plane_qos_radius
-from uavisac.design.step import plane_design
+from uavisac.design.step import plane_context, plane_design
 from uavisac.estimation.ekf_plane import (
     PLANE_UPDATE_ITERATIONS,
     PlaneEstimate,
@@ -245,15 +243,8 @@ def plane_plan_slot(n, est, uav_vx_old, uav_vy_old, h_old, prev_x, prev_y, polic
     eta_x = keep.x_m + uav_vx_old * dt
     eta_y = keep.y_m + uav_vy_old * dt
     # 2. design
-    alt_lo, alt_hi, feasible = feasible_altitudes(eta_x, eta_y, h_old, k)
-    hold = h_old
-    if hold > alt_hi:
-        hold = alt_hi
-    if hold < alt_lo:
-        hold = alt_lo
-    ctx = PlaneContext(n, eta_x, eta_y, est.x_m, est.y_m, est.vx_mps, est.vy_mps,
-                       k.max_speed_mps * dt, plane_qos_radius(hold, k), h_old, alt_lo, alt_hi,
-                       hold, feasible, alpha, x_star, info, prev_x, prev_y, options, k)
+    ctx = plane_context(n, eta_x, eta_y, est.x_m, est.y_m, est.vx_mps, est.vy_mps, h_old, info,
+                        prev_x, prev_y, alpha, x_star, options, k)
     d = plane_design(policy, ctx, state, work)
     # 3. fly
     uvx = (eta_x - d.x_m) / dt

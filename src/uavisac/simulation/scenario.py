@@ -49,12 +49,12 @@ from typing import Any
 
 import numpy as np
 
+from uavisac.io import read_toml
 from uavisac.params import (
     ParameterError,
     SystemParams,
     check_names,
     merge_sources,
-    read_toml,
 )
 
 

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from uavisac.io import read_toml
 from uavisac.params import (
     PARAM_SPECS,
     PLANE_ONLY_PARAMS,
@@ -47,7 +48,6 @@ from uavisac.params import (
     SystemParams,
     check_geometry_params,
     check_names,
-    read_toml,
 )
 from uavisac.simulation.scenario import Scenario, load_scenario_file
 
