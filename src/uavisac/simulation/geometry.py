@@ -63,6 +63,39 @@ def line_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22,
                         path[n, 0], path[n, 1], truth, work)
 
 
+#: The output columns the two geometries' rows share, in the order of
+#: :func:`_accumulate_common`: elevation, the six PCRBs, NEES, rate, qos_ok, design
+#: iterations, trace of M_p, projected.
+_LINE_SHARED = (cl.F_ELEV, cl.F_PCRB_POS_PRED, cl.F_PCRB_VEL_PRED, cl.F_PCRB_W_PRED,
+                cl.F_PCRB_POS_ACT, cl.F_PCRB_VEL_ACT, cl.F_PCRB_W_ACT, cl.F_NEES, cl.F_RATE,
+                cl.F_QOS_OK, cl.F_ITERS, cl.F_TR_MP, cl.F_PROJECTED)
+_PLANE_SHARED = (pl.PF_ELEV, pl.PF_PCRB_POS_PRED, pl.PF_PCRB_VEL_PRED, pl.PF_PCRB_W_PRED,
+                 pl.PF_PCRB_POS_ACT, pl.PF_PCRB_VEL_ACT, pl.PF_PCRB_W_ACT, pl.PF_NEES,
+                 pl.PF_RATE, pl.PF_QOS_OK, pl.PF_ITERS, pl.PF_TR_MP, pl.PF_PROJECTED)
+
+
+@jitable(inline="always")
+def _accumulate_common(acc, out, gamma, c):
+    """Add the statistics both geometries share (columns ``c``, as :data:`_LINE_SHARED`)."""
+    acc[A_ELEV] += out[c[0]]
+    acc[A_PCRB_POS_PRED] += out[c[1]]
+    acc[A_PCRB_VEL_PRED] += out[c[2]]
+    acc[A_PCRB_W_PRED] += out[c[3]]
+    acc[A_PCRB_POS_ACT] += out[c[4]]
+    acc[A_PCRB_VEL_ACT] += out[c[5]]
+    acc[A_PCRB_W_ACT] += out[c[6]]
+    acc[A_NEES] += out[c[7]]
+    acc[A_RATE] += out[c[8]]
+    if out[c[8]] < gamma:
+        acc[A_QOS_VIOL] += 1.0
+    if out[c[9]] == 0.0:
+        acc[A_QOS_INF] += 1.0
+    acc[A_ITERS] += out[c[10]]
+    acc[A_TR_MP] += out[c[11]]
+    if out[c[12]] == 1.0:
+        acc[A_PROJECTED] += 1.0
+
+
 @jitable(inline="always")
 def line_accumulate(acc, out, gamma, vmax):
     """Add a line output row to the per-slot sums."""
@@ -73,27 +106,11 @@ def line_accumulate(acc, out, gamma, vmax):
     acc[A_ERR_POS] += ep
     acc[A_ERR_VEL] += ev
     acc[A_ABS_REL_POS] += abs(out[cl.F_REL_POS])
-    acc[A_ELEV] += out[cl.F_ELEV]
-    acc[A_PCRB_POS_PRED] += out[cl.F_PCRB_POS_PRED]
-    acc[A_PCRB_VEL_PRED] += out[cl.F_PCRB_VEL_PRED]
-    acc[A_PCRB_W_PRED] += out[cl.F_PCRB_W_PRED]
-    acc[A_PCRB_POS_ACT] += out[cl.F_PCRB_POS_ACT]
-    acc[A_PCRB_VEL_ACT] += out[cl.F_PCRB_VEL_ACT]
-    acc[A_PCRB_W_ACT] += out[cl.F_PCRB_W_ACT]
-    acc[A_NEES] += out[cl.F_NEES]
-    acc[A_RATE] += out[cl.F_RATE]
-    if out[cl.F_RATE] < gamma:
-        acc[A_QOS_VIOL] += 1.0
-    if out[cl.F_QOS_OK] == 0.0:
-        acc[A_QOS_INF] += 1.0
-    acc[A_ITERS] += out[cl.F_ITERS]
+    _accumulate_common(acc, out, gamma, _LINE_SHARED)
     acc[A_COV_POS] += out[cl.F_COV11]
     acc[A_COV_VEL] += out[cl.F_COV22]
-    acc[A_TR_MP] += out[cl.F_TR_MP]
     if abs(out[cl.F_OBJ_VEL]) > vmax:
         acc[A_OUTRUN] += 1.0
-    if out[cl.F_PROJECTED] == 1.0:
-        acc[A_PROJECTED] += 1.0
 
 
 # ----------------------------------------------------------------------------- the plane
@@ -121,27 +138,11 @@ def plane_accumulate(acc, out, gamma, vmax):
     acc[A_ERR_POS] += np.sqrt(sp)
     acc[A_ERR_VEL] += np.sqrt(sv)
     acc[A_ABS_REL_POS] += np.sqrt(out[pl.PF_REL_X] ** 2 + out[pl.PF_REL_Y] ** 2)
-    acc[A_ELEV] += out[pl.PF_ELEV]
-    acc[A_PCRB_POS_PRED] += out[pl.PF_PCRB_POS_PRED]
-    acc[A_PCRB_VEL_PRED] += out[pl.PF_PCRB_VEL_PRED]
-    acc[A_PCRB_W_PRED] += out[pl.PF_PCRB_W_PRED]
-    acc[A_PCRB_POS_ACT] += out[pl.PF_PCRB_POS_ACT]
-    acc[A_PCRB_VEL_ACT] += out[pl.PF_PCRB_VEL_ACT]
-    acc[A_PCRB_W_ACT] += out[pl.PF_PCRB_W_ACT]
-    acc[A_NEES] += out[pl.PF_NEES]
-    acc[A_RATE] += out[pl.PF_RATE]
-    if out[pl.PF_RATE] < gamma:
-        acc[A_QOS_VIOL] += 1.0
-    if out[pl.PF_QOS_OK] == 0.0:
-        acc[A_QOS_INF] += 1.0
-    acc[A_ITERS] += out[pl.PF_ITERS]
+    _accumulate_common(acc, out, gamma, _PLANE_SHARED)
     acc[A_COV_POS] += out[pl.PF_COV] + out[pl.PF_COV + 4]
     acc[A_COV_VEL] += out[pl.PF_COV + 7] + out[pl.PF_COV + 9]
-    acc[A_TR_MP] += out[pl.PF_TR_MP]
     if out[pl.PF_OBJ_VX] ** 2 + out[pl.PF_OBJ_VY] ** 2 > vmax * vmax:
         acc[A_OUTRUN] += 1.0
-    if out[pl.PF_PROJECTED] == 1.0:
-        acc[A_PROJECTED] += 1.0
 
 
 @dataclasses.dataclass(frozen=True)
