@@ -27,7 +27,7 @@ IDS = [f"{s.geometry}-{s.name}" for s in SPECS]
 
 def test_every_builtin_is_registered_for_the_geometries_it_claims():
     got = {(s.name, s.geometry) for s in SPECS}
-    want = {(n, g) for n, (gs, _) in registry.BUILTIN_POLICIES.items() for g in gs}
+    want = {(n, g) for n, gs in registry.BUILTIN_POLICIES.items() for g in gs}
     assert got == want
     assert ("paper-sca", "plane") not in got
 

@@ -4,7 +4,6 @@ gives the built-in's statistics."""
 
 from __future__ import annotations
 
-import math
 import textwrap
 from pathlib import Path
 
@@ -72,9 +71,7 @@ def test_the_example_runs_in_simulate_and_montecarlo():
                        trace_trials=(0,), threads=2)
     # trial 0 of the engine is the simulated trial, slot by slot
     np.testing.assert_allclose(r.trace(0)[1:], s.trace[1:], rtol=1e-9, atol=1e-12)
-    # the design is half way between η and x* whenever that point is feasible
-    st = s.trace
-    assert np.isfinite(st[1:, 9]).all()
+    assert np.isfinite(s.trace[1:, 9]).all()  # designed positions
 
 
 def test_projection_is_counted_and_the_design_made_feasible(tmp_path):
@@ -178,7 +175,9 @@ def test_relative_paths_and_refs(tmp_path, monkeypatch):
     assert registry.policy_ref("my_policy.py:cautious", ROOT / "examples") == ref
     assert registry.policy_ref("proposed") == "proposed"
     assert registry.policy_ref("pkg.mod:f") == "pkg.mod:f"
-    assert math.isfinite(len(registry.policy_names("line")))
+    # the built-ins first, in their order; paper-sca is not a plane policy
+    assert registry.policy_names("line")[:5] == list(registry.BUILTIN_POLICIES)
+    assert "paper-sca" not in registry.policy_names("plane")
 
 
 def test_an_installed_package_adds_policies_through_entry_points(tmp_path, monkeypatch):

@@ -40,7 +40,6 @@ from uavisac.design.registry import (  # noqa: F401 (re-exported)
     POLICIES,
     check_plane_policy,
     policy,
-    policy_code,
 )
 
 
@@ -152,5 +151,4 @@ def design_step(policy, eta, xhat_prev, r11, r12, r22, alpha, x_star, x_init, k,
 
 
 __all__ = ["PLANE_POLICIES", "POLICIES", "check_plane_policy", "design_step", "line_fixed_angle",
-           "line_paper_sca", "line_proposed", "line_receding_horizon", "line_right_above",
-           "policy_code"]
+           "line_paper_sca", "line_proposed", "line_receding_horizon", "line_right_above"]

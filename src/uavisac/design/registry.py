@@ -45,21 +45,21 @@ from uavisac.params import ParameterError
 #: The geometries a policy can be registered for.
 GEOMETRIES: tuple[str, ...] = ("line", "plane")
 
-#: The built-in policies: name -> (geometries, module that registers them).
-BUILTIN_POLICIES: dict[str, tuple[tuple[str, ...], str]] = {
-    "proposed": (("line", "plane"), ""),
-    "paper-sca": (("line",), ""),
-    "fixed-angle": (("line", "plane"), ""),
-    "right-above": (("line", "plane"), ""),
-    "receding-horizon": (("line", "plane"), ""),
+#: The built-in policies: name -> the geometries it is registered for (by the modules of
+#: ``_BUILTIN_MODULES``, imported on first use).
+BUILTIN_POLICIES: dict[str, tuple[str, ...]] = {
+    "proposed": ("line", "plane"),
+    "paper-sca": ("line",),
+    "fixed-angle": ("line", "plane"),
+    "right-above": ("line", "plane"),
+    "receding-horizon": ("line", "plane"),
 }
 _BUILTIN_MODULES = {"line": "uavisac.design.policies", "plane": "uavisac.design.plane_policies"}
 
 #: Names of the built-in policies (kept for callers that list them).
 POLICIES: tuple[str, ...] = tuple(BUILTIN_POLICIES)
 #: Built-in policies the plane geometry runs (the paper's SCA is a 1-D method).
-PLANE_POLICIES: tuple[str, ...] = tuple(n for n, (g, _) in BUILTIN_POLICIES.items()
-                                        if "plane" in g)
+PLANE_POLICIES: tuple[str, ...] = tuple(n for n, g in BUILTIN_POLICIES.items() if "plane" in g)
 
 #: Entry-point group through which installed packages add policies (value ``module:attr``).
 ENTRY_POINT_GROUP = "uavisac.policies"
@@ -295,25 +295,36 @@ def _from_object(obj, what: str, geometry: str) -> PolicySpec:
                          f"is registered for: {have}")
 
 
+def _policy_path(left: str, base_dir) -> Path:
+    """The absolute path of a policy file ``left`` (relative: from ``base_dir``, else the
+    current directory)."""
+    path = Path(left).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    return path.resolve()
+
+
+def _import_source(left: str, base_dir):
+    """The module of a policy source: the file ``left`` (``PATH.py``) or the module named
+    ``left``, imported once (ParameterError if it cannot be)."""
+    if left.endswith(".py"):
+        path = _policy_path(left, base_dir)
+        if not path.is_file():
+            raise ParameterError(f"policy file {left!r} not found ({str(path)!r} is not a "
+                                 "file)")
+        return _load_file(path)
+    try:
+        return importlib.import_module(left)
+    except ImportError as exc:
+        raise ParameterError(f"policy module {left!r} cannot be imported ({exc})") from None
+
+
 def _resolve_reference(text: str, geometry: str, base_dir: Path | None) -> PolicySpec:
     left, _, attr = text.rpartition(":")
     if not attr or not left:
         raise ParameterError(f"policy {text!r} is not of the form PATH.py:NAME or "
                              "MODULE:NAME")
-    if left.endswith(".py"):
-        path = Path(left).expanduser()
-        if not path.is_absolute() and base_dir is not None:
-            path = Path(base_dir) / path
-        path = path.resolve()
-        if not path.is_file():
-            raise ParameterError(f"policy file {left!r} not found ({str(path)!r} is not a "
-                                 "file)")
-        module = _load_file(path)
-    else:
-        try:
-            module = importlib.import_module(left)
-        except ImportError as exc:
-            raise ParameterError(f"policy module {left!r} cannot be imported ({exc})") from None
+    module = _import_source(left, base_dir)
     obj = getattr(module, attr, None)
     if obj is None:  # a registered name of that module
         for (n, g), s in _REGISTRY.items():
@@ -364,7 +375,7 @@ def get_policy(text: str, geometry: str = "line", base_dir: Path | str | None = 
                 return _from_object(obj, text, geometry)
     if spec is None:
         if any(n == text for n, _ in _REGISTRY) or text in BUILTIN_POLICIES:
-            have = [g for (n, g) in _REGISTRY if n == text] or list(BUILTIN_POLICIES[text][0])
+            have = [g for (n, g) in _REGISTRY if n == text] or list(BUILTIN_POLICIES[text])
             raise ParameterError(f"policy {text!r} is not available in the {geometry} "
                                  f"geometry (it is registered for: {', '.join(have)}); "
                                  f"allowed: {', '.join(policy_names(geometry))}")
@@ -383,30 +394,14 @@ def policy_ref(text: str, base_dir=None) -> str:
     left, _, attr = text.rpartition(":")
     if not left.endswith(".py"):
         return text
-    path = Path(left).expanduser()
-    if not path.is_absolute() and base_dir is not None:
-        path = Path(base_dir) / path
-    return f"{path.resolve()}:{attr}"
+    return f"{_policy_path(left, base_dir)}:{attr}"
 
 
 def load_policies(text: str, base_dir=None) -> list[PolicySpec]:
     """Import the Python file (``PATH.py``) or module ``text`` and return the policies it
     registers (ParameterError if it cannot be imported)."""
     before = set(_REGISTRY.values())
-    if text.endswith(".py"):
-        path = Path(text).expanduser()
-        if not path.is_absolute() and base_dir is not None:
-            path = Path(base_dir) / path
-        path = path.resolve()
-        if not path.is_file():
-            raise ParameterError(f"policy file {text!r} not found ({str(path)!r} is not a "
-                                 "file)")
-        _load_file(path)
-    else:
-        try:
-            importlib.import_module(text)
-        except ImportError as exc:
-            raise ParameterError(f"policy module {text!r} cannot be imported ({exc})") from None
+    _import_source(text, base_dir)
     return [s for s in _REGISTRY.values() if s not in before]
 
 
@@ -417,7 +412,7 @@ def check_policy(text: str, geometry: str = "line", base_dir=None) -> str:
 
 def policy_names(geometry: str | None = None) -> list[str]:
     """Registered names (the built-ins first), of ``geometry`` or of any."""
-    names = [n for n, (g, _) in BUILTIN_POLICIES.items() if geometry is None or geometry in g]
+    names = [n for n, g in BUILTIN_POLICIES.items() if geometry is None or geometry in g]
     for n, g in _REGISTRY:
         if (geometry is None or g == geometry) and n not in names:
             names.append(n)
@@ -442,17 +437,6 @@ def all_policies() -> list[PolicySpec]:
     return out
 
 
-def policy_code(name: str) -> str:
-    """Validate a built-in or registered line policy name (kept for old callers); the name.
-
-    Raises
-    ------
-    ParameterError
-        For an unknown name.
-    """
-    return check_policy(name, "line")
-
-
 def check_plane_policy(name: str) -> None:
     """Raise ParameterError unless the plane geometry runs the policy ``name``."""
     get_policy(name, "plane")
@@ -460,4 +444,4 @@ def check_plane_policy(name: str) -> None:
 
 __all__ = ["BUILTIN_POLICIES", "ENTRY_POINT_GROUP", "GEOMETRIES", "PLANE_POLICIES", "POLICIES",
            "PolicySpec", "all_policies", "check_plane_policy", "check_policy", "get_policy",
-           "load_policies", "policy", "policy_code", "policy_names", "policy_ref"]
+           "load_policies", "policy", "policy_names", "policy_ref"]

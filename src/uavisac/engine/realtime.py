@@ -196,14 +196,14 @@ class RealTimeTracker:
 
     def __init__(self, params: SystemParams, policy: str, alpha: float | None, x0, P0,
                  uav_pos: float, uav_vel: float):
-        from uavisac.simulation.setup import policy_target, resolve_alpha
+        from uavisac.simulation.setup import fixed_angle_target, resolve_alpha
 
         spec = _resolve(policy, "line")
         self.params = params
         self.policy = spec.ref
         self._spec = spec
         self.alpha = resolve_alpha(params, alpha)
-        self._x_star = policy_target(params, self.alpha)
+        self._x_star = fixed_angle_target(params, self.alpha)
         self._options = spec.options_for(params)
         x0 = np.asarray(x0, dtype=float).reshape(-1)
         P0 = np.asarray(P0, dtype=float)
@@ -513,14 +513,14 @@ class PlaneRealTimeTracker:
     def __init__(self, params: SystemParams, policy: str, alpha: float | None, s0, P0,
                  uav_xy, uav_vxy, altitude_m: float | None = None):
         from uavisac.design.step import work_factory
-        from uavisac.simulation.setup import policy_target, resolve_alpha
+        from uavisac.simulation.setup import fixed_angle_target, resolve_alpha
 
         spec = _resolve(policy, "plane")
         self.params = params
         self.policy = spec.ref
         self._spec = spec
         self.alpha = resolve_alpha(params, alpha)
-        self._x_star = policy_target(params, self.alpha)
+        self._x_star = fixed_angle_target(params, self.alpha)
         self._options = spec.options_for(params)
         self._work = work_factory(spec)()
         s0 = np.asarray(s0, dtype=float).reshape(-1)

@@ -39,16 +39,11 @@ def resolve_alpha(params: SystemParams, alpha: float | None) -> float:
 
 
 def fixed_angle_target(params: SystemParams, alpha: float) -> float:
-    """x* of (SP1) for the ``fixed-angle`` policy (m, >= 0)."""
+    """x* of (SP1) for the weight α (m, >= 0): ``ctx.x_star`` of every policy context (the
+    ``fixed-angle`` policy steers to it)."""
     from uavisac.design.sp1 import optimal_state
 
     return float(optimal_state(params, alpha).x_star_m)
-
-
-def policy_target(params: SystemParams, alpha: float, policy=None) -> float:
-    """``ctx.x_star`` of the policy context: x* of (SP1) for the weight α (m, >= 0); the same
-    for every policy (``policy`` is ignored)."""
-    return fixed_angle_target(params, alpha)
 
 
 def process_noise_chol(params: SystemParams) -> tuple[float, float, float]:
@@ -190,7 +185,7 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy,
     else:
         spec = get_policy(policy, geometry, base_dir)
     key = check_seed(seed)
-    x_star = policy_target(params, alpha)
+    x_star = fixed_angle_target(params, alpha)
     path = scenario.path(params)
     init = scenario.initial_state()
     if not math.isnan(path[0, 0]):
@@ -220,4 +215,4 @@ def truth_model(scenario: Scenario, params: SystemParams, init: np.ndarray) -> T
 
 
 __all__ = ["RunSetup", "TruthModel", "check_seed", "fixed_angle_target",
-           "policy_target", "prepare_run", "process_noise_chol", "resolve_alpha", "truth_model"]
+           "prepare_run", "process_noise_chol", "resolve_alpha", "truth_model"]
