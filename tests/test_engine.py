@@ -267,3 +267,25 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
     assert np.array_equal(res.traces, ref.traces, equal_nan=True)
     with pytest.raises(ParameterError, match="different run"):
         run_montecarlo(checkpoint=ckpt, **dict(kw, seed=5))
+
+
+def test_tracker_layouts_are_derived_and_measurements_checked():
+    """Every geometry's tracker layout is consecutive fields with ``planned`` and ``slot``,
+    and a measurement of the wrong size is refused in one line naming its components."""
+    from uavisac.engine.realtime import Tracker
+    from uavisac.simulation.geometry import GEOMETRIES
+
+    for name, geom in GEOMETRIES.items():
+        tk = geom.tracker
+        ends = [o + n for (_, n), o in zip(tk.fields, tk.offsets.values(), strict=True)]
+        assert list(tk.offsets.values()) == [0, *ends[:-1]], name
+        assert ends[-1] == tk.n_state and {"planned", "slot"} <= set(tk.offsets), name
+    trk = Tracker(SystemParams(), "fixed-angle", 0.5, [20.0, 0.0], np.eye(2),
+                  {"pos_m": -20.0, "vel_mps": 10.0}, "line")
+    row = trk.plan_raw()
+    assert trk.planned and trk.slot == 1 and row.shape == (len(trk.waypoint_row()),)
+    with pytest.raises(ParameterError, match=r"measurement=\[0.1, 1e-07\] must have 3 "
+                                             r"components \(elev_rad, delay_s, doppler_hz\)"):
+        trk.update_raw([0.1, 1e-7])
+    trk.update_raw([np.nan] * 3)  # prediction only
+    assert not trk.planned and trk.state["xhat"].shape == (1,)

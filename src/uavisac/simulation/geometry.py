@@ -28,6 +28,7 @@ from uavisac.params import ParameterError
 from uavisac.simulation import closed_loop as cl
 from uavisac.simulation import plane_loop as pl
 from uavisac.simulation.schema import LINE_TRACE, PLANE_TRACE, Schema
+from uavisac.simulation.tracking import LINE_TRACKER, PLANE_TRACKER, TrackerKernels
 
 #: Per-slot sums accumulated over trials (columns of the engine's partial sums).
 ACC_FIELDS = (
@@ -165,6 +166,9 @@ class Geometry:
         The uniform kernels (module docstring).
     constants : callable
         ``constants(params)``: the model constants its kernels read.
+    tracker : TrackerKernels
+        What the real-time tracker (``engine.realtime.Tracker``) needs: its state layout and
+        plan / update kernels (``simulation.tracking``).
     """
 
     name: str
@@ -176,14 +180,15 @@ class Geometry:
     slot: Callable
     accumulate: Callable
     constants: Callable
+    tracker: TrackerKernels
 
 
 #: The geometries by name.
 GEOMETRIES: dict[str, Geometry] = {
     "line": Geometry("line", 2, LINE_TRACE, cl.N_STATE, cl.N_FIELDS, line_init, line_slot,
-                     line_accumulate, lambda p: p.line_constants()),
+                     line_accumulate, lambda p: p.line_constants(), LINE_TRACKER),
     "plane": Geometry("plane", 4, PLANE_TRACE, pl.NP_STATE, pl.NP_FIELDS, pl.init_plane_trial,
-                      plane_slot, plane_accumulate, lambda p: p.constants()),
+                      plane_slot, plane_accumulate, lambda p: p.constants(), PLANE_TRACKER),
 }
 assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
 
