@@ -663,33 +663,36 @@ def merge_sources(*levels, what: str = "parameter") -> dict[str, Any]:
 
 #: Parameters that only the plane geometry reads (the line geometry's kernels ignore them:
 #: a non-default value with geometry "line" is refused, :func:`check_geometry_params`).
-PLANE_ONLY_PARAMS = ("a4", "min_altitude_m", "max_altitude_m", "max_climb_mps")
+#: Parameters that apply to some geometries only: name -> those geometries (a non-default
+#: value in another geometry is refused, :func:`check_geometry_params`).
+GEOMETRY_PARAMS: dict[str, tuple[str, ...]] = {
+    name: ("plane",) for name in ("a4", "min_altitude_m", "max_altitude_m", "max_climb_mps")}
+PLANE_ONLY_PARAMS = tuple(n for n, g in GEOMETRY_PARAMS.items() if g == ("plane",))
 
 
 def check_geometry_params(params: SystemParams | Mapping[str, Any], geometry: str,
                           where: str = "") -> None:
-    """Refuse a plane-only parameter (:data:`PLANE_ONLY_PARAMS`) other than its default in
-    the line geometry (the line would silently ignore it). ``params``: the parameters, or a
-    mapping of some names to values; ``where`` prefixes the message (e.g.
-    ``"grid point geometry=line, a4=2: "``).
+    """Refuse a parameter of other geometries (:data:`GEOMETRY_PARAMS`; the plane-only
+    :data:`PLANE_ONLY_PARAMS`) set to other than its default (the run would silently ignore
+    it). ``params``: the parameters, or a mapping of some names to values; ``where``
+    prefixes the message (e.g. ``"grid point geometry=line, a4=2: "``).
 
     Raises
     ------
     ParameterError
         Naming the parameter, its value and the geometry.
     """
-    if geometry != "line":
-        return
     values = params.to_dict() if isinstance(params, SystemParams) else params
-    for name in PLANE_ONLY_PARAMS:
-        if name not in values:
+    for name, geometries in GEOMETRY_PARAMS.items():
+        if geometry in geometries or name not in values:
             continue
         value, default = values[name], _PARAM_DEFAULTS[name]
         if value != default:
             raise ParameterError(
-                f"{where}parameter {name}={value!r} applies to the plane geometry only; "
-                f"this run has geometry='line' (allowed there: the default {default:g}, or "
-                "set geometry plane)")
+                f"{where}parameter {name}={value!r} applies to the "
+                f"{' and '.join(geometries)} geometry only; this run has "
+                f"geometry={geometry!r} (allowed there: the default {default:g}, or set "
+                f"geometry {geometries[0]})")
 
 
 _PARAM_DEFAULTS = {f.name: f.default for f in dataclasses.fields(SystemParams)}

@@ -38,6 +38,10 @@ from uavisac.params import SystemParams
 
 __all__ = [
     "GEOMETRIES",
+    "LINE_STATIONARY",
+    "PLANE_STATIONARY",
+    "STATIONARY",
+    "StationaryModel",
     "SteadyState",
     "plane_motion_matrices",
     "plane_stationary_information",
@@ -270,11 +274,62 @@ def _matrix_residual(m: np.ndarray, j: np.ndarray, g: np.ndarray, q: np.ndarray)
     return float(np.max(np.abs(nxt - m) / scale))
 
 
-GEOMETRIES = ("line", "plane")
+def _line_moments(x_m: float, params: SystemParams):
+    """(M_pos, M_cross, M_vel) of the line's held position x and its fixed-point residual."""
+    k = params.constants()
+    j = stationary_information(x_m, k)
+    m = tuple(float(v) for v in steady_state_mse(*j, params))
+    resid = (_fixed_point_residual(m, [float(v) for v in j], k) if params.process_noise
+             else 0.0)
+    return m, resid
+
+
+def _plane_moments(rho_m: float, params: SystemParams):
+    """Block traces (M_pos, M_cross, M_vel) of the plane's held ring ρ and the residual."""
+    mm = plane_steady_state_mse(rho_m, params)[0]
+    m = (mm[0, 0] + mm[1, 1], mm[0, 2] + mm[1, 3], mm[2, 2] + mm[3, 3])
+    g, q = plane_motion_matrices(params)
+    jm = plane_stationary_information(rho_m, params.altitude_m, params.constants())[0]
+    resid = _matrix_residual(mm, jm, g, q) if params.process_noise else 0.0
+    return m, resid
+
+
+@dataclasses.dataclass(frozen=True)
+class StationaryModel:
+    """What :func:`steady_state` needs of a geometry: what is held and its bounds.
+
+    Attributes
+    ----------
+    name : str
+        The geometry.
+    held : str
+        What is held (for messages): the line's relative position, the plane's ring radius.
+    weighted : callable
+        ``weighted(x, alpha, params)``: b(x) over an array of held values x, m.
+    moments : callable
+        ``moments(x, params)``: ((M_pos, M_cross, M_vel), fixed-point residual) at x.
+    """
+
+    name: str
+    held: str
+    weighted: object
+    moments: object
+
+
+#: The line: x held on the line, b = α M_11 + (1 − α) M_22.
+LINE_STATIONARY = StationaryModel("line", "relative position", steady_state_weighted,
+                                  _line_moments)
+#: The plane: the ring |r| = ρ held, b = α (M_11 + M_22) + (1 − α)(M_33 + M_44).
+PLANE_STATIONARY = StationaryModel("plane", "ring radius rho", plane_steady_state_weighted,
+                                   _plane_moments)
+#: The stationary models by geometry name (``simulation.geometry.Geometry.stationary``
+#: holds each geometry's).
+STATIONARY = {m.name: m for m in (LINE_STATIONARY, PLANE_STATIONARY)}
+GEOMETRIES = tuple(STATIONARY)
 
 
 def steady_state(params: SystemParams, alpha: float | None = None,
-                 geometry: str = "line") -> SteadyState:
+                 geometry: str | StationaryModel = "line") -> SteadyState:
     """Best stationary relative position x_ss and its steady-state bound (issue 9).
 
     Global search: the weighted bound b(x) on :data:`N_GRID` points uniform in the
@@ -288,7 +343,7 @@ def steady_state(params: SystemParams, alpha: float | None = None,
         System parameters (altitude, radar constants, slot, process noise, QoS threshold).
     alpha : float, optional
         Weight α in [0, 1]; defaults to ``params.alpha``.
-    geometry : {"line", "plane"}
+    geometry : {"line", "plane"} or StationaryModel
         ``line``: held x on the line, b = α M_11 + (1 − α) M_22 (:func:`steady_state_mse`).
         ``plane``: held ring |r| = ρ, b = α (M_11 + M_22) + (1 − α)(M_33 + M_44)
         (:func:`plane_steady_state_mse`, with the azimuth constant ``a4``); ``x_ss_m`` is
@@ -308,15 +363,16 @@ def steady_state(params: SystemParams, alpha: float | None = None,
 
     from uavisac.params import ParameterError, check_alpha
 
-    if geometry not in GEOMETRIES:
+    model = geometry if isinstance(geometry, StationaryModel) else STATIONARY.get(
+        geometry if isinstance(geometry, str) else None)
+    if model is None:
         raise ParameterError(f"parameter geometry={geometry!r} is unknown; allowed: "
                              f"{', '.join(GEOMETRIES)}")
     a = params.alpha if alpha is None else check_alpha(alpha)
     h = params.altitude_m
     k = params.constants()
     xc = k.qos_radius_m
-    plane = geometry == "plane"
-    weighted = plane_steady_state_weighted if plane else steady_state_weighted
+    weighted = model.weighted
     phi_lo = max(math.atan2(h, xc), math.radians(MIN_ELEVATION_DEG))
     phi = np.linspace(phi_lo, 0.5 * math.pi, N_GRID)
     xs = h * np.cos(phi) / np.sin(phi)
@@ -344,17 +400,7 @@ def steady_state(params: SystemParams, alpha: float | None = None,
         refined = bool(res.success)
         if res.fun < f_best:
             x_best, f_best = float(res.x), float(res.fun)
-    if plane:
-        mm = plane_steady_state_mse(x_best, params)[0]
-        m = (mm[0, 0] + mm[1, 1], mm[0, 2] + mm[1, 3], mm[2, 2] + mm[3, 3])
-        g, q = plane_motion_matrices(params)
-        jm = plane_stationary_information(x_best, h, k)[0]
-        resid = _matrix_residual(mm, jm, g, q) if params.process_noise else 0.0
-    else:
-        j = stationary_information(x_best, k)
-        m = tuple(float(v) for v in steady_state_mse(*j, params))
-        resid = (_fixed_point_residual(m, [float(v) for v in j], k) if params.process_noise
-                 else 0.0)
+    m, resid = model.moments(x_best, params)
     fixed = resid <= FIXED_POINT_RTOL
     qos_active = math.isfinite(xc) and x_best >= xc * (1.0 - 1e-9)
     msg = (f"grid of {N_GRID} elevations in [{math.degrees(phi_lo):.4g}, 90] deg + bounded "
@@ -376,5 +422,5 @@ def steady_state(params: SystemParams, alpha: float | None = None,
         evaluations=evals,
         converged=bool(fixed and refined),
         message=msg,
-        geometry=geometry,
+        geometry=model.name,
     )

@@ -27,14 +27,15 @@ def steady_state_command(
     rate_threshold_bps_hz defaults to 0 here (no QoS radius) unless given with --param.
     """
     from uavisac.bounds.steady_state import steady_state
+    from uavisac.simulation.geometry import get_geometry
 
     params = _sp1_params(param, altitude, alpha, geometry)
-    s = steady_state(params, geometry=geometry)
+    model = get_geometry(geometry).stationary
+    s = steady_state(params, geometry=model)
     if as_json:
         echo_json(s.to_dict(), JSON_KEYS)
         return
-    held = "ring radius rho" if s.geometry == "plane" else "relative position"
-    typer.echo(f"steady-state bound of a held {held} ({s.geometry}), "
+    typer.echo(f"steady-state bound of a held {model.held} ({s.geometry}), "
                f"H = {params.altitude_m:g} m, alpha = {s.alpha:g}")
     typer.echo(f"  x_ss   = {s.x_ss_m:.6f} m")
     typer.echo(f"  phi_ss = {s.phi_ss_deg:.6f} deg")

@@ -42,11 +42,16 @@ from typing import Any
 
 from uavisac.params import ParameterError
 
+#: The design layer's part of each geometry: the module of its built-in policies (imported
+#: on first use). The geometries a policy can be registered for are its keys; each has its
+#: descriptor in ``simulation.geometry`` (which checks that the two agree).
+BUILTIN_MODULES: dict[str, str] = {"line": "uavisac.design.policies",
+                                   "plane": "uavisac.design.plane_policies"}
 #: The geometries a policy can be registered for.
-GEOMETRIES: tuple[str, ...] = ("line", "plane")
+GEOMETRIES: tuple[str, ...] = tuple(BUILTIN_MODULES)
 
 #: The built-in policies: name -> the geometries it is registered for (by the modules of
-#: ``_BUILTIN_MODULES``, imported on first use).
+#: ``BUILTIN_MODULES``, imported on first use).
 BUILTIN_POLICIES: dict[str, tuple[str, ...]] = {
     "proposed": ("line", "plane"),
     "paper-sca": ("line",),
@@ -54,7 +59,6 @@ BUILTIN_POLICIES: dict[str, tuple[str, ...]] = {
     "right-above": ("line", "plane"),
     "receding-horizon": ("line", "plane"),
 }
-_BUILTIN_MODULES = {"line": "uavisac.design.policies", "plane": "uavisac.design.plane_policies"}
 
 #: Names of the built-in policies (kept for callers that list them).
 POLICIES: tuple[str, ...] = tuple(BUILTIN_POLICIES)
@@ -241,7 +245,7 @@ def policy(name: str, geometry: str | tuple[str, ...] = "line", *, doc: str | No
 
 
 def _load_builtins(geometry: str) -> None:
-    mod = _BUILTIN_MODULES[geometry]
+    mod = BUILTIN_MODULES[geometry]
     if mod not in _LOADED:
         importlib.import_module(mod)
         _LOADED.add(mod)

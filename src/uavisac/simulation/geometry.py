@@ -20,10 +20,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
 from uavisac._jit import jitable
+from uavisac.bounds.steady_state import LINE_STATIONARY, PLANE_STATIONARY, StationaryModel
+from uavisac.design.registry import GEOMETRIES as POLICY_GEOMETRIES
 from uavisac.params import ParameterError
 from uavisac.simulation import closed_loop as cl
 from uavisac.simulation import plane_loop as pl
@@ -169,6 +172,21 @@ class Geometry:
     tracker : TrackerKernels
         What the real-time tracker (``engine.realtime.Tracker``) needs: its state layout and
         plan / update kernels (``simulation.tracking``).
+    stationary : StationaryModel
+        Its steady-state bound (``bounds.steady_state``; ``uavisac steady-state``).
+    start_keys : tuple of str
+        The ``Scenario`` fields of the initial truth, in the order of the init kernel's
+        ``init`` vector (the object's state, then the UAV's).
+    scenario_keys : tuple of str
+        The ``Scenario`` fields of this geometry only (``start_keys`` and others); another
+        geometry's scenario keeps them at their defaults.
+    path_columns : (tuple of str, tuple of str)
+        Position and velocity columns of a given path's CSV (``trajectory_csv``); the
+        loaded path (positions, then velocities) replaces the first entries of ``init``.
+    velocity_index : tuple of int
+        Indices of the object's velocity in ``init`` (the bounded-speed truth's mean).
+    roles : TraceRoles
+        Which trace columns the summary reads (``simulator.summarise``).
     """
 
     name: str
@@ -181,16 +199,61 @@ class Geometry:
     accumulate: Callable
     constants: Callable
     tracker: TrackerKernels
+    stationary: StationaryModel
+    start_keys: tuple[str, ...]
+    scenario_keys: tuple[str, ...]
+    path_columns: tuple[tuple[str, ...], tuple[str, ...]]
+    velocity_index: tuple[int, ...]
+    roles: TraceRoles
+
+    def policies(self) -> tuple[str, ...]:
+        """The names of the registered policies of this geometry (``uavisac policies``)."""
+        from uavisac.design.registry import policy_names
+
+        return tuple(policy_names(self.name))
+
+
+class TraceRoles(NamedTuple):
+    """Trace columns by role, for summaries: the estimated and true relative position and
+    velocity components, the object's velocity components, and the columns reported at the
+    last slot (summary key → column)."""
+
+    est_pos: tuple[str, ...]
+    rel_pos: tuple[str, ...]
+    est_vel: tuple[str, ...]
+    rel_vel: tuple[str, ...]
+    object_vel: tuple[str, ...]
+    final: dict[str, str]
+
+
+_LINE_ROLES = TraceRoles(("est_pos_m",), ("rel_pos_m",), ("est_vel_mps",), ("rel_vel_mps",),
+                         ("object_vel_mps",),
+                         {"final_rel_pos_m": "rel_pos_m", "final_rel_vel_mps": "rel_vel_mps"})
+_PLANE_ROLES = TraceRoles(("est_x_m", "est_y_m"), ("rel_x_m", "rel_y_m"),
+                          ("est_vx_mps", "est_vy_mps"), ("rel_vx_mps", "rel_vy_mps"),
+                          ("object_vx_mps", "object_vy_mps"),
+                          {"final_rel_x_m": "rel_x_m", "final_rel_y_m": "rel_y_m",
+                           "final_altitude_m": "altitude_m"})
+_LINE_START = ("object_pos_m", "object_vel_mps", "uav_pos_m", "uav_vel_mps")
+_PLANE_START = ("object_x_m", "object_y_m", "object_vx_mps", "object_vy_mps", "uav_x_m",
+                "uav_y_m", "uav_vx_mps", "uav_vy_mps")
 
 
 #: The geometries by name.
 GEOMETRIES: dict[str, Geometry] = {
-    "line": Geometry("line", 2, LINE_TRACE, cl.N_STATE, cl.N_FIELDS, line_init, line_slot,
-                     line_accumulate, lambda p: p.line_constants(), LINE_TRACKER),
-    "plane": Geometry("plane", 4, PLANE_TRACE, pl.NP_STATE, pl.NP_FIELDS, pl.init_plane_trial,
-                      plane_slot, plane_accumulate, lambda p: p.constants(), PLANE_TRACKER),
+    "line": Geometry(
+        "line", 2, LINE_TRACE, cl.N_STATE, cl.N_FIELDS, line_init, line_slot, line_accumulate,
+        lambda p: p.line_constants(), LINE_TRACKER, LINE_STATIONARY, _LINE_START, _LINE_START,
+        (("position_m",), ("velocity_mps",)), (1,), _LINE_ROLES),
+    "plane": Geometry(
+        "plane", 4, PLANE_TRACE, pl.NP_STATE, pl.NP_FIELDS, pl.init_plane_trial, plane_slot,
+        plane_accumulate, lambda p: p.constants(), PLANE_TRACKER, PLANE_STATIONARY,
+        _PLANE_START, (*_PLANE_START, "object_turn_rate_dps"),
+        (("x_m", "y_m"), ("vx_mps", "vy_mps")), (2, 3), _PLANE_ROLES),
 }
 assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
+assert tuple(GEOMETRIES) == POLICY_GEOMETRIES  # each geometry has its policies' module
+assert all(set(g.roles.final.values()) <= set(g.trace.names) for g in GEOMETRIES.values())
 
 
 def get_geometry(name: str) -> Geometry:
@@ -202,5 +265,5 @@ def get_geometry(name: str) -> Geometry:
                              f"{', '.join(GEOMETRIES)}") from None
 
 
-__all__ = ["ACC_FIELDS", "GEOMETRIES", "Geometry", "N_ACC", "get_geometry", "line_accumulate",
-           "line_init", "line_slot", "plane_accumulate", "plane_slot"]
+__all__ = ["ACC_FIELDS", "GEOMETRIES", "N_ACC", "Geometry", "TraceRoles", "get_geometry",
+           "line_accumulate", "line_init", "line_slot", "plane_accumulate", "plane_slot"]

@@ -117,8 +117,10 @@ class Scenario:
     object_speed_tau_s: float = 0.0
 
     def __post_init__(self) -> None:
+        from uavisac.simulation.geometry import GEOMETRIES
+
         _check_trajectory_name(self.trajectory_csv)
-        if self.geometry not in GEOMETRIES:
+        if not isinstance(self.geometry, str) or self.geometry not in GEOMETRIES:
             raise ParameterError(
                 f"scenario geometry={self.geometry!r} is not allowed; allowed: "
                 f"{', '.join(GEOMETRIES)}")
@@ -140,13 +142,15 @@ class Scenario:
                 raise ParameterError(
                     f"scenario {name}={getattr(self, name)!r} out of range; allowed: > 0"
                 )
-        other = PLANE_KEYS if self.geometry == "line" else LINE_KEYS
-        for name in other:
-            if getattr(self, name) != _DEFAULTS[name]:
-                raise ParameterError(
-                    f"scenario {name}={getattr(self, name)!r} applies to the "
-                    f"{'plane' if self.geometry == 'line' else 'line'} geometry only; this "
-                    f"scenario has geometry={self.geometry!r}")
+        own = set(GEOMETRIES[self.geometry].scenario_keys)
+        for g in GEOMETRIES.values():
+            for name in g.scenario_keys:
+                if name not in own and getattr(self, name) != _DEFAULTS[name]:
+                    owners = [o.name for o in GEOMETRIES.values() if name in o.scenario_keys]
+                    raise ParameterError(
+                        f"scenario {name}={getattr(self, name)!r} applies to the "
+                        f"{' and '.join(owners)} geometry only; this scenario has "
+                        f"geometry={self.geometry!r}")
         if self.object_speed_tau_s < 0:
             raise ParameterError(
                 f"scenario object_speed_tau_s={self.object_speed_tau_s!r} out of range; "
@@ -179,36 +183,26 @@ class Scenario:
         Columns: line (position m, velocity m/s, NaN, NaN); plane (x m, y m, v_x m/s,
         v_y m/s). NaN rows mean "move by the truth model".
         """
+        from uavisac.simulation.geometry import get_geometry
+
         out = np.full((self.slots + 1, 4), np.nan)
         if self.trajectory_csv is None:
             return out
-        if self.geometry == "line":
-            pos, vel = self.trajectory(params)
-            out[:, 0], out[:, 1] = pos, vel
-        else:
-            out[:] = load_path(Path(self.trajectory_csv), self.slots, params.slot_s,
-                               ("x_m", "y_m"), ("vx_mps", "vy_mps"))
+        pos, vel = get_geometry(self.geometry).path_columns
+        out[:, :2 * len(pos)] = load_path(Path(self.trajectory_csv), self.slots,
+                                          params.slot_s, pos, vel)
         return out
 
     def initial_state(self) -> np.ndarray:
         """Initial truth: line (obj pos, obj vel, UAV pos, UAV vel); plane (obj x, y, v_x,
         v_y, UAV x, y, v_x, v_y). A given path replaces the object's part (see
         :meth:`path`)."""
-        if self.geometry == "line":
-            return np.array([self.object_pos_m, self.object_vel_mps, self.uav_pos_m,
-                             self.uav_vel_mps])
-        return np.array([self.object_x_m, self.object_y_m, self.object_vx_mps,
-                         self.object_vy_mps, self.uav_x_m, self.uav_y_m, self.uav_vx_mps,
-                         self.uav_vy_mps])
+        from uavisac.simulation.geometry import get_geometry
+
+        return np.array([getattr(self, name)
+                         for name in get_geometry(self.geometry).start_keys], dtype=float)
 
 
-#: The geometries (``Scenario.geometry``).
-GEOMETRIES = ("line", "plane")
-#: Scenario keys of the line geometry only.
-LINE_KEYS = ("object_pos_m", "object_vel_mps", "uav_pos_m", "uav_vel_mps")
-#: Scenario keys of the plane geometry only.
-PLANE_KEYS = ("object_x_m", "object_y_m", "object_vx_mps", "object_vy_mps", "uav_x_m",
-              "uav_y_m", "uav_vx_mps", "uav_vy_mps", "object_turn_rate_dps")
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scenario)}
 
 

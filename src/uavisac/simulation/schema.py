@@ -118,8 +118,10 @@ STATS = Schema("stats", (
 
 
 def trace_schema(geometry: str) -> Schema:
-    """The trace schema of ``geometry`` ("line" or "plane")."""
-    return PLANE_TRACE if geometry == "plane" else LINE_TRACE
+    """The trace schema of ``geometry`` (its descriptor's, ``simulation.geometry``)."""
+    from uavisac.simulation.geometry import get_geometry
+
+    return get_geometry(geometry).trace
 
 
 __all__ = ["LINE_TRACE", "PLANE_TRACE", "STATS", "Schema", "trace_schema"]

@@ -188,11 +188,9 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy,
     x_star = fixed_angle_target(params, alpha)
     path = scenario.path(params)
     init = scenario.initial_state()
-    if not math.isnan(path[0, 0]):
-        if geometry == "line":
-            init[0], init[1] = path[0, 0], path[0, 1]
-        else:
-            init[0:4] = path[0]
+    if not math.isnan(path[0, 0]):  # a given path replaces the object's initial state
+        m = 2 * len(geom.path_columns[0])
+        init[:m] = path[0, :m]
     p0 = scenario.prior_cov
     return RunSetup(
         params=params, scenario=scenario, geometry=geometry, geom=geom, policy=spec.ref,
@@ -206,12 +204,14 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy,
 
 def truth_model(scenario: Scenario, params: SystemParams, init: np.ndarray) -> TruthModel:
     """The :class:`TruthModel` of a scenario (``init``: its initial truth)."""
+    from uavisac.simulation.geometry import get_geometry
+
     tau = scenario.object_speed_tau_s
     decay = math.exp(-params.slot_s / tau) if tau > 0 else 1.0
-    if scenario.geometry == "line":
-        return TruthModel(0.0, decay, float(init[1]), 0.0)
-    return TruthModel(math.radians(scenario.object_turn_rate_dps), decay, float(init[2]),
-                      float(init[3]))
+    vel = [float(init[i]) for i in get_geometry(scenario.geometry).velocity_index]
+    # a geometry without a turn-rate key keeps its default 0 (no turn)
+    return TruthModel(math.radians(scenario.object_turn_rate_dps), decay, vel[0],
+                      vel[1] if len(vel) > 1 else 0.0)
 
 
 __all__ = ["RunSetup", "TruthModel", "check_seed", "fixed_angle_target",

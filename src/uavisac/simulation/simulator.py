@@ -17,6 +17,7 @@ import numpy as np
 
 from uavisac.design.registry import POLICIES
 from uavisac.params import ParameterError, SystemParams
+from uavisac.simulation.geometry import get_geometry
 from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
 from uavisac.simulation.schema import LINE_TRACE, trace_schema
@@ -162,28 +163,27 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
     tr = result.trace[1:]
     col = {name: tr[:, i] for i, name in enumerate(result.schema.names)}
     vmax = result.params.max_speed_mps
-    if result.geometry == "plane":  # errors as Euclidean norms
-        speed = np.hypot(col["object_vx_mps"], col["object_vy_mps"])
-        err_p = np.hypot(col["est_x_m"] - col["rel_x_m"], col["est_y_m"] - col["rel_y_m"])
-        err_v = np.hypot(col["est_vx_mps"] - col["rel_vx_mps"],
-                         col["est_vy_mps"] - col["rel_vy_mps"])
-        final = {"final_rel_x_m": float(col["rel_x_m"][-1]),
-                 "final_rel_y_m": float(col["rel_y_m"][-1]),
-                 "final_altitude_m": float(col["altitude_m"][-1])}
-    else:
-        speed = np.abs(col["object_vel_mps"])
-        err_p = col["est_pos_m"] - col["rel_pos_m"]
-        err_v = col["est_vel_mps"] - col["rel_vel_mps"]
-        final = {"final_rel_pos_m": float(col["rel_pos_m"][-1]),
-                 "final_rel_vel_mps": float(col["rel_vel_mps"][-1])}
+    roles = get_geometry(result.geometry).roles  # errors as Euclidean norms
+
+    def sum_sq(names, minus=None):
+        out = 0.0
+        for i, name in enumerate(names):
+            d = col[name] if minus is None else col[name] - col[minus[i]]
+            out = out + d * d
+        return out
+
+    speed = np.sqrt(sum_sq(roles.object_vel))
+    se_p = sum_sq(roles.est_pos, roles.rel_pos)
+    se_v = sum_sq(roles.est_vel, roles.rel_vel)
+    final = {key: float(col[name][-1]) for key, name in roles.final.items()}
     gamma = result.params.rate_threshold_bps_hz
 
     def mean(name):
         return float(np.mean(col[name]))
 
     metrics = {
-        "rmse_pos_m": float(np.sqrt(np.mean(err_p**2))),
-        "rmse_vel_mps": float(np.sqrt(np.mean(err_v**2))),
+        "rmse_pos_m": float(np.sqrt(np.mean(se_p))),
+        "rmse_vel_mps": float(np.sqrt(np.mean(se_v))),
         "mean_pcrb_pos_pred": mean("pcrb_pos_pred"),
         "mean_pcrb_vel_pred": mean("pcrb_vel_pred"),
         "mean_pcrb_weighted_pred": mean("pcrb_weighted_pred"),

@@ -209,7 +209,7 @@ def _normalise_axis(name: str, values: Any) -> tuple[Any, ...]:
             out.append(v)
             continue
         if name == "geometry":
-            from uavisac.simulation.scenario import GEOMETRIES
+            from uavisac.simulation.geometry import GEOMETRIES
 
             if v not in GEOMETRIES:
                 raise ParameterError(
