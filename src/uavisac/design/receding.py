@@ -275,9 +275,265 @@ def _shifted_cost(best, trial, n, t, prefix, args):
                              n_hold)
 
 
+class RecedingOps(NamedTuple):
+    """A geometry's operations of the receding-horizon search (:func:`receding_planner`).
+
+    Each is a kernel; ``sp`` is the geometry's search problem (a named tuple made by
+    ``setup``, with at least ``n`` = K and ``w`` = v_max ΔT), ``bufs`` its plan buffers,
+    ``pre`` the planned posterior and cost of the slots before the current one.
+
+    Attributes
+    ----------
+    setup : kernel
+        ``setup(problem) -> (feasible, sp)``.
+    infeasible : kernel
+        ``infeasible(sp, plan) -> result`` when the first step's feasible set is empty.
+    buffers : kernel
+        ``buffers(sp) -> bufs``: the best, trial (and kept) plans.
+    candidates : kernel
+        ``candidates(sp, bufs) -> (best_cost, steer_cost, steer, evaluations)``: the
+        candidate plans of step 1 (``steer``: what ``finish`` needs of the fixed-angle plan).
+    warm_start : kernel
+        ``warm_start(sp, bufs, plan, best_cost) -> (best_cost, evaluations)``: the carried
+        plan shifted by one slot.
+    prefix0 : kernel
+        ``prefix0(sp) -> pre`` before slot 1.
+    coordinate : kernel
+        ``coordinate(sp, bufs, i, step, best_cost, pre) -> (best_cost, evaluations)``: the
+        coordinate moves of slot i with the step bound ``step`` (m).
+    advance : kernel
+        ``advance(sp, bufs, i, pre) -> pre`` past slot i of the best plan.
+    finish : kernel
+        ``finish(sp, bufs, plan, best_cost, steer_cost, steer, evaluations) -> result``: the
+        fixed-angle safeguard, the plan written back, the result.
+    n_passes : int
+        Coordinate-descent passes.
+    """
+
+    setup: object
+    infeasible: object
+    buffers: object
+    candidates: object
+    warm_start: object
+    prefix0: object
+    coordinate: object
+    advance: object
+    finish: object
+    n_passes: int
+
+
+def receding_planner(ops: RecedingOps, name: str):
+    """The receding-horizon search over a geometry's operations ``ops``: one planner for
+    every geometry (the module docstring's steps; the line's and the plane's operations
+    are :data:`LINE_RECEDING` and ``receding_plane.PLANE_RECEDING``).
+
+    Returns a kernel ``search(problem, plan)``: ``problem`` is the tuple ``ops.setup``
+    reads, ``plan`` the carried plan buffer (None: no warm start, nothing written).
+    """
+    setup = ops.setup
+    infeasible = ops.infeasible
+    buffers = ops.buffers
+    candidates = ops.candidates
+    warm_start = ops.warm_start
+    prefix0 = ops.prefix0
+    coordinate = ops.coordinate
+    advance = ops.advance
+    finish = ops.finish
+    n_passes = int(ops.n_passes)
+
+    def search(problem, plan):
+        feasible, sp = setup(problem)
+        if not feasible:
+            return infeasible(sp, plan)
+        bufs = buffers(sp)
+        # 1. candidate plans; 2. the warm start
+        best_cost, steer_cost, steer, evals = candidates(sp, bufs)
+        best_cost, ev = warm_start(sp, bufs, plan, best_cost)
+        evals += ev
+        # 3. coordinate descent, slot by slot, with a shrinking step
+        step = FIRST_STEP * sp.w
+        for _ in range(n_passes):
+            pre = prefix0(sp)
+            for i in range(sp.n):
+                best_cost, ev = coordinate(sp, bufs, i, step, best_cost, pre)
+                evals += ev
+                pre = advance(sp, bufs, i, pre)
+            step /= STEP_SHRINK
+        # 4. the fixed-angle safeguard, the plan written back
+        return finish(sp, bufs, plan, best_cost, steer_cost, steer, evals)
+
+    search.__name__ = search.__qualname__ = f"receding_search_{name}"
+    return jitable(search)
+
+
+# -------------------------------------------------------------- the line's operations
+class _LineSearch(NamedTuple):
+    n: int
+    w: float
+    d: float
+    lo: float
+    hi: float
+    target: float
+    eta: float
+    xhat_prev: float
+    r11: float
+    r12: float
+    r22: float
+    alpha: float
+    k: object
+    args: object
+
+
+@jitable
+def _line_setup(problem):
+    eta, xhat_prev, r11, r12, r22, alpha, x_star, k, opts = problem
+    lo, hi, _ = feasible_interval(eta, k)
+    args = (xhat_prev, r11, r12, r22, alpha, k, opts.horizon_hold_slots)
+    return True, _LineSearch(int(opts.horizon_slots), k.max_speed_mps * k.slot_s,
+                             eta - xhat_prev, lo, hi, x_star if eta >= 0.0 else -x_star, eta,
+                             xhat_prev, r11, r12, r22, alpha, k, args)
+
+
+@jitable
+def _line_infeasible(sp, plan):
+    return np.nan, 0, np.nan  # never: the line's caller handles an empty first interval
+
+
+@jitable
+def _line_buffers(sp):
+    return np.empty(sp.n), np.empty(sp.n)
+
+
+@jitable
+def _line_candidates(sp, bufs):
+    best, trial = bufs
+    n, w, d, lo, hi, target = sp.n, sp.w, sp.d, sp.lo, sp.hi, sp.target
+    xhat_prev, k, args = sp.xhat_prev, sp.k, sp.args
+    # candidates: approach ±x* at relative speeds u (u = 0: hold)
+    best_cost = np.inf
+    for frac in STEER_FRACTIONS:
+        u = frac * w
+        rollout(trial, n, _nearest(xhat_prev + _nearest(target - xhat_prev, -u, u), lo, hi),
+                target, u, d, k)
+        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+    # the myopic (P1) step of ``proposed``, then hold
+    x1, _, _ = solve_p1_global(sp.eta, xhat_prev, sp.r11, sp.r12, sp.r22, sp.alpha,
+                               DEFAULT_N_GRID, DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
+    rollout(trial, n, x1, x1, 0.0, d, k)
+    best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+    # the UAV at constant velocities f v_max: relative displacement δ = v_obj ΔT − f v_max ΔT
+    for frac in UAV_SPEED_FRACTIONS:
+        delta = d - frac * w
+        x1 = _nearest(xhat_prev + delta, lo, hi)
+        far = np.inf if delta > 0.0 else -np.inf
+        rollout(trial, n, x1, far if delta != 0.0 else x1, abs(delta), d, k)
+        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+    # full UAV speed to ±x* and hold it (the ``fixed-angle`` plan), and the same after
+    # holding (as near as reachable) for j = 1 .. K − 1 slots
+    rollout(trial, n, _nearest(target, lo, hi), target, np.inf, d, k)
+    steer_x1 = trial[0]
+    best_cost, steer_cost = _keep_better(trial, best, n, best_cost, args)
+    for j in range(1, n):
+        rollout(trial, n, _nearest(xhat_prev, lo, hi), xhat_prev, 0.0, d, k)
+        rollout(trial[j - 1:], n - j + 1, trial[j - 1], target, np.inf, d, k)
+        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
+    evals = len(STEER_FRACTIONS) + len(UAV_SPEED_FRACTIONS) + 1 + n
+    return best_cost, steer_cost, steer_x1, evals
+
+
+@jitable
+def _line_warm_start(sp, bufs, plan, best_cost):
+    # the previous plan shifted by one slot (its last position held), each step moved to
+    # the nearest point of its interval
+    best, trial = bufs
+    n = sp.n
+    evals = 0
+    if plan is not None:
+        if plan[0] == plan[0]:
+            prev = sp.xhat_prev
+            for i in range(n):
+                lo_i, hi_i, _ = feasible_interval(prev + sp.d, sp.k)
+                trial[i] = _nearest(plan[min(i + 1, n - 1)], lo_i, hi_i)
+                prev = trial[i]
+            best_cost, _ = _keep_better(trial, best, n, best_cost, sp.args)
+            evals += 1
+    return best_cost, evals
+
+
+@jitable
+def _line_prefix0(sp):
+    return 0.0, 0.0, 0.0, 0.0
+
+
+@jitable
+def _line_coordinate(sp, bufs, i, step, best_cost, pre):
+    # a move of δ_i shifts the tail x̆_i..x̆_K, three-point parabola; the slots before i
+    # are summarised by the planned posterior (p11, p12, p22) after slot i − 1 and their
+    # cost pc
+    best, trial = bufs
+    n = sp.n
+    p11, p12, p22, pc = pre
+    evals = 0
+    ta, tb = _shift_interval(best, n, i, sp.xhat_prev, sp.d, sp.k)
+    ta = max(ta, -step)
+    tb = min(tb, step)
+    if tb > ta:
+        prefix = (i, p11, p12, p22, pc)
+        fa = _shifted_cost(best, trial, n, ta, prefix, sp.args)
+        fb = _shifted_cost(best, trial, n, tb, prefix, sp.args)
+        evals += 2
+        tn, fn = best_shift(ta, fa, tb, fb, best_cost)
+        if ta < 0.0 and tb > 0.0:
+            y = parabola_vertex(ta, fa, best_cost, tb, fb)
+            if y == y:
+                fy = _shifted_cost(best, trial, n, y, prefix, sp.args)
+                evals += 1
+                if fy < fn:
+                    tn = y
+                    fn = fy
+        if tn != 0.0:
+            for j in range(i, n):
+                best[j] += tn
+        best_cost = fn
+    return best_cost, evals
+
+
+@jitable
+def _line_advance(sp, bufs, i, pre):
+    best = bufs[0]
+    p11, p12, p22, pc = pre
+    x_prev = sp.xhat_prev if i == 0 else best[i - 1]
+    p11, p12, p22 = _plan_step(i == 0, p11, p12, p22, sp.r11, sp.r12, sp.r22, best[i], x_prev,
+                               sp.k)
+    pc += sp.alpha * p11 + (1.0 - sp.alpha) * p22
+    return p11, p12, p22, pc
+
+
+@jitable
+def _line_finish(sp, bufs, plan, best_cost, steer_cost, steer_x1, evals):
+    best = bufs[0]
+    n = sp.n
+    if steer_cost <= best_cost * (1.0 + STEER_PREFERENCE):
+        if plan is not None:
+            rollout(plan, n, _nearest(sp.target, sp.lo, sp.hi), sp.target, np.inf, sp.d, sp.k)
+        return steer_x1, evals, steer_cost
+    if plan is not None:
+        for i in range(n):
+            plan[i] = best[i]
+    return best[0], evals, best_cost
+
+
+#: The line's operations of the receding-horizon search.
+LINE_RECEDING = RecedingOps(_line_setup, _line_infeasible, _line_buffers, _line_candidates,
+                            _line_warm_start, _line_prefix0, _line_coordinate, _line_advance,
+                            _line_finish, N_PASSES)
+_line_search = receding_planner(LINE_RECEDING, "line")
+
+
 @jitable
 def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan, opts):
-    """First step x̆_1 of the best K-slot plan found (see the module docstring).
+    """First step x̆_1 of the best K-slot plan found (see the module docstring): the
+    receding-horizon search (:func:`receding_planner`) with the line's operations.
 
     Parameters
     ----------
@@ -307,95 +563,4 @@ def plan_receding(eta, xhat_prev, r11, r12, r22, alpha, x_star, k, plan, opts):
     cost : float
         Cost of the plan found.
     """
-    n = int(opts.horizon_slots)
-    w = k.max_speed_mps * k.slot_s
-    d = eta - xhat_prev
-    lo, hi, _ = feasible_interval(eta, k)
-    target = x_star if eta >= 0.0 else -x_star
-    best = np.empty(n)
-    trial = np.empty(n)
-    args = (xhat_prev, r11, r12, r22, alpha, k, opts.horizon_hold_slots)
-    # candidates: approach ±x* at relative speeds u (u = 0: hold)
-    best_cost = np.inf
-    for frac in STEER_FRACTIONS:
-        u = frac * w
-        rollout(trial, n, _nearest(xhat_prev + _nearest(target - xhat_prev, -u, u), lo, hi),
-                target, u, d, k)
-        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
-    # the myopic (P1) step of ``proposed``, then hold
-    x1, _, _ = solve_p1_global(eta, xhat_prev, r11, r12, r22, alpha, DEFAULT_N_GRID,
-                               DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
-    rollout(trial, n, x1, x1, 0.0, d, k)
-    best_cost, _ = _keep_better(trial, best, n, best_cost, args)
-    # the UAV at constant velocities f v_max: relative displacement δ = v_obj ΔT − f v_max ΔT
-    for frac in UAV_SPEED_FRACTIONS:
-        delta = d - frac * w
-        x1 = _nearest(xhat_prev + delta, lo, hi)
-        far = np.inf if delta > 0.0 else -np.inf
-        rollout(trial, n, x1, far if delta != 0.0 else x1, abs(delta), d, k)
-        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
-    # full UAV speed to ±x* and hold it (the ``fixed-angle`` plan), and the same after
-    # holding (as near as reachable) for j = 1 .. K − 1 slots
-    rollout(trial, n, _nearest(target, lo, hi), target, np.inf, d, k)
-    steer_x1 = trial[0]
-    best_cost, steer_cost = _keep_better(trial, best, n, best_cost, args)
-    for j in range(1, n):
-        rollout(trial, n, _nearest(xhat_prev, lo, hi), xhat_prev, 0.0, d, k)
-        rollout(trial[j - 1:], n - j + 1, trial[j - 1], target, np.inf, d, k)
-        best_cost, _ = _keep_better(trial, best, n, best_cost, args)
-    evals = len(STEER_FRACTIONS) + len(UAV_SPEED_FRACTIONS) + 1 + n
-    # warm start: the previous plan shifted by one slot (its last position held), each step
-    # moved to the nearest point of its interval
-    if plan is not None:
-        if plan[0] == plan[0]:
-            prev = xhat_prev
-            for i in range(n):
-                lo_i, hi_i, _ = feasible_interval(prev + d, k)
-                trial[i] = _nearest(plan[min(i + 1, n - 1)], lo_i, hi_i)
-                prev = trial[i]
-            best_cost, _ = _keep_better(trial, best, n, best_cost, args)
-            evals += 1
-    # coordinate descent on the relative displacements δ_i (a move shifts the tail x̆_i..x̆_K)
-    # with three-point parabolas; slots before i are summarised by the planned posterior
-    # (p11, p12, p22) after slot i − 1 and their cost pc
-    beta = 1.0 - alpha
-    step = FIRST_STEP * w
-    for _ in range(N_PASSES):
-        p11 = 0.0
-        p12 = 0.0
-        p22 = 0.0
-        pc = 0.0
-        for i in range(n):
-            ta, tb = _shift_interval(best, n, i, xhat_prev, d, k)
-            ta = max(ta, -step)
-            tb = min(tb, step)
-            if tb > ta:
-                prefix = (i, p11, p12, p22, pc)
-                fa = _shifted_cost(best, trial, n, ta, prefix, args)
-                fb = _shifted_cost(best, trial, n, tb, prefix, args)
-                evals += 2
-                tn, fn = best_shift(ta, fa, tb, fb, best_cost)
-                if ta < 0.0 and tb > 0.0:
-                    y = parabola_vertex(ta, fa, best_cost, tb, fb)
-                    if y == y:
-                        fy = _shifted_cost(best, trial, n, y, prefix, args)
-                        evals += 1
-                        if fy < fn:
-                            tn = y
-                            fn = fy
-                if tn != 0.0:
-                    for j in range(i, n):
-                        best[j] += tn
-                best_cost = fn
-            x_prev = xhat_prev if i == 0 else best[i - 1]
-            p11, p12, p22 = _plan_step(i == 0, p11, p12, p22, r11, r12, r22, best[i], x_prev, k)
-            pc += alpha * p11 + beta * p22
-        step /= STEP_SHRINK
-    if steer_cost <= best_cost * (1.0 + STEER_PREFERENCE):
-        if plan is not None:
-            rollout(plan, n, _nearest(target, lo, hi), target, np.inf, d, k)
-        return steer_x1, evals, steer_cost
-    if plan is not None:
-        for i in range(n):
-            plan[i] = best[i]
-    return best[0], evals, best_cost
+    return _line_search((eta, xhat_prev, r11, r12, r22, alpha, x_star, k, opts), plan)

@@ -92,13 +92,13 @@ from uavisac.design.p1_plane import (
     solve_p1_plane,
 )
 from uavisac.design.receding import (
-    FIRST_STEP,
     HOLD_EXPLICIT,
     MAX_HORIZON,
     STEER_FRACTIONS,
-    STEP_SHRINK,
+    RecedingOps,
     best_shift,
     parabola_vertex,
+    receding_planner,
 )
 from uavisac.sym4 import sym4_add, sym4_inverse
 
@@ -381,10 +381,233 @@ def _coordinate(bx, by, tx, ty, n, i, mode, vx, vy, ta, tb, best_cost, rq, pm, p
     return fn, evals
 
 
+class _PlaneSearch(NamedTuple):
+    n: int
+    w: float
+    h: float
+    rq: float
+    dx: float
+    dy: float
+    ex: float
+    ey: float
+    tgx: float
+    tgy: float
+    eta_x: float
+    eta_y: float
+    xhat: float
+    yhat: float
+    h_prev: float
+    prior_info: object
+    alpha: float
+    x_star: float
+    vz1: float
+    k: object
+    args: object
+
+
+@jitable
+def _plane_setup(problem):
+    eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k, opts = problem
+    n = int(opts.horizon_slots)
+    w = k.max_speed_mps * k.slot_s
+    h, feasible = _closed_form_altitude(eta_x, eta_y, h_prev, k)
+    vz1 = (h - h_prev) / k.slot_s
+    rq = plane_qos_radius(h, k)
+    ex, ey = _bearing(xhat, yhat, eta_x, eta_y)
+    args = (xhat, yhat, prior_info, h, vz1, alpha, k, opts.horizon_hold_slots)
+    return feasible, _PlaneSearch(n, w, h, rq, eta_x - xhat, eta_y - yhat, ex, ey,
+                                  x_star * ex, x_star * ey, eta_x, eta_y, xhat, yhat, h_prev,
+                                  prior_info, alpha, x_star, vz1, k, args)
+
+
+@jitable
+def _plane_infeasible(sp, plan):
+    plan[0] = np.nan
+    px, py = empty_set_fallback(sp.eta_x, sp.eta_y, sp.k)
+    return RecedingPlanePlan(px, py, sp.h, 0, False, np.nan)
+
+
+@jitable
+def _plane_buffers(sp):
+    n = sp.n
+    return np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+
+
+@jitable
+def _plane_candidates(sp, bufs):
+    bx, by, tx, ty, sx, sy = bufs
+    n, w, rq, dx, dy, tgx, tgy = sp.n, sp.w, sp.rq, sp.dx, sp.dy, sp.tgx, sp.tgy
+    eta_x, eta_y, xhat, yhat, k, args = sp.eta_x, sp.eta_y, sp.xhat, sp.yhat, sp.k, sp.args
+    evals = 0
+    best_cost = np.inf
+    # approach x*·e at relative speeds u (u = 0: hold)
+    for frac in STEER_FRACTIONS:
+        u = frac * w
+        px, py = _toward(xhat, yhat, tgx, tgy, u)
+        tx[0], ty[0] = project_step(px, py, eta_x, eta_y, w, rq, k)
+        rollout_plane(tx, ty, 0, n, tgx, tgy, u, dx, dy, w, rq, k)
+        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
+        evals += 1
+    # the myopic (P1) step of ``proposed``, then hold
+    if MYOPIC_CANDIDATE:
+        s = solve_p1_plane(eta_x, eta_y, xhat, yhat, sp.h_prev, sp.prior_info, sp.alpha,
+                           sp.x_star, np.nan, np.nan, DEFAULT_N_DIR, DEFAULT_N_RING,
+                           DEFAULT_TOL_M, DEFAULT_MAX_ITER, k)
+        tx[0], ty[0] = project_step(s.x_m, s.y_m, eta_x, eta_y, w, rq, k)
+        rollout_plane(tx, ty, 0, n, tgx, tgy, 0.0, dx, dy, w, rq, k)
+        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
+        evals += 1
+    # the ``fixed-angle`` plan: full speed to x*·e and hold it (kept in sx, sy)
+    sx[0], sy[0] = project_step(tgx, tgy, eta_x, eta_y, w, rq, k)
+    rollout_plane(sx, sy, 0, n, tgx, tgy, np.inf, dx, dy, w, rq, k)
+    best_cost, steer_cost = _keep_better(sx, sy, bx, by, n, best_cost, args)
+    evals += 1
+    # hold (as near as reachable) for j slots, then full speed to x*·e
+    hx, hy = project_step(xhat, yhat, eta_x, eta_y, w, rq, k)
+    for j in range(1, n):
+        tx[0] = hx
+        ty[0] = hy
+        rollout_plane(tx, ty, 0, j, tgx, tgy, 0.0, dx, dy, w, rq, k)
+        rollout_plane(tx, ty, j - 1, n, tgx, tgy, np.inf, dx, dy, w, rq, k)
+        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
+        evals += 1
+    return best_cost, steer_cost, 0.0, evals
+
+
+@jitable
+def _plane_warm_start(sp, bufs, plan, best_cost):
+    # the previous plan shifted by one slot, re-projected step by step
+    bx, by, tx, ty, _, _ = bufs
+    n = sp.n
+    evals = 0
+    if plan[0] == plan[0]:
+        for i in range(n):
+            q = i + 1 if i + 1 < n else n - 1
+            cx = (sp.xhat if i == 0 else tx[i - 1]) + sp.dx
+            cy = (sp.yhat if i == 0 else ty[i - 1]) + sp.dy
+            tx[i], ty[i] = project_step(plan[2 * q], plan[2 * q + 1], cx, cy, sp.w, sp.rq,
+                                        sp.k)
+        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, sp.args)
+        evals += 1
+    return best_cost, evals
+
+
+@jitable
+def _plane_prefix0(sp):
+    return sp.prior_info, 0.0
+
+
+@jitable
+def _plane_coordinate(sp, bufs, i, step, best_cost, pre):
+    # the displacement δ_i (a move shifts the tail r̆_i..r̆_K) radially (the line through
+    # the speed disc's centre c_i = r̆_{i−1} + d) and around c_i (the angle of δ_i − d:
+    # slides along the speed boundary, where a plan's steps often sit); the slots before i
+    # are summarised by the planned posterior pm and its cost pc
+    bx, by, tx, ty, _, _ = bufs
+    n, w, rq, dx, dy, xhat, yhat = sp.n, sp.w, sp.rq, sp.dx, sp.dy, sp.xhat, sp.yhat
+    args = sp.args
+    pm, pc = pre
+    snap = SNAP * w
+    evals = 0
+    cx = (xhat if i == 0 else bx[i - 1]) + dx
+    cy = (yhat if i == 0 else by[i - 1]) + dy
+    ox = bx[i] - cx
+    oy = by[i] - cy
+    r0 = np.sqrt(ox * ox + oy * oy)
+    ux = sp.ex
+    uy = sp.ey
+    if r0 > snap:
+        ux = ox / r0
+        uy = oy / r0
+    ta, tb = _shift_interval(bx, by, n, i, ux, uy, xhat, yhat, dx, dy, w, rq)
+    ta = max(ta, -step)
+    tb = min(tb, step)
+    # end points within SNAP of 0 are 0 (an end point on a disc boundary is known only to
+    # ~sqrt(rounding), which must not decide branches); a point outside a disc (a fallback
+    # step) is left alone
+    ok = True
+    if ta > -snap:
+        ok = ta <= snap
+        ta = 0.0
+    if tb < snap:
+        ok = ok and tb >= -snap
+        tb = 0.0
+    if ok and tb > ta:
+        best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 0, ux, uy, ta, tb, best_cost, rq,
+                                    pm, pc, args)
+        evals += ev
+    ox = bx[i] - cx
+    oy = by[i] - cy
+    r0 = np.sqrt(ox * ox + oy * oy)
+    if r0 > snap and ok:
+        ang = min(step / r0, np.pi)
+        best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 1, ox, oy, -ang, ang, best_cost, rq,
+                                    pm, pc, args)
+        evals += ev
+    if JOINT_MOVES and ok:
+        # the tail's heading and speed: rotate / scale every offset δ_j − d, j >= i
+        top = 0.0
+        for j in range(i, n):
+            qx = bx[j] - (xhat if j == 0 else bx[j - 1]) - dx
+            qy = by[j] - (yhat if j == 0 else by[j - 1]) - dy
+            top = max(top, np.sqrt(qx * qx + qy * qy))
+        if top > snap:
+            ang = min(step / top, np.pi)
+            best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 2, dx, dy, -ang, ang,
+                                        best_cost, rq, pm, pc, args)
+            evals += ev
+            sa = max(-1.0, -step / top)
+            sb = min(w / top - 1.0, step / top)
+            if sb < snap / top:
+                sb = 0.0
+            best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 3, dx, dy, sa, sb, best_cost,
+                                        rq, pm, pc, args)
+            evals += ev
+    return best_cost, evals
+
+
+@jitable
+def _plane_advance(sp, bufs, i, pre):
+    bx, by = bufs[0], bufs[1]
+    pm, pc = pre
+    xp = sp.xhat if i == 0 else bx[i - 1]
+    yp = sp.yhat if i == 0 else by[i - 1]
+    pm = _plan_step(i == 0, pm, sp.prior_info, bx[i], by[i], xp, yp, sp.h,
+                    sp.vz1 if i == 0 else 0.0, sp.k)
+    pc += _weighted(pm, sp.alpha)
+    return pm, pc
+
+
+@jitable
+def _plane_finish(sp, bufs, plan, best_cost, steer_cost, steer, evals):
+    # the fixed-angle plan unless the best is cheaper by more than STEER_PREFERENCE
+    bx, by, _, _, sx, sy = bufs
+    n = sp.n
+    cost = best_cost
+    if steer_cost <= best_cost * (1.0 + PLANE_STEER_PREFERENCE):
+        cost = steer_cost
+        for i in range(n):
+            bx[i] = sx[i]
+            by[i] = sy[i]
+    for i in range(n):
+        plan[2 * i] = bx[i]
+        plan[2 * i + 1] = by[i]
+    return RecedingPlanePlan(bx[0], by[0], sp.h, evals, True, cost)
+
+
+#: The plane's operations of the receding-horizon search (``receding.receding_planner``).
+PLANE_RECEDING = RecedingOps(_plane_setup, _plane_infeasible, _plane_buffers,
+                             _plane_candidates, _plane_warm_start, _plane_prefix0,
+                             _plane_coordinate, _plane_advance, _plane_finish, PLANE_N_PASSES)
+_plane_search = receding_planner(PLANE_RECEDING, "plane")
+
+
 @jitable
 def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, plan, k,
                         opts):
-    """The best K-slot plane plan found (module docstring); its first step is flown.
+    """The best K-slot plane plan found (module docstring); its first step is flown: the
+    receding-horizon search (``receding.receding_planner``) with the plane's operations
+    :data:`PLANE_RECEDING`.
 
     Parameters
     ----------
@@ -413,152 +636,10 @@ def plan_receding_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_s
     -------
     RecedingPlanePlan
     """
-    n = int(opts.horizon_slots)
-    w = k.max_speed_mps * k.slot_s
-    h, feasible = _closed_form_altitude(eta_x, eta_y, h_prev, k)
-    if not feasible:
-        plan[0] = np.nan
-        px, py = empty_set_fallback(eta_x, eta_y, k)
-        return RecedingPlanePlan(px, py, h, 0, False, np.nan)
-    vz1 = (h - h_prev) / k.slot_s
-    rq = plane_qos_radius(h, k)
-    dx = eta_x - xhat
-    dy = eta_y - yhat
-    ex, ey = _bearing(xhat, yhat, eta_x, eta_y)
-    tgx = x_star * ex
-    tgy = x_star * ey
-    args = (xhat, yhat, prior_info, h, vz1, alpha, k, opts.horizon_hold_slots)
-    bx = np.empty(n)
-    by = np.empty(n)
-    tx = np.empty(n)
-    ty = np.empty(n)
-    sx = np.empty(n)
-    sy = np.empty(n)
-    evals = 0
-    best_cost = np.inf
-    # 1. candidates: approach x*·e at relative speeds u (u = 0: hold)
-    for frac in STEER_FRACTIONS:
-        u = frac * w
-        px, py = _toward(xhat, yhat, tgx, tgy, u)
-        tx[0], ty[0] = project_step(px, py, eta_x, eta_y, w, rq, k)
-        rollout_plane(tx, ty, 0, n, tgx, tgy, u, dx, dy, w, rq, k)
-        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
-        evals += 1
-    # the myopic (P1) step of ``proposed``, then hold
-    if MYOPIC_CANDIDATE:
-        s = solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star,
-                           np.nan, np.nan, DEFAULT_N_DIR, DEFAULT_N_RING, DEFAULT_TOL_M,
-                           DEFAULT_MAX_ITER, k)
-        tx[0], ty[0] = project_step(s.x_m, s.y_m, eta_x, eta_y, w, rq, k)
-        rollout_plane(tx, ty, 0, n, tgx, tgy, 0.0, dx, dy, w, rq, k)
-        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
-        evals += 1
-    # the ``fixed-angle`` plan: full speed to x*·e and hold it
-    sx[0], sy[0] = project_step(tgx, tgy, eta_x, eta_y, w, rq, k)
-    rollout_plane(sx, sy, 0, n, tgx, tgy, np.inf, dx, dy, w, rq, k)
-    best_cost, steer_cost = _keep_better(sx, sy, bx, by, n, best_cost, args)
-    evals += 1
-    # hold (as near as reachable) for j slots, then full speed to x*·e
-    hx, hy = project_step(xhat, yhat, eta_x, eta_y, w, rq, k)
-    for j in range(1, n):
-        tx[0] = hx
-        ty[0] = hy
-        rollout_plane(tx, ty, 0, j, tgx, tgy, 0.0, dx, dy, w, rq, k)
-        rollout_plane(tx, ty, j - 1, n, tgx, tgy, np.inf, dx, dy, w, rq, k)
-        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
-        evals += 1
-    # 2. warm start: the previous plan shifted by one slot, re-projected step by step
-    if plan[0] == plan[0]:
-        for i in range(n):
-            q = i + 1 if i + 1 < n else n - 1
-            cx = (xhat if i == 0 else tx[i - 1]) + dx
-            cy = (yhat if i == 0 else ty[i - 1]) + dy
-            tx[i], ty[i] = project_step(plan[2 * q], plan[2 * q + 1], cx, cy, w, rq, k)
-        best_cost, _ = _keep_better(tx, ty, bx, by, n, best_cost, args)
-        evals += 1
-    # 3. coordinate descent on the displacements δ_i (a move shifts the tail r̆_i..r̆_K):
-    # radially (the line through the speed disc's centre c_i = r̆_{i−1} + d) and around c_i
-    # (the angle of δ_i − d: slides along the speed boundary, where a plan's steps often
-    # sit); slots before i are summarised by the planned posterior pm and its cost pc
-    step = FIRST_STEP * w
-    snap = SNAP * w
-    for _ in range(PLANE_N_PASSES):
-        pm = prior_info
-        pc = 0.0
-        for i in range(n):
-            cx = (xhat if i == 0 else bx[i - 1]) + dx
-            cy = (yhat if i == 0 else by[i - 1]) + dy
-            ox = bx[i] - cx
-            oy = by[i] - cy
-            r0 = np.sqrt(ox * ox + oy * oy)
-            ux = ex
-            uy = ey
-            if r0 > snap:
-                ux = ox / r0
-                uy = oy / r0
-            ta, tb = _shift_interval(bx, by, n, i, ux, uy, xhat, yhat, dx, dy, w, rq)
-            ta = max(ta, -step)
-            tb = min(tb, step)
-            # end points within SNAP of 0 are 0 (an end point on a disc boundary is known
-            # only to ~sqrt(rounding), which must not decide branches); a point outside a
-            # disc (a fallback step) is left alone
-            ok = True
-            if ta > -snap:
-                ok = ta <= snap
-                ta = 0.0
-            if tb < snap:
-                ok = ok and tb >= -snap
-                tb = 0.0
-            if ok and tb > ta:
-                best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 0, ux, uy, ta, tb,
-                                            best_cost, rq, pm, pc, args)
-                evals += ev
-            ox = bx[i] - cx
-            oy = by[i] - cy
-            r0 = np.sqrt(ox * ox + oy * oy)
-            if r0 > snap and ok:
-                ang = min(step / r0, np.pi)
-                best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 1, ox, oy, -ang, ang,
-                                            best_cost, rq, pm, pc, args)
-                evals += ev
-            if JOINT_MOVES and ok:
-                # the tail's heading and speed: rotate / scale every offset δ_j − d, j >= i
-                top = 0.0
-                for j in range(i, n):
-                    qx = bx[j] - (xhat if j == 0 else bx[j - 1]) - dx
-                    qy = by[j] - (yhat if j == 0 else by[j - 1]) - dy
-                    top = max(top, np.sqrt(qx * qx + qy * qy))
-                if top > snap:
-                    ang = min(step / top, np.pi)
-                    best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 2, dx, dy, -ang, ang,
-                                                best_cost, rq, pm, pc, args)
-                    evals += ev
-                    sa = max(-1.0, -step / top)
-                    sb = min(w / top - 1.0, step / top)
-                    if sb < snap / top:
-                        sb = 0.0
-                    best_cost, ev = _coordinate(bx, by, tx, ty, n, i, 3, dx, dy, sa, sb,
-                                                best_cost, rq, pm, pc, args)
-                    evals += ev
-            xp = xhat if i == 0 else bx[i - 1]
-            yp = yhat if i == 0 else by[i - 1]
-            pm = _plan_step(i == 0, pm, prior_info, bx[i], by[i], xp, yp, h,
-                            vz1 if i == 0 else 0.0, k)
-            pc += _weighted(pm, alpha)
-        step /= STEP_SHRINK
-    # 4. the fixed-angle plan unless the best is cheaper by more than STEER_PREFERENCE
-    cost = best_cost
-    if steer_cost <= best_cost * (1.0 + PLANE_STEER_PREFERENCE):
-        cost = steer_cost
-        for i in range(n):
-            bx[i] = sx[i]
-            by[i] = sy[i]
-    for i in range(n):
-        plan[2 * i] = bx[i]
-        plan[2 * i + 1] = by[i]
-    return RecedingPlanePlan(bx[0], by[0], h, evals, True, cost)
+    return _plane_search((eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, k,
+                          opts), plan)
 
 
-__all__ = ["MYOPIC_CANDIDATE", "PLAN_LEN", "RecedingPlanePlan",
+__all__ = ["MYOPIC_CANDIDATE", "PLANE_RECEDING", "PLAN_LEN", "RecedingPlanePlan",
            "plan_receding_plane", "plane_plan_cost", "project_step",
            "rollout_plane"]
