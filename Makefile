@@ -20,10 +20,13 @@ $(VENV)/.docs-installed: $(VENV)/.installed pyproject.toml
 	touch $@
 
 # lint-imports: the layer rule of docs/architecture.md ([tool.importlinter] in pyproject.toml).
+# The tests run in two processes (pytest-xdist; a test file stays in one process, so its
+# numba compiles are shared by its tests; numba's disk cache serves the other process).
+TEST_WORKERS ?= 2
 test: venv
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 reproduce: venv
 	$(BIN)/uavisac reproduce --out $(RESULTS)
