@@ -64,44 +64,56 @@ class Design(NamedTuple):
     projected: bool
 
 
-@functools.cache
-def policy_kernel(spec):
-    """The kernel ``g(ctx, state, work)`` of the registered policy ``spec`` with the return
-    type of its geometry: line ``(x, iterations)``, plane ``(x, y, H, iterations)`` (H the
-    context's ``hold_altitude_m`` for a policy that does not design it).
-
-    Memoised: one kernel object per policy (numba's cache key hashes it).
-    """
+def _line_adapter(spec):
+    """The line's policy kernel: ``(x, iterations)``."""
     fn = spec.function
-    if spec.geometry == "line":
-        if spec.reports_iterations:
-            def line_kernel(ctx, state, work):
-                x, it = fn(ctx, state, work)
-                return x, it
-        else:
-            def line_kernel(ctx, state, work):
-                return fn(ctx, state, work), 0
-        kernel = line_kernel
-    elif spec.designs_altitude and spec.reports_iterations:
+    if spec.reports_iterations:
+        def line_kernel(ctx, state, work):
+            x, it = fn(ctx, state, work)
+            return x, it
+    else:
+        def line_kernel(ctx, state, work):
+            return fn(ctx, state, work), 0
+    return line_kernel
+
+
+def _plane_adapter(spec):
+    """The plane's policy kernel: ``(x, y, H, iterations)``."""
+    fn = spec.function
+    if spec.designs_altitude and spec.reports_iterations:
         def plane_kernel(ctx, state, work):
             x, y, h, it = fn(ctx, state, work)
             return x, y, h, it
-        kernel = plane_kernel
     elif spec.designs_altitude:
         def plane_kernel(ctx, state, work):
             x, y, h = fn(ctx, state, work)
             return x, y, h, 0
-        kernel = plane_kernel
     elif spec.reports_iterations:
         def plane_kernel(ctx, state, work):
             x, y, it = fn(ctx, state, work)
             return x, y, ctx.hold_altitude_m, it
-        kernel = plane_kernel
     else:
         def plane_kernel(ctx, state, work):
             x, y = fn(ctx, state, work)
             return x, y, ctx.hold_altitude_m, 0
-        kernel = plane_kernel
+    return plane_kernel
+
+
+#: Each geometry's policy-kernel adapter (its part of the design layer; the geometry
+#: descriptors of ``simulation.geometry`` check that every geometry has one).
+KERNEL_ADAPTERS = {"line": _line_adapter, "plane": _plane_adapter}
+
+
+@functools.cache
+def policy_kernel(spec):
+    """The kernel ``g(ctx, state, work)`` of the registered policy ``spec`` with the return
+    type of its geometry (:data:`KERNEL_ADAPTERS`): line ``(x, iterations)``, plane
+    ``(x, y, H, iterations)`` (H the context's ``hold_altitude_m`` for a policy that does
+    not design it).
+
+    Memoised: one kernel object per policy (numba's cache key hashes it).
+    """
+    kernel = KERNEL_ADAPTERS[spec.geometry](spec)
     kernel.__qualname__ = kernel.__name__ = f"{kernel.__name__}_{spec.ident}_{spec.geometry}"
     return jitable(inline="always")(kernel)
 
@@ -234,5 +246,5 @@ def work_factory(spec):
     return jitable(inline="always")(new_work)
 
 
-__all__ = ["PROJECT_TOL", "Design", "line_context", "line_design", "plane_context",
-           "plane_design", "policy_kernel", "work_factory"]
+__all__ = ["KERNEL_ADAPTERS", "PROJECT_TOL", "Design", "line_context", "line_design",
+           "plane_context", "plane_design", "policy_kernel", "work_factory"]

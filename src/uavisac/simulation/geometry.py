@@ -27,6 +27,7 @@ import numpy as np
 from uavisac._jit import jitable
 from uavisac.bounds.steady_state import LINE_STATIONARY, PLANE_STATIONARY, StationaryModel
 from uavisac.design.registry import GEOMETRIES as POLICY_GEOMETRIES
+from uavisac.design.step import KERNEL_ADAPTERS
 from uavisac.params import ParameterError
 from uavisac.simulation import closed_loop as cl
 from uavisac.simulation import plane_loop as pl
@@ -252,7 +253,8 @@ GEOMETRIES: dict[str, Geometry] = {
         (("x_m", "y_m"), ("vx_mps", "vy_mps")), (2, 3), _PLANE_ROLES),
 }
 assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
-assert tuple(GEOMETRIES) == POLICY_GEOMETRIES  # each geometry has its policies' module
+# each geometry has its policies' module and its policy-kernel adapter in the design layer
+assert tuple(GEOMETRIES) == POLICY_GEOMETRIES == tuple(KERNEL_ADAPTERS)
 assert all(set(g.roles.final.values()) <= set(g.trace.names) for g in GEOMETRIES.values())
 
 
