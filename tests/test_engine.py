@@ -284,8 +284,8 @@ def test_tracker_layouts_are_derived_and_measurements_checked():
                   {"pos_m": -20.0, "vel_mps": 10.0}, "line")
     row = trk.plan_raw()
     assert trk.planned and trk.slot == 1 and row.shape == (len(trk.waypoint_row()),)
-    with pytest.raises(ParameterError, match=r"measurement=\[0.1, 1e-07\] must have 3 "
-                                             r"components \(elev_rad, delay_s, doppler_hz\)"):
+    with pytest.raises(ParameterError, match=r"measurement=\[0.1, 1e-07\] must be 3 "
+                                             r"numbers \(elev_rad, delay_s, doppler_hz\)"):
         trk.update_raw([0.1, 1e-7])
     trk.update_raw([np.nan] * 3)  # prediction only
     assert not trk.planned and trk.state["xhat"].shape == (1,)

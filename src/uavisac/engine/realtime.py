@@ -158,13 +158,14 @@ class Tracker:
 
     def _measurement(self, y) -> np.ndarray:
         m = self._y
-        values = np.asarray(y, dtype=float).reshape(-1)
-        if values.size != m.size:
-            raise ParameterError(
-                f"measurement={np.asarray(y).tolist()!r} must have {m.size} components "
-                f"({', '.join(self._tk.measurement)})")
-        m[:] = values
-        return m
+        try:  # the hot path: a sequence of numbers of the right length
+            if len(y) == m.size:
+                m[:] = y
+                return m
+        except (TypeError, ValueError):
+            pass
+        raise ParameterError(
+            f"measurement={y!r} must be {m.size} numbers ({', '.join(self._tk.measurement)})")
 
     def plan_raw(self) -> np.ndarray:
         """Plan the next slot (closed-loop steps 1–3); the waypoint row (a view)."""
@@ -185,7 +186,10 @@ class Tracker:
         """Update the planned slot with its measurement (components as arguments) and plan
         the next in one compiled call; returns the waypoint row (a view). For the tightest
         loops; the estimate is in :attr:`estimate`."""
-        if not self.planned:
+        return self._step(measurement)
+
+    def _step(self, measurement) -> np.ndarray:
+        if not self._st[self._i_planned]:
             raise RuntimeError("no slot planned: call plan() first")
         self._step_fn(self._st, self._wp, self._measurement(measurement), self.alpha,
                       self._x_star, self._options, self._k, self._work)
@@ -325,7 +329,7 @@ class RealTimeTracker(Tracker):
 
         Returns the new estimate and the next waypoint.
         """
-        self.step_raw(*measurement)
+        self._step(measurement)
         return self.estimate, self._waypoint()
 
 
@@ -424,7 +428,7 @@ class PlaneRealTimeTracker(Tracker):
     def step(self, measurement):
         """Update the planned slot and plan the next (one compiled call); returns
         (estimate, next waypoint)."""
-        self.step_raw(*measurement)
+        self._step(measurement)
         return self.estimate, self._waypoint()
 
 
