@@ -41,7 +41,7 @@ from uavisac.estimation.ekf_plane import (
 )
 from uavisac.params import ParameterError
 from uavisac.simulation.closed_loop import plan_slot
-from uavisac.simulation.plane_loop import plane_plan_slot
+from uavisac.simulation.plane_loop import _store_sym4, plane_plan_slot
 from uavisac.sym4 import Sym4
 
 
@@ -199,11 +199,14 @@ PLANE_WAYPOINT = ("uav_x_m", "uav_y_m", "uav_vx_mps", "uav_vy_mps", "altitude_m"
 
 
 @jitable(inline="always")
+def _load_sym4(st, i0):
+    return Sym4(st[i0], st[i0 + 1], st[i0 + 2], st[i0 + 3], st[i0 + 4], st[i0 + 5],
+                st[i0 + 6], st[i0 + 7], st[i0 + 8], st[i0 + 9])
+
+
+@jitable(inline="always")
 def _load_est(st, i0):
-    return PlaneEstimate(st[i0], st[i0 + 1], st[i0 + 2], st[i0 + 3],
-                         Sym4(st[i0 + 4], st[i0 + 5], st[i0 + 6], st[i0 + 7], st[i0 + 8],
-                              st[i0 + 9], st[i0 + 10], st[i0 + 11], st[i0 + 12],
-                              st[i0 + 13]))
+    return PlaneEstimate(st[i0], st[i0 + 1], st[i0 + 2], st[i0 + 3], _load_sym4(st, i0 + 4))
 
 
 @jitable(inline="always")
@@ -212,17 +215,7 @@ def _store_est(st, i0, e):
     st[i0 + 1] = e.y_m
     st[i0 + 2] = e.vx_mps
     st[i0 + 3] = e.vy_mps
-    c = e.cov
-    st[i0 + 4] = c.m00
-    st[i0 + 5] = c.m01
-    st[i0 + 6] = c.m02
-    st[i0 + 7] = c.m03
-    st[i0 + 8] = c.m11
-    st[i0 + 9] = c.m12
-    st[i0 + 10] = c.m13
-    st[i0 + 11] = c.m22
-    st[i0 + 12] = c.m23
-    st[i0 + 13] = c.m33
+    _store_sym4(st, i0 + 4, e.cov)
 
 
 @jitable(inline="always")
@@ -240,8 +233,7 @@ def plane_tracker_plan(st, wp, policy, alpha, x_star, options, k, work):
     st[PR_UAV_VZ] = pl.uav_vz_mps
     _store_est(st, PR_PRED, pl.pred)
     i = pl.prior_info
-    st[PR_INFO:PR_INFO + 10] = (i.m00, i.m01, i.m02, i.m03, i.m11, i.m12, i.m13, i.m22,
-                                i.m23, i.m33)
+    _store_sym4(st, PR_INFO, i)
     st[PR_PREV_X] = pl.design_x_m
     st[PR_PREV_Y] = pl.design_y_m
     st[PR_PLANNED] = 1.0
@@ -266,11 +258,9 @@ def plane_tracker_plan(st, wp, policy, alpha, x_star, options, k, work):
 @jitable(inline="always")
 def plane_tracker_update(st, y, k):
     """The plane filter's update with y = (elevation, azimuth, delay, Doppler)."""
-    s = st
-    info = Sym4(s[PR_INFO], s[PR_INFO + 1], s[PR_INFO + 2], s[PR_INFO + 3], s[PR_INFO + 4],
-                s[PR_INFO + 5], s[PR_INFO + 6], s[PR_INFO + 7], s[PR_INFO + 8], s[PR_INFO + 9])
-    post = plane_iekf_update_info(_load_est(st, PR_PRED), info, y[0], y[1], y[2], y[3],
-                                  st[PR_UAV_H], st[PR_UAV_VZ], PLANE_UPDATE_ITERATIONS, k)
+    post = plane_iekf_update_info(_load_est(st, PR_PRED), _load_sym4(st, PR_INFO), y[0], y[1],
+                                  y[2], y[3], st[PR_UAV_H], st[PR_UAV_VZ],
+                                  PLANE_UPDATE_ITERATIONS, k)
     _store_est(st, PR_EST, post)
     st[PR_PLANNED] = 0.0
 
