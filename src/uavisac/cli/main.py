@@ -40,7 +40,7 @@ from uavisac.params import ParameterError
 #: The order of ``uavisac --help``: from the parameters through single designs and runs to
 #: sweeps and figures (a command not listed follows, in registration order).
 COMMAND_ORDER = ("params", "policies", "optimal-state", "steady-state", "simulate",
-                 "montecarlo", "sweep", "plot", "figure", "reproduce")
+                 "montecarlo", "sweep", "calibrate", "plot", "figure", "reproduce")
 
 
 def check_repeated_options(command, args: list[str]) -> None:
@@ -177,7 +177,7 @@ def _register() -> None:
     import importlib
 
     for name in ("core", "figures", "simulate", "montecarlo", "sweep", "steady_state",
-                 "policies"):
+                 "policies", "calibrate"):
         try:
             importlib.import_module(f"uavisac.cli.{name}")
         except ModuleNotFoundError as exc:  # a command module not written yet
