@@ -165,7 +165,11 @@ def calibrate_command(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Monte Carlo of the signal-level estimators over SNR: fitted a_i against the closed
-    forms, the threshold SNR, the outlier rate, the waveform the paper's a_i imply."""
+    forms, the threshold SNR, the outlier rate, the waveform the paper's a_i imply.
+
+    N_t, N_r come from --param n_tx=..., n_rx=... (default 32); rate_threshold_bps_hz
+    defaults to 0 here (the communication link plays no part).
+    """
     from uavisac.cli.common import command_line_params
     from uavisac.params import SystemParams
     from uavisac.sensing.calibration import run_calibration
@@ -181,7 +185,9 @@ def calibrate_command(
     if seed < 0:
         raise InputError(f"option --seed={seed} out of range; allowed: integer >= 0")
     wf = _waveform(waveform, subcarriers, subcarrier_spacing_hz, symbols, bandwidth_hz)
-    params = SystemParams.from_mapping(command_line_params(param))
+    values = command_line_params(param)
+    values.setdefault("rate_threshold_bps_hz", 0.0)   # communication plays no part here
+    params = SystemParams.from_mapping(values)
     grid = parse_snr_grid(snr_db)
     res = run_calibration(wf, params.n_tx, params.n_rx, geometry, grid, trials, seed,
                           elevation_deg, max_doppler_hz, int(memory_mb * 2**20))
