@@ -471,6 +471,10 @@ def run_montecarlo(
     scenario = scenario if scenario is not None else Scenario()
     if slots is not None:
         scenario = scenario.replace(slots=slots)
+    if scenario.measurement_model == "signal":
+        raise ParameterError("scenario measurement_model='signal' runs in `uavisac simulate` "
+                             "only in this version; allowed here: gaussian (a [waveform] "
+                             "table then sets the a_i)")
     run = prepare_run(params, scenario, policy, alpha, seed)
     params, alpha, key, n_slots = run.params, run.alpha, run.key, run.slots
     trials = _check_int("trials", trials, 1)

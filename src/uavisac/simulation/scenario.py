@@ -94,6 +94,14 @@ class Scenario:
         √(q~ ΔT / (1 − e^(−2ΔT/τ))) ≈ √(q~ τ / 2) per axis; 3.5 m/s for q~ = 5, τ = 5 s).
         0 (default): the paper's CV random walk, whose speed grows without bound (√(q~ t)).
         The filter keeps its CV model.
+    measurement_model : {"gaussian", "signal"}
+        The paper's Gaussian measurements (default), or estimates from synthesised echoes
+        (``uavisac.simulation.signal_loop``; line geometry, ``simulate`` only; needs a
+        ``waveform``).
+    waveform : dict or None
+        A ``[waveform]`` table (``kind = "ofdm"``, ``subcarriers``, ``subcarrier_spacing_hz``,
+        ``symbols``; or ``kind = "single-carrier"``, ``bandwidth_hz``, ``symbols``): its a_i
+        and resource elements replace a1..a4 and n_symbols in both measurement models.
     """
 
     slots: int = 100
@@ -115,16 +123,19 @@ class Scenario:
     uav_vy_mps: float = 0.0
     object_turn_rate_dps: float = 0.0
     object_speed_tau_s: float = 0.0
+    measurement_model: str = "gaussian"
+    waveform: dict | None = None
 
     def __post_init__(self) -> None:
         _check_trajectory_name(self.trajectory_csv)
+        _check_measurement_model(self)
         if self.geometry not in GEOMETRIES:
             raise ParameterError(
                 f"scenario geometry={self.geometry!r} is not allowed; allowed: "
                 f"{', '.join(GEOMETRIES)}")
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name in ("trajectory_csv", "geometry"):
+            if f.name in ("trajectory_csv", "geometry", "measurement_model", "waveform"):
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
                 value
@@ -269,6 +280,12 @@ SCENARIO_KEYS: dict[str, ScenarioKeySpec] = {
     "object_speed_tau_s": ScenarioKeySpec("s", "time constant of the object's mean-reverting "
                                           "velocity (0: the CV random walk, unbounded "
                                           "speed)", allowed="0 or > 0"),
+    "measurement_model": ScenarioKeySpec("", "gaussian (the paper's) or signal (estimates "
+                                         "from synthesised echoes; line, simulate only)",
+                                         allowed="gaussian, signal", option="scenario file"),
+    "waveform": ScenarioKeySpec("", "[waveform] table: its a_i and resource elements "
+                                "replace a1..a4 and n_symbols", allowed="a table",
+                                option="scenario file"),
 }
 if set(SCENARIO_KEYS) != set(scenario_names()):  # pragma: no cover - a programming error
     raise RuntimeError("SCENARIO_KEYS and the Scenario fields differ: "
@@ -332,6 +349,27 @@ def load_scenario_file(path: Path) -> ScenarioFile:
     if "trajectory_csv" in data and not Path(data["trajectory_csv"]).is_absolute():
         data["trajectory_csv"] = str(path.parent / data["trajectory_csv"])
     return ScenarioFile(Scenario(**data), params, run)
+
+
+def _check_measurement_model(scenario: Scenario) -> None:
+    """``measurement_model`` and ``waveform`` of a scenario, checked (one line each)."""
+    from uavisac.simulation.signal_loop import MEASUREMENT_MODELS, scenario_waveform
+
+    if scenario.measurement_model not in MEASUREMENT_MODELS:
+        raise ParameterError(f"scenario measurement_model={scenario.measurement_model!r} is "
+                             f"not allowed; allowed: {', '.join(MEASUREMENT_MODELS)}")
+    if scenario.waveform is not None and not isinstance(scenario.waveform, dict):
+        raise ParameterError(f"scenario waveform={scenario.waveform!r} is not allowed; "
+                             "allowed: a [waveform] table")
+    scenario_waveform(scenario)
+    if scenario.measurement_model == "signal":
+        if scenario.waveform is None:
+            raise ParameterError("scenario measurement_model='signal' needs a [waveform] "
+                                 "table (kind = \"ofdm\" or \"single-carrier\")")
+        if scenario.geometry != "line":
+            raise ParameterError("scenario measurement_model='signal' runs in the line "
+                                 f"geometry only in this version; this scenario has "
+                                 f"geometry={scenario.geometry!r}")
 
 
 def _check_trajectory_name(value: Any) -> None:

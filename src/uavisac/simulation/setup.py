@@ -173,9 +173,11 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy,
     from uavisac.design.registry import PolicySpec, get_policy
     from uavisac.design.step import policy_kernel
     from uavisac.simulation.geometry import get_geometry
+    from uavisac.simulation.signal_loop import waveform_params
 
     params = params if params is not None else SystemParams()
     scenario = scenario if scenario is not None else Scenario()
+    params = waveform_params(params, scenario)  # a [waveform] table: its a_i, n_symbols
     alpha = resolve_alpha(params, alpha)
     geometry = scenario.geometry
     geom = get_geometry(geometry)

@@ -148,12 +148,17 @@ def run_trial(run, trial: int) -> np.ndarray:
     S = np.empty(run.n_state)
     work = work_factory(run.spec)()
     path = run.path
+    slot = geom.slot
+    if run.scenario.measurement_model == "signal":  # estimates from synthesised echoes
+        from uavisac.simulation.signal_loop import signal_slot_line_for
+
+        slot = signal_slot_line_for(run)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         tkey = trial_key(run.key, np.uint64(trial))
         geom.init(S, trace[0], tkey, init, k)
         for n in range(1, run.slots + 1):
-            geom.slot(S, trace[n], tkey, n, run.kernel, run.alpha, run.x_star, run.options,
-                      lq11, lq21, lq22, run.truth, k, path, work)
+            slot(S, trace[n], tkey, n, run.kernel, run.alpha, run.x_star, run.options,
+                 lq11, lq21, lq22, run.truth, k, path, work)
     return trace
 
 
