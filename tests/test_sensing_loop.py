@@ -49,8 +49,6 @@ def test_signal_closed_loop_tracks_on_the_same_truth():
 @pytest.mark.parametrize(("changes", "needle"), [
     ({"measurement_model": "radar"}, "measurement_model='radar'"),
     ({"measurement_model": "signal"}, "needs a [waveform] table"),
-    ({"measurement_model": "signal", "waveform": WAVEFORM, "geometry": "plane"},
-     "line geometry only"),
     ({"waveform": {"kind": "ofdm", "subcarriers": 4}}, "waveform.subcarrier_spacing_hz"),
     ({"waveform": {"kind": "chirp"}}, "waveform.kind='chirp'"),
     ({"waveform": dict(WAVEFORM, bandwidth_hz=1.0)}, "waveform.bandwidth_hz unknown"),
@@ -80,3 +78,22 @@ def test_doppler_beyond_range_refused_at_the_slot():
                   uav_pos_m=-60.0)
     with pytest.raises(ParameterError, match="doppler_hz=.* beyond the unambiguous range"):
         simulate(PARAMS, sc, seed=0)
+
+
+def test_signal_closed_loop_in_the_plane():
+    params = PARAMS.replace(n_tx=9, n_rx=9)
+    sc = Scenario(slots=6, geometry="plane", measurement_model="signal", waveform=WAVEFORM,
+                  object_vy_mps=2.0)
+    sig = simulate(params, sc, seed=2)
+    gau = simulate(params, sc.replace(measurement_model="gaussian"), seed=2)
+    np.testing.assert_array_equal(sig.column("object_x_m"), gau.column("object_x_m"))
+    # a 3 × 3 UPA: a_1 = a_4 = √6/(π√8)
+    assert sig.params.a4 == pytest.approx(math.sqrt(6) / (math.pi * math.sqrt(8)), rel=1e-12)
+    x, y = sig.column("rel_x_m")[1:], sig.column("rel_y_m")[1:]
+    az = np.arctan2(y, x)
+    err = np.angle(np.exp(1j * (sig.column("meas_azim_rad")[1:] - az)))
+    k = sig.params.constants()
+    h = sig.column("altitude_m")[1:]
+    d2 = x * x + y * y + h * h
+    sd = np.sqrt(k.var_scale_4 * d2**3 / (x * x + y * y))
+    assert np.all(np.abs(err) < 5 * sd)

@@ -96,8 +96,7 @@ class Scenario:
         The filter keeps its CV model.
     measurement_model : {"gaussian", "signal"}
         The paper's Gaussian measurements (default), or estimates from synthesised echoes
-        (``uavisac.simulation.signal_loop``; line geometry, ``simulate`` only; needs a
-        ``waveform``).
+        (``uavisac.simulation.signal_loop``; ``simulate`` only; needs a ``waveform``).
     waveform : dict or None
         A ``[waveform]`` table (``kind = "ofdm"``, ``subcarriers``, ``subcarrier_spacing_hz``,
         ``symbols``; or ``kind = "single-carrier"``, ``bandwidth_hz``, ``symbols``): its a_i
@@ -281,7 +280,7 @@ SCENARIO_KEYS: dict[str, ScenarioKeySpec] = {
                                           "velocity (0: the CV random walk, unbounded "
                                           "speed)", allowed="0 or > 0"),
     "measurement_model": ScenarioKeySpec("", "gaussian (the paper's) or signal (estimates "
-                                         "from synthesised echoes; line, simulate only)",
+                                         "from synthesised echoes; simulate only)",
                                          allowed="gaussian, signal", option="scenario file"),
     "waveform": ScenarioKeySpec("", "[waveform] table: its a_i and resource elements "
                                 "replace a1..a4 and n_symbols", allowed="a table",
@@ -366,10 +365,6 @@ def _check_measurement_model(scenario: Scenario) -> None:
         if scenario.waveform is None:
             raise ParameterError("scenario measurement_model='signal' needs a [waveform] "
                                  "table (kind = \"ofdm\" or \"single-carrier\")")
-        if scenario.geometry != "line":
-            raise ParameterError("scenario measurement_model='signal' runs in the line "
-                                 f"geometry only in this version; this scenario has "
-                                 f"geometry={scenario.geometry!r}")
 
 
 def _check_trajectory_name(value: Any) -> None:

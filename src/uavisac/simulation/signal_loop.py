@@ -10,12 +10,16 @@ resource elements), for both measurement models:
   (:mod:`uavisac.sensing.echo`: α = √(P_A β_r/d⁴) e^{−j4πd/λ}, the transmit beam steered at
   the *predicted* elevation atan2(H, x̆), noise σ²) and measures it with the estimators of
   :mod:`uavisac.sensing.estimators`; the filter keeps the model's variances with the
-  waveform's a_i. Line geometry, single-trial simulator (``uavisac simulate``) only.
+  waveform's a_i. Both geometries (the plane: the UPA, the beam at the predicted elevation
+  and azimuth), single-trial simulator (``uavisac simulate``) only.
 
-:func:`signal_slot_line` is slot n of :func:`uavisac.simulation.closed_loop.closed_loop_slot`
-with step 5 replaced; every other step calls the same kernels in the same order, and the
-truth uses the same random numbers (the noise of the echo comes from
-``SeedSequence([trial key, n])``).
+:func:`signal_slot_line` (:func:`signal_slot_plane`) is slot n of
+:func:`uavisac.simulation.closed_loop.closed_loop_slot`
+(:func:`uavisac.simulation.plane_loop.plane_closed_loop_slot`) with step 5 replaced; every
+other step calls the same kernels in the same order, and the truth uses the same random
+numbers (the noise of the echo comes from ``SeedSequence([trial key, n])``). The plane's
+a_1, a_4 are those of the UPA at azimuth 0 (:func:`uavisac.sensing.crb.a_constants`; exact
+at every azimuth for a square array).
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from uavisac.sensing.echo import EchoBatch
 from uavisac.sensing.estimators import estimate_slot
 from uavisac.sensing.waveforms import Waveform, waveform_from_mapping
 from uavisac.simulation import closed_loop as cl
+from uavisac.simulation import plane_loop as pll
 from uavisac.simulation.random import standard_normal
 
 #: The measurement models of a scenario (``Scenario.measurement_model``).
@@ -125,17 +130,135 @@ def signal_slot_line(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21
         out[i] = val
 
 
-def signal_slot_line_for(run):
-    """The line's ``slot`` kernel of the run set-up ``run`` with signal-level measurements
-    (:func:`signal_slot_line` bound to the run's :class:`SensingSetup`)."""
+def signal_slot_plane(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22,
+                      truth, k, path_x, path_y, path_vx, path_vy, work, sensing):
+    """Slot n of a plane trial with measurements from the synthesised echo (the
+    signature of ``plane_loop.plane_closed_loop_slot`` plus ``sensing``)."""
+    dt = k.slot_s
+    est = pll.PlaneEstimate(S[pll.Q_X], S[pll.Q_Y], S[pll.Q_VX], S[pll.Q_VY], pll.load_cov(S))
+    h_old = S[pll.Q_UAV_H]
+    # 1.-3. prediction, design, fly
+    pl = pll.plane_plan_slot(n, est, S[pll.Q_UAV_VX], S[pll.Q_UAV_VY], h_old,
+                             S[pll.Q_PREV_X], S[pll.Q_PREV_Y], policy, alpha, x_star,
+                             options, k, S[pll.Q_POLICY:], work)
+    ux = S[pll.Q_UAV_X] + pl.uav_vx_mps * dt
+    uy = S[pll.Q_UAV_Y] + pl.uav_vy_mps * dt
+    h = pl.altitude_m
+    vz = pl.uav_vz_mps
+    # 4. truth
+    if path_x == path_x:
+        ox = path_x
+        oy = path_y
+        ovx = path_vx
+        ovy = path_vy
+    else:
+        ox, oy, ovx, ovy = pll.plane_truth_step(S[pll.Q_OBJ_X], S[pll.Q_OBJ_Y],
+                                                S[pll.Q_OBJ_VX], S[pll.Q_OBJ_VY], truth,
+                                                lq11, lq21, lq22, tkey, n, dt)
+    x = ox - ux
+    y = oy - uy
+    vx = ovx - pl.uav_vx_mps
+    vy = ovy - pl.uav_vy_mps
+    # 5. measure: synthesise the echo at the true state, beam at the predicted direction
+    he, ha, hd, hm = pll.plane_measurement(x, y, vx, vy, h, vz, k)
+    pred = pl.pred
+    beam_elev = float(np.arctan2(h, np.hypot(pred.x_m, pred.y_m)))
+    beam_azim = float(np.arctan2(pred.y_m, pred.x_m))
+    y_e, y_a, y_d, y_m = sensing.measure_plane(float(np.sqrt(x * x + y * y + h * h)),
+                                               float(he), float(ha), float(hd), float(hm),
+                                               beam_elev, beam_azim, int(tkey), n)
+    # 6. EKF update at the prediction
+    post = pll.plane_iekf_update_info(pred, pl.prior_info, y_e, y_a, y_d, y_m, h, vz,
+                                  pll.PLANE_UPDATE_ITERATIONS, k)
+    # 7. bounds
+    blocks = pll.plane_prior_blocks(h, pl.prior_info, k)
+    pp, pv = pll.plane_pcrb_blocks(pred.x_m, pred.y_m, pred.vx_mps, pred.vy_mps, h * vz, blocks)
+    ap, av = pll.plane_pcrb_blocks(x, y, vx, vy, h * vz, blocks)
+
+    S[pll.Q_OBJ_X] = ox
+    S[pll.Q_OBJ_Y] = oy
+    S[pll.Q_OBJ_VX] = ovx
+    S[pll.Q_OBJ_VY] = ovy
+    S[pll.Q_UAV_X] = ux
+    S[pll.Q_UAV_Y] = uy
+    S[pll.Q_UAV_VX] = pl.uav_vx_mps
+    S[pll.Q_UAV_VY] = pl.uav_vy_mps
+    S[pll.Q_UAV_H] = h
+    S[pll.Q_X] = post.x_m
+    S[pll.Q_Y] = post.y_m
+    S[pll.Q_VX] = post.vx_mps
+    S[pll.Q_VY] = post.vy_mps
+    pll._store_sym4(S, pll.Q_M, post.cov)
+    S[pll.Q_PREV_X] = pl.design_x_m
+    S[pll.Q_PREV_Y] = pl.design_y_m
+
+    out[pll.PF_SLOT] = n
+    out[pll.PF_TIME] = n * dt
+    out[pll.PF_ALT] = h
+    out[pll.PF_UAV_X] = ux
+    out[pll.PF_UAV_Y] = uy
+    out[pll.PF_UAV_VX] = pl.uav_vx_mps
+    out[pll.PF_UAV_VY] = pl.uav_vy_mps
+    out[pll.PF_UAV_VZ] = vz
+    out[pll.PF_OBJ_X] = ox
+    out[pll.PF_OBJ_Y] = oy
+    out[pll.PF_OBJ_VX] = ovx
+    out[pll.PF_OBJ_VY] = ovy
+    out[pll.PF_REL_X] = x
+    out[pll.PF_REL_Y] = y
+    out[pll.PF_REL_VX] = vx
+    out[pll.PF_REL_VY] = vy
+    out[pll.PF_ELEV] = he
+    out[pll.PF_DES_X] = pl.design_x_m
+    out[pll.PF_DES_Y] = pl.design_y_m
+    out[pll.PF_DES_H] = h
+    out[pll.PF_PRED_X] = pred.x_m
+    out[pll.PF_PRED_Y] = pred.y_m
+    out[pll.PF_PRED_VX] = pred.vx_mps
+    out[pll.PF_PRED_VY] = pred.vy_mps
+    out[pll.PF_MEAS_ELEV] = y_e
+    out[pll.PF_MEAS_AZIM] = y_a
+    out[pll.PF_MEAS_DELAY] = y_d
+    out[pll.PF_MEAS_DOPP] = y_m
+    out[pll.PF_EST_X] = post.x_m
+    out[pll.PF_EST_Y] = post.y_m
+    out[pll.PF_EST_VX] = post.vx_mps
+    out[pll.PF_EST_VY] = post.vy_mps
+    pll._store_sym4(out, pll.PF_COV, post.cov)
+    mp = pred.cov
+    out[pll.PF_TR_MP] = mp.m00 + mp.m11 + mp.m22 + mp.m33
+    out[pll.PF_PCRB_POS_PRED] = pp
+    out[pll.PF_PCRB_VEL_PRED] = pv
+    out[pll.PF_PCRB_W_PRED] = alpha * pp + (1.0 - alpha) * pv
+    out[pll.PF_PCRB_POS_ACT] = ap
+    out[pll.PF_PCRB_VEL_ACT] = av
+    out[pll.PF_PCRB_W_ACT] = alpha * ap + (1.0 - alpha) * av
+    out[pll.PF_RATE] = pll.rate_from_distance(x * x + y * y + h * h, k)
+    out[pll.PF_QOS_OK] = 1.0 if pl.qos_ok else 0.0
+    out[pll.PF_ITERS] = pl.iterations
+    out[pll.PF_NEES] = pll.nees_4d(post.x_m - x, post.y_m - y, post.vx_mps - vx, post.vy_mps - vy,
+                           post.cov)
+    out[pll.PF_PROJECTED] = 1.0 if pl.projected else 0.0
+
+
+def signal_slot_for(run):
+    """The geometry's ``slot`` kernel of the run set-up ``run`` with signal-level
+    measurements (:func:`signal_slot_line` or :func:`signal_slot_plane` bound to the run's
+    :class:`SensingSetup`)."""
     sensing = SensingSetup(run.params, scenario_waveform(run.scenario))
 
-    def slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth, k,
-             path, work):
+    def line_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth,
+                  k, path, work):
         signal_slot_line(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22,
                          truth, k, path, work, sensing)
 
-    return slot
+    def plane_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth,
+                   k, path, work):
+        signal_slot_plane(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22,
+                          truth, k, path[n, 0], path[n, 1], path[n, 2], path[n, 3], work,
+                          sensing)
+
+    return line_slot if run.geometry == "line" else plane_slot
 
 
 class SensingSetup:
@@ -171,3 +294,27 @@ class SensingSetup:
                           int(np.random.SeedSequence([key, slot]).generate_state(1)[0]))
         est = estimate_slot(batch)
         return float(est["elevation"][0]), float(est["delay"][0]), float(est["doppler"][0])
+
+    def measure_plane(self, distance_m: float, elevation_rad: float, azimuth_rad: float,
+                      delay_s: float, doppler_hz: float, beam_elevation_rad: float,
+                      beam_azimuth_rad: float, key: int, slot: int):
+        """(φ̂, θ̂, τ̂, μ̂) from one synthesised echo of the plane's UPA (object at distance
+        d, m)."""
+        p = self.params
+        d = distance_m
+        try:
+            self.waveform.check_target(delay_s, doppler_hz)
+        except ParameterError as exc:
+            raise ParameterError(f"slot {slot}: {exc}") from None
+        amp = math.sqrt(p.tx_power_w * p.beta_r / d**4) * np.exp(
+            -4j * math.pi * d / p.wavelength_m)
+        batch = EchoBatch(self.waveform, self.n_tx, self.n_rx, np.array([amp]),
+                          transmit_beam(self.n_tx, np.array([beam_elevation_rad]),
+                                        np.array([beam_azimuth_rad])),
+                          np.array([elevation_rad]), np.array([delay_s]),
+                          np.array([doppler_hz]), p.radar_noise_w,
+                          int(np.random.SeedSequence([key, slot]).generate_state(1)[0]),
+                          np.array([azimuth_rad]))
+        est = estimate_slot(batch)
+        return (float(est["elevation"][0]), float(est["azimuth"][0]), float(est["delay"][0]),
+                float(est["doppler"][0]))

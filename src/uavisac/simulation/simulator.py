@@ -150,9 +150,9 @@ def run_trial(run, trial: int) -> np.ndarray:
     path = run.path
     slot = geom.slot
     if run.scenario.measurement_model == "signal":  # estimates from synthesised echoes
-        from uavisac.simulation.signal_loop import signal_slot_line_for
+        from uavisac.simulation.signal_loop import signal_slot_for
 
-        slot = signal_slot_line_for(run)
+        slot = signal_slot_for(run)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         tkey = trial_key(run.key, np.uint64(trial))
         geom.init(S, trace[0], tkey, init, k)
