@@ -31,6 +31,7 @@ from uavisac.design.step import KERNEL_ADAPTERS
 from uavisac.params import ParameterError
 from uavisac.simulation import closed_loop as cl
 from uavisac.simulation import plane_loop as pl
+from uavisac.simulation import signal_loop as sig
 from uavisac.simulation.schema import LINE_TRACE, PLANE_TRACE, Schema
 from uavisac.simulation.tracking import LINE_TRACKER, PLANE_TRACKER, TrackerKernels
 
@@ -188,6 +189,10 @@ class Geometry:
         Indices of the object's velocity in ``init`` (the bounded-speed truth's mean).
     roles : TraceRoles
         Which trace columns the summary reads (``simulator.summarise``).
+    signal_slot : callable or None
+        Its slot with signal-level measurements (``simulation.signal_loop``; the uniform
+        slot signature plus the run's ``SensingSetup``), for
+        ``measurement_model = "signal"``; None: not available.
     """
 
     name: str
@@ -206,6 +211,7 @@ class Geometry:
     path_columns: tuple[tuple[str, ...], tuple[str, ...]]
     velocity_index: tuple[int, ...]
     roles: TraceRoles
+    signal_slot: Callable | None = None
 
     def policies(self) -> tuple[str, ...]:
         """The names of the registered policies of this geometry (``uavisac policies``)."""
@@ -245,12 +251,12 @@ GEOMETRIES: dict[str, Geometry] = {
     "line": Geometry(
         "line", 2, LINE_TRACE, cl.N_STATE, cl.N_FIELDS, line_init, line_slot, line_accumulate,
         lambda p: p.line_constants(), LINE_TRACKER, LINE_STATIONARY, _LINE_START, _LINE_START,
-        (("position_m",), ("velocity_mps",)), (1,), _LINE_ROLES),
+        (("position_m",), ("velocity_mps",)), (1,), _LINE_ROLES, sig.signal_slot_line),
     "plane": Geometry(
         "plane", 4, PLANE_TRACE, pl.NP_STATE, pl.NP_FIELDS, pl.init_plane_trial, plane_slot,
         plane_accumulate, lambda p: p.constants(), PLANE_TRACKER, PLANE_STATIONARY,
         _PLANE_START, (*_PLANE_START, "object_turn_rate_dps"),
-        (("x_m", "y_m"), ("vx_mps", "vy_mps")), (2, 3), _PLANE_ROLES),
+        (("x_m", "y_m"), ("vx_mps", "vy_mps")), (2, 3), _PLANE_ROLES, sig.plane_signal_slot),
 }
 assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
 # each geometry has its policies' module and its policy-kernel adapter in the design layer

@@ -241,24 +241,30 @@ def signal_slot_plane(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq2
     out[pll.PF_PROJECTED] = 1.0 if pl.projected else 0.0
 
 
+def plane_signal_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth,
+                      k, path, work, sensing):
+    """:func:`signal_slot_plane` with the uniform slot signature (the given path ``path``
+    as rows per slot, ``simulation.geometry``) plus ``sensing``."""
+    signal_slot_plane(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22,
+                      truth, k, path[n, 0], path[n, 1], path[n, 2], path[n, 3], work, sensing)
+
+
 def signal_slot_for(run):
     """The geometry's ``slot`` kernel of the run set-up ``run`` with signal-level
-    measurements (:func:`signal_slot_line` or :func:`signal_slot_plane` bound to the run's
-    :class:`SensingSetup`)."""
+    measurements: its descriptor's ``signal_slot`` (``simulation.geometry``) bound to the
+    run's :class:`SensingSetup`."""
+    slot = run.geom.signal_slot
+    if slot is None:
+        raise ParameterError(f"scenario measurement_model='signal' is not available in the "
+                             f"{run.geometry} geometry; allowed there: gaussian")
     sensing = SensingSetup(run.params, scenario_waveform(run.scenario))
 
-    def line_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth,
-                  k, path, work):
-        signal_slot_line(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22,
-                         truth, k, path, work, sensing)
+    def signal_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth,
+                    k, path, work):
+        slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth, k,
+             path, work, sensing)
 
-    def plane_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth,
-                   k, path, work):
-        signal_slot_plane(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22,
-                          truth, k, path[n, 0], path[n, 1], path[n, 2], path[n, 3], work,
-                          sensing)
-
-    return line_slot if run.geometry == "line" else plane_slot
+    return signal_slot
 
 
 class SensingSetup:
