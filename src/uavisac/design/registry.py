@@ -101,6 +101,9 @@ class PolicySpec:
     source_sha256 : str
         Hash of the source file of a policy that is not built in ('' for the built-ins,
         whose sources are in the package's cache stamp).
+    batch : bool
+        A batch policy: ``function(ctx)`` of the contexts of all trials as arrays, returning
+        the designs of all trials (run by the stepped engine, ``uavisac.engine.stepped``).
     """
 
     name: str
@@ -115,6 +118,7 @@ class PolicySpec:
     reports_iterations: bool = False
     options: Any = ()
     source_sha256: str = ""
+    batch: bool = False
 
     @property
     def builtin(self) -> bool:
@@ -166,7 +170,7 @@ def _check_length(what: str, value):
 
 def policy(name: str, geometry: str | tuple[str, ...] = "line", *, doc: str | None = None,
            state_length: int = 0, work_length: int = 0, designs_altitude: bool = False,
-           reports_iterations: bool = False, options: Any = ()):
+           reports_iterations: bool = False, options: Any = (), batch: bool = False):
     """Register the decorated function as the policy ``name`` of ``geometry``.
 
     Parameters
@@ -189,6 +193,11 @@ def policy(name: str, geometry: str | tuple[str, ...] = "line", *, doc: str | No
     options : tuple or callable
         Passed as ``ctx.options`` (a tuple of numbers or a NamedTuple; or a function of the
         run's ``SystemParams`` returning one).
+    batch : bool
+        A batch policy ``f(ctx)`` (no ``state``, ``work``): ``ctx`` holds every field of the
+        context as an array over the N trials of a run (``uavisac.engine.stepped``); it
+        returns the designs, shape (N,) on the line, (N, 2) or (N, 3) in the plane. It runs
+        in Python (NumPy, or PyTorch through NumPy arrays) once per slot for all trials.
 
     Returns
     -------
@@ -206,6 +215,12 @@ def policy(name: str, geometry: str | tuple[str, ...] = "line", *, doc: str | No
                                  f"{', '.join(GEOMETRIES)}")
     state_length = _check_length("state_length", state_length)
     work_length = _check_length("work_length", work_length)
+    if not isinstance(batch, bool):
+        raise ParameterError(f"policy {name!r}: batch={batch!r} is not allowed; allowed: "
+                             "True or False")
+    if batch and (state_length or work_length or reports_iterations):
+        raise ParameterError(f"policy {name!r}: a batch policy takes no state_length, "
+                             "work_length or reports_iterations; allowed: batch=True alone")
 
     def register(fn):
         from uavisac._jit import jitable
@@ -216,7 +231,7 @@ def policy(name: str, geometry: str | tuple[str, ...] = "line", *, doc: str | No
         origin = "built-in" if builtin else _FILES.get(module, module)
         ref = name if builtin else f"{origin}:{fn.__name__}" if origin.endswith(".py") else (
             f"{module}:{fn.__name__}")
-        if not getattr(fn, "_uavisac_jitable", False):
+        if not batch and not getattr(fn, "_uavisac_jitable", False):
             jitable(fn)
             fn._uavisac_jitable = True
         specs = list(getattr(fn, "__uavisac_policies__", ()))
@@ -225,7 +240,7 @@ def policy(name: str, geometry: str | tuple[str, ...] = "line", *, doc: str | No
                               origin=origin, ref=ref, state_length=state_length,
                               work_length=work_length, designs_altitude=designs_altitude,
                               reports_iterations=reports_iterations, options=options,
-                              source_sha256=src)
+                              source_sha256=src, batch=batch)
             old = _REGISTRY.get((name, g))
             if builtin and name not in BUILTIN_POLICIES:  # pragma: no cover - programming
                 raise RuntimeError(f"built-in policy {name!r} missing in BUILTIN_POLICIES")

@@ -477,6 +477,10 @@ def run_montecarlo(
     ids = sorted({_check_int("trace trial", t, 0) for t in trace_trials})
     if ids and ids[-1] >= trials:
         raise ParameterError(f"trace trial {ids[-1]} out of range; allowed: 0..{trials - 1}")
+    if run.spec.batch:  # a batch policy: the stepped engine, one Python call per slot
+        from uavisac.engine.stepped import run_batch_montecarlo
+
+        return run_batch_montecarlo(run, trials, ids, progress, threads, checkpoint, t_start)
     n_threads = numba.get_num_threads()
     if threads is not None:
         threads = _check_int("threads", threads, 1)

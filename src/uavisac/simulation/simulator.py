@@ -140,6 +140,10 @@ def run_trial(run, trial: int) -> np.ndarray:
     """
     from uavisac.design.step import work_factory
 
+    if run.spec.batch:  # a batch policy: called from Python with N = 1
+        from uavisac.simulation.batch import run_batch_trial
+
+        return run_batch_trial(run, trial)
     geom = run.geom
     k = run.k
     lq11, lq21, lq22 = run.lq
