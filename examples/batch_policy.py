@@ -14,41 +14,7 @@ the built-ins' (``tests/test_stepped.py``).
 import numpy as np
 
 import uavisac
-
-
-def _disc_project(px, py, cx, cy, r):
-    """Nearest points of the discs |q − c| <= r to p (elementwise)."""
-    dx = px - cx
-    dy = py - cy
-    d2 = dx * dx + dy * dy
-    s = np.where(d2 <= r * r, 1.0, r / np.sqrt(d2))
-    return cx + dx * s, cy + dy * s
-
-
-def project_feasible_np(px, py, eta_x, eta_y, w, rq):
-    """Nearest point to p of {|q − η| <= w} ∩ {|q| <= rq} for arrays (the NumPy twin of
-    ``uavisac.design.p1_plane.project_feasible``: p itself, else the projection onto one disc
-    if it lies in the other, else the nearer corner of the lens)."""
-    with np.errstate(all="ignore"):
-        in1 = (px - eta_x) ** 2 + (py - eta_y) ** 2 <= w * w
-        in2 = px * px + py * py <= rq * rq
-        q1x, q1y = _disc_project(px, py, eta_x, eta_y, w)
-        ok1 = ~in1 & (q1x * q1x + q1y * q1y <= rq * rq)
-        q2x, q2y = _disc_project(px, py, 0.0, 0.0, rq)
-        ok2 = ~in2 & ((q2x - eta_x) ** 2 + (q2y - eta_y) ** 2 <= w * w)
-        e2 = eta_x * eta_x + eta_y * eta_y
-        en = np.sqrt(e2)
-        ex = eta_x / en
-        ey = eta_y / en
-        a = (e2 + rq * rq - w * w) / (2.0 * en)
-        b2 = rq * rq - a * a
-        b = np.where(b2 > 0.0, np.sqrt(np.maximum(b2, 0.0)), 0.0)
-        b = np.where(ex * py - ey * px < 0.0, -b, b)
-        cx = a * ex - b * ey
-        cy = a * ey + b * ex
-    x = np.where(in1 & in2, px, np.where(ok1, q1x, np.where(ok2, q2x, cx)))
-    y = np.where(in1 & in2, py, np.where(ok1, q1y, np.where(ok2, q2y, cy)))
-    return x, y
+from uavisac.simulation.batch import project_feasible_batch
 
 
 @uavisac.policy("fixed-angle-np", geometry="line", batch=True,
@@ -68,7 +34,7 @@ def fixed_angle_np_plane(ctx):
     with np.errstate(all="ignore"):
         bx = np.where(n1 > 0, ctx.xhat / n1, np.where(n2 > 0, ctx.eta_x / n2, 1.0))
         by = np.where(n1 > 0, ctx.yhat / n1, np.where(n2 > 0, ctx.eta_y / n2, 0.0))
-    x, y = project_feasible_np(ctx.x_star * bx, ctx.x_star * by, ctx.eta_x, ctx.eta_y,
+    x, y = project_feasible_batch(ctx.x_star * bx, ctx.x_star * by, ctx.eta_x, ctx.eta_y,
                                ctx.reach_m, ctx.qos_radius_m)
     x = np.where(ctx.feasible, x, ctx.eta_x)
     y = np.where(ctx.feasible, y, ctx.eta_y)
@@ -87,7 +53,7 @@ def right_above_np_line(ctx):
 def right_above_np_plane(ctx):
     """The feasible point nearest to ρ = 0 (η where infeasible)."""
     zero = np.zeros_like(ctx.eta_x)
-    x, y = project_feasible_np(zero, zero, ctx.eta_x, ctx.eta_y, ctx.reach_m,
+    x, y = project_feasible_batch(zero, zero, ctx.eta_x, ctx.eta_y, ctx.reach_m,
                                ctx.qos_radius_m)
     return np.stack([np.where(ctx.feasible, x, ctx.eta_x),
                      np.where(ctx.feasible, y, ctx.eta_y)], axis=1)

@@ -287,14 +287,23 @@ class SteppedRun:
         self._check_open()
         run = self.setup
         n = self._slot + 1
+        options = self.spec.options_for(run.params) if self.spec is not None else ()
+        return context_struct(self.geometry, self.context_buffer().copy(), n, run.alpha,
+                              run.x_star, options, run.k)
+
+    def context_buffer(self) -> np.ndarray:
+        """The per-trial context fields of the next slot, shape (len(CONTEXT_FIELDS), N)
+        (rows ``simulation.batch.CONTEXT_FIELDS[geometry]``), without copies: the fast path
+        of the Gymnasium environments. After the last slot it holds what the context of one
+        more slot would be (the final observation). Overwritten by the next step."""
+        n = self._slot + 1
         if self._ctx_slot != n:
+            run = self.setup
             with np.errstate(all="ignore"):
                 self._fns["context"](self._S, self._C, n, float(run.alpha),
                                      float(run.x_star), run.k)
             self._ctx_slot = n
-        options = self.spec.options_for(run.params) if self.spec is not None else ()
-        return context_struct(self.geometry, self._C.copy(), n, run.alpha, run.x_star,
-                              options, run.k)
+        return self._C
 
     def _designs(self, designs, what: str) -> np.ndarray:
         """Validated designs (``simulation.batch.check_designs``)."""

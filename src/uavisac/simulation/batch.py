@@ -165,6 +165,41 @@ def fill_designs(D: np.ndarray, a: np.ndarray, geometry: str) -> None:
         D[:, 2] = a[:, 2] if a.shape[1] == 3 else np.nan
 
 
+def _disc_project_batch(px, py, cx, cy, r):
+    """Nearest points of the discs |q − c| <= r to p (elementwise)."""
+    dx = px - cx
+    dy = py - cy
+    d2 = dx * dx + dy * dy
+    s = np.where(d2 <= r * r, 1.0, r / np.sqrt(d2))
+    return cx + dx * s, cy + dy * s
+
+
+def project_feasible_batch(px, py, eta_x, eta_y, w, rq):
+    """Nearest point to p of {|q − η| <= w} ∩ {|q| <= rq} for arrays (the NumPy twin of
+    ``uavisac.design.p1_plane.project_feasible``: p itself, else the projection onto one disc
+    if it lies in the other, else the nearer corner of the lens)."""
+    with np.errstate(all="ignore"):
+        in1 = (px - eta_x) ** 2 + (py - eta_y) ** 2 <= w * w
+        in2 = px * px + py * py <= rq * rq
+        q1x, q1y = _disc_project_batch(px, py, eta_x, eta_y, w)
+        ok1 = ~in1 & (q1x * q1x + q1y * q1y <= rq * rq)
+        q2x, q2y = _disc_project_batch(px, py, 0.0, 0.0, rq)
+        ok2 = ~in2 & ((q2x - eta_x) ** 2 + (q2y - eta_y) ** 2 <= w * w)
+        e2 = eta_x * eta_x + eta_y * eta_y
+        en = np.sqrt(e2)
+        ex = eta_x / en
+        ey = eta_y / en
+        a = (e2 + rq * rq - w * w) / (2.0 * en)
+        b2 = rq * rq - a * a
+        b = np.where(b2 > 0.0, np.sqrt(np.maximum(b2, 0.0)), 0.0)
+        b = np.where(ex * py - ey * px < 0.0, -b, b)
+        cx = a * ex - b * ey
+        cy = a * ey + b * ex
+    x = np.where(in1 & in2, px, np.where(ok1, q1x, np.where(ok2, q2x, cx)))
+    y = np.where(in1 & in2, py, np.where(ok1, q1y, np.where(ok2, q2y, cy)))
+    return x, y
+
+
 def batch_function(spec, geometry: str):
     """The Python function of the batch policy ``spec`` (ParameterError if it is not one)."""
     if not getattr(spec, "batch", False):
@@ -205,4 +240,5 @@ def run_batch_trial(run, trial: int) -> np.ndarray:
 
 __all__ = ["CONTEXT_FIELDS", "DESIGN_WIDTH", "LINE_CONTEXT_FIELDS", "PLANE_CONTEXT_FIELDS",
            "check_designs", "context_struct", "fill_designs", "given_line", "given_plane",
-           "line_context_into", "plane_context_into", "run_batch_trial"]
+           "line_context_into", "plane_context_into", "project_feasible_batch",
+           "run_batch_trial"]
