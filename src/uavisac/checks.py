@@ -362,7 +362,12 @@ def engine_is_compiled(geometry: str = "line", policy: str = "proposed") -> bool
         from uavisac.simulation.setup import prepare_run
 
         run = prepare_run(None, Scenario(geometry=geometry, slots=1), policy, None, 0)
-        loop = chunk_loop(run)
+        if run.spec.batch:  # the stepped engine's loops, one set per geometry
+            from uavisac.engine.stepped import compiled
+
+            loop = compiled(geometry)["step"]
+        else:
+            loop = chunk_loop(run)
         impl = loop._cache._impl
         index = loop._cache._cache_file._index_path
         return bool(os.path.exists(index)) and impl is not None

@@ -16,7 +16,8 @@ def policies_command(
     as_json: bool = typer.Option(False, "--json", help="One JSON object per policy."),
 ) -> None:
     """List the policies `--policy` takes: the built-ins, those of installed packages
-    (entry points `uavisac.policies`) and those of the files or modules given."""
+    (entry points `uavisac.policies`) and those of the files or modules given (origin
+    `batch`: a batch policy, run by the stepped engine)."""
     from uavisac.design import registry
 
     for item in load or []:
@@ -25,7 +26,7 @@ def policies_command(
     for spec in registry.all_policies():
         row = rows.setdefault(spec.name, {"name": spec.name, "geometries": [],
                                           "origin": spec.origin, "ref": spec.ref,
-                                          "doc": spec.doc})
+                                          "doc": spec.doc, "batch": spec.batch})
         row["geometries"].append(spec.geometry)
     if as_json:
         for row in rows.values():
@@ -35,6 +36,7 @@ def policies_command(
     typer.echo(f"{'name':<{width}}  {'geometries':<10}  {'origin':<9}  doc")
     for row in rows.values():
         geoms = ",".join(row["geometries"])
-        origin = "built-in" if row["origin"] == "built-in" else "external"
+        origin = "built-in" if row["origin"] == "built-in" else (
+            "batch" if row["batch"] else "external")
         ref = "" if row["origin"] == "built-in" else f"  [{row['ref']}]"
         typer.echo(f"{row['name']:<{width}}  {geoms:<10}  {origin:<9}  {row['doc']}{ref}")
