@@ -38,6 +38,7 @@ point is flown.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import json
@@ -68,13 +69,18 @@ from uavisac.simulation.scenario import Scenario
 
 _cache.install()
 
+#: Fewest trials per thread of a step (below, fewer threads: a parallel region wakes the
+#: worker threads for little work; below 4 blocks a thread, one thread is as fast).
+MIN_TRIALS_PER_THREAD = 256
 #: Trials a batch Monte Carlo run holds at once (a multiple of BLOCK).
 GROUP_TRIALS = 64 * BLOCK
 
 
 # ------------------------------------------------------------------------------ loops
 def _kernels(geometry: str):
-    """The three loops of ``geometry`` (init, context, step), uncompiled."""
+    """The two loops of ``geometry`` (init, step), uncompiled. Each also writes the context
+    of the next slot of every trial (one parallel region per slot: waking the worker threads
+    costs more than the context on a loaded machine; ``docs/benchmarks.md``)."""
     geom = get_geometry(geometry)
     init_slot = geom.init
     run_slot = geom.slot
@@ -82,7 +88,8 @@ def _kernels(geometry: str):
     given = given_line if geometry == "line" else given_plane
     into = line_context_into if geometry == "line" else plane_context_into
 
-    def stepped_init(S, out, keys, trials, key, init, k, gamma, block_sums, totals_row):
+    def stepped_init(S, out, C, keys, trials, key, init, alpha, x_star, k, gamma, block_sums,
+                     totals_row):
         n_trials = S.shape[0]
         n_blocks = (n_trials + BLOCK - 1) // BLOCK
         for b in numba.prange(n_blocks):
@@ -93,15 +100,12 @@ def _kernels(geometry: str):
                 keys[i] = tkey
                 init_slot(S[i], out[i], tkey, init, k)
                 accumulate(acc, out[i], gamma, k.max_speed_mps)
+                into(S[i], C, i, 1, alpha, x_star, k)
         for b in range(n_blocks):
             for j in range(totals_row.size):
                 totals_row[j] += block_sums[b, j]
 
-    def stepped_context(S, C, n, alpha, x_star, k):
-        for i in numba.prange(S.shape[0]):
-            into(S[i], C, i, n, alpha, x_star, k)
-
-    def stepped_step(S, out, keys, n, D, alpha, x_star, lq11, lq21, lq22, truth, k, path,
+    def stepped_step(S, out, C, keys, n, D, alpha, x_star, lq11, lq21, lq22, truth, k, path,
                      gamma, block_sums, totals_row):
         n_trials = S.shape[0]
         n_blocks = (n_trials + BLOCK - 1) // BLOCK
@@ -112,12 +116,13 @@ def _kernels(geometry: str):
                 run_slot(S[i], out[i], keys[i], n, given, alpha, x_star, (), lq11, lq21,
                          lq22, truth, k, path, D[i])
                 accumulate(acc, out[i], gamma, k.max_speed_mps)
+                into(S[i], C, i, n + 1, alpha, x_star, k)
         for b in range(n_blocks):
             for j in range(totals_row.size):
                 totals_row[j] += block_sums[b, j]
 
     out = {}
-    for fn in (stepped_init, stepped_context, stepped_step):
+    for fn in (stepped_init, stepped_step):
         fn.__name__ = fn.__qualname__ = f"_{fn.__name__}_{geometry}"  # own cache files
         out[fn.__name__.split("_")[2]] = fn
     return out
@@ -125,7 +130,7 @@ def _kernels(geometry: str):
 
 @functools.cache
 def compiled(geometry: str) -> dict:
-    """The compiled loops of ``geometry`` (``init``, ``context``, ``step``), made once per
+    """The compiled loops of ``geometry`` (``init``, ``step``), made once per
     process and cached on disk (stamped by ``engine._cache`` with the kernel sources)."""
     return {name: numba.njit(parallel=True, cache=True, error_model="numpy",
                              fastmath=FASTMATH)(fn)
@@ -163,6 +168,9 @@ class SteppedRun:
     first_trial : int
         Index of the first trial (a multiple of ``BLOCK`` for statistics equal to the Monte
         Carlo engine's bit for bit; any value >= 0 otherwise).
+    threads : int, optional
+        numba threads of the loops (default: numba's current count, but one thread per
+        :data:`MIN_TRIALS_PER_THREAD` trials at most). The statistics do not depend on it.
 
     Raises
     ------
@@ -172,8 +180,14 @@ class SteppedRun:
 
     def __init__(self, params: SystemParams | None = None, scenario: Scenario | None = None,
                  policy=None, alpha: float | None = None, trials: int = 1, seed: int = 0,
-                 slots: int | None = None, first_trial: int = 0):
+                 slots: int | None = None, first_trial: int = 0, threads: int | None = None):
         from uavisac.simulation.setup import prepare_run
+
+        if threads is not None:
+            threads = _check_int("threads", threads, 1)
+            if threads > numba.config.NUMBA_NUM_THREADS:
+                raise ParameterError(f"threads={threads} out of range; allowed: 1.."
+                                     f"{numba.config.NUMBA_NUM_THREADS}")
 
         self.trials = _check_int("trials", trials, 1)
         scenario = scenario if scenario is not None else Scenario()
@@ -199,8 +213,23 @@ class SteppedRun:
         self._D = np.empty((n, DESIGN_WIDTH[self.geometry]))
         self._block_sums = np.zeros(((n + BLOCK - 1) // BLOCK, N_ACC))
         self.sums = np.zeros((run.slots + 1, N_ACC))
-        self._ctx_slot = -1
+        self.threads = threads
         self.reset(first_trial=first_trial)
+
+    @contextlib.contextmanager
+    def _threads(self):
+        """numba's thread count for one loop: ``threads`` if given, else numba's current
+        one but 1 for fewer than :data:`MIN_TRIALS_PER_THREAD` trials per thread."""
+        before = numba.get_num_threads()
+        use = self.threads if self.threads is not None else max(
+            1, min(before, self.trials // MIN_TRIALS_PER_THREAD))
+        if use != before:
+            numba.set_num_threads(use)
+        try:
+            yield
+        finally:
+            if use != before:
+                numba.set_num_threads(before)
 
     # ---------------------------------------------------------------- properties
     @property
@@ -263,12 +292,12 @@ class SteppedRun:
         self._trials = self.first_trial + np.arange(self.trials, dtype=np.int64)
         self.sums[:] = 0.0 if sums is None else sums
         run = self.setup
-        with np.errstate(all="ignore"):
-            self._fns["init"](self._S, self._out, self._keys, self._trials, self._key,
-                              self._init, run.k, float(run.params.rate_threshold_bps_hz),
+        with np.errstate(all="ignore"), self._threads():
+            self._fns["init"](self._S, self._out, self._C, self._keys, self._trials,
+                              self._key, self._init, float(run.alpha), float(run.x_star),
+                              run.k, float(run.params.rate_threshold_bps_hz),
                               self._block_sums, self.sums[0])
         self._slot = 0
-        self._ctx_slot = -1
 
     def _check_open(self) -> None:
         if self.done:
@@ -296,13 +325,6 @@ class SteppedRun:
         (rows ``simulation.batch.CONTEXT_FIELDS[geometry]``), without copies: the fast path
         of the Gymnasium environments. After the last slot it holds what the context of one
         more slot would be (the final observation). Overwritten by the next step."""
-        n = self._slot + 1
-        if self._ctx_slot != n:
-            run = self.setup
-            with np.errstate(all="ignore"):
-                self._fns["context"](self._S, self._C, n, float(run.alpha),
-                                     float(run.x_star), run.k)
-            self._ctx_slot = n
         return self._C
 
     def _designs(self, designs, what: str) -> np.ndarray:
@@ -335,13 +357,12 @@ class SteppedRun:
         run = self.setup
         n = self._slot + 1
         lq11, lq21, lq22 = run.lq
-        with np.errstate(all="ignore"):
-            self._fns["step"](self._S, self._out, self._keys, n, D, float(run.alpha),
-                              float(run.x_star), lq11, lq21, lq22, run.truth, run.k, run.path,
-                              float(run.params.rate_threshold_bps_hz), self._block_sums,
-                              self.sums[n])
+        with np.errstate(all="ignore"), self._threads():
+            self._fns["step"](self._S, self._out, self._C, self._keys, n, D,
+                              float(run.alpha), float(run.x_star), lq11, lq21, lq22, run.truth,
+                              run.k, run.path, float(run.params.rate_threshold_bps_hz),
+                              self._block_sums, self.sums[n])
         self._slot = n
-        self._ctx_slot = -1
         return self._out
 
     def run(self, policy: Callable | None = None,
@@ -455,5 +476,5 @@ def run_batch_montecarlo(run, trials: int, ids: Sequence[int], progress=None,
         compile_s=compile_s, wall_s=time.perf_counter() - t_start)
 
 
-__all__ = ["GROUP_TRIALS", "SteppedRun",
+__all__ = ["GROUP_TRIALS", "MIN_TRIALS_PER_THREAD", "SteppedRun",
            "compiled", "run_batch_montecarlo"]

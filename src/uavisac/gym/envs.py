@@ -89,12 +89,15 @@ class TrackingCore:
     reward : {"pcrb_actual", "pcrb_pred", "squared_error"}
     seed : int
         Run seed until ``reset(seed=...)`` gives another.
+    threads : int, optional
+        numba threads of the stepped engine (``SteppedRun``; default: numba's, one per 256
+        trials at most).
     """
 
     def __init__(self, geometry: str, num_envs: int, params: SystemParams | None = None,
                  scenario: Scenario | None = None, alpha: float | None = None,
                  slots: int | None = None, action_mode: str = "normalised",
-                 reward: str = "pcrb_actual", seed: int = 0):
+                 reward: str = "pcrb_actual", seed: int = 0, threads: int | None = None):
         from uavisac.bounds.steady_state import steady_state
 
         if action_mode not in ACTION_MODES:
@@ -108,7 +111,8 @@ class TrackingCore:
             raise ParameterError(f"scenario geometry={scenario.geometry!r} is not allowed "
                                  f"here; allowed: {geometry!r}")
         self.geometry = geometry
-        self.run = SteppedRun(params, scenario, None, alpha, num_envs, seed, slots)
+        self.run = SteppedRun(params, scenario, None, alpha, num_envs, seed, slots,
+                              threads=threads)
         setup = self.run.setup
         self.num_envs = self.run.trials
         self.action_mode = action_mode
