@@ -234,3 +234,27 @@ def test_the_command_line_refuses_nan_designs_with_exit_2(tmp_path, capsys):
     code, _, err = _run(capsys, ["simulate", "--policy", f"{path}:nan-after-3", "--slots", 5,
                                  "--out", tmp_path / "sim"])
     assert code == 2 and len(err) == 1 and "finite" in err[0], err
+
+
+def test_a_sweep_compares_a_batch_policy_with_its_builtin(tmp_path, capsys):
+    import xarray as xr
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(textwrap.dedent(f'''
+        trials = 70
+        slots = 6
+        seed = 7
+        [grid]
+        alpha = [0.2, 0.8]
+        policy = ["fixed-angle", "{BATCH}:fixed-angle-np"]
+    '''))
+    code, _, err = _run(capsys, ["sweep", spec, "--out", tmp_path / "store", "--workers", 1,
+                                 "--quiet"])
+    assert code == 0, err
+    with xr.open_zarr(str(tmp_path / "store"), consolidated=False) as ds:
+        v = ds["mean_pcrb_weighted_actual"]
+        dims = [d for d in v.dims if d == "policy"]
+        assert dims, v.dims
+        a = v.isel(policy=0).values
+        b = v.isel(policy=1).values
+    assert np.all(np.isfinite(a[..., 1:])) and np.array_equal(a, b, equal_nan=True)
