@@ -395,6 +395,16 @@ class SteppedRun:
 
 
 # ------------------------------------------------------------------ the Monte Carlo route
+def _warm_up(run) -> float:
+    """Compile (or load from the cache) the stepped loops of ``run``'s geometry by one slot of
+    one trial with the design η (no policy call); its wall time, s."""
+    t0 = time.perf_counter()
+    one = SteppedRun(run.params, run.scenario.replace(slots=1), None, run.alpha, 1, run.seed)
+    ctx = one.context()
+    one.step(ctx.eta if one.geometry == "line" else np.stack([ctx.eta_x, ctx.eta_y], axis=1))
+    return time.perf_counter() - t0
+
+
 def run_batch_montecarlo(run, trials: int, ids: Sequence[int], progress=None,
                          threads: int | None = None, checkpoint=None, t_start=None):
     """``run_montecarlo`` of a batch policy (its set-up ``run``, ``simulation.setup``):
@@ -429,19 +439,16 @@ def run_batch_montecarlo(run, trials: int, ids: Sequence[int], progress=None,
                                  f"{numba.config.NUMBA_NUM_THREADS}")
         numba.set_num_threads(threads)
     use_threads = numba.get_num_threads()
-    compile_s = 0.0
     loop_s = 0.0
     try:
+        compile_s = _warm_up(run)
         first = start
         stepped = None
         while first < trials:
             n = min(GROUP_TRIALS, trials - first)
             if stepped is None or stepped.trials != n:
-                t_c = time.perf_counter()
                 stepped = SteppedRun(params, scenario, run.spec, run.alpha, n, run.seed,
                                      first_trial=first)
-                if first == start:
-                    compile_s = time.perf_counter() - t_c
             stepped.reset(first_trial=first, sums=totals)
             local = [(j, t - first) for j, t in enumerate(ids) if first <= t < first + n]
             for j, i in local:
