@@ -10,8 +10,12 @@ import os
 # set by the user wins.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from uavisac.engine.montecarlo import MonteCarloResult  # noqa: E402, nees_band, run_montecarlo
-from uavisac.engine.realtime import PlaneRealTimeTracker  # noqa: E402, RealTimeTracker
+from uavisac.engine.montecarlo import (  # noqa: E402
+    MonteCarloResult,
+    nees_band,
+    run_montecarlo,
+)
+from uavisac.engine.realtime import PlaneRealTimeTracker, RealTimeTracker  # noqa: E402
 
 
 def code_stamp() -> str:
