@@ -5,14 +5,15 @@ Needs the optional extra ``uavisac[rl]`` (stable-baselines3, which pulls in PyTo
     pip install 'uavisac[rl]'
     python examples/rl_ppo.py --timesteps 2000000 --num-envs 256 --out runs/ppo
 
-It trains PPO for ``--timesteps`` environment steps on N line trials stepped together by the
-stepped engine (an adapter presents ``uavisac.gym``'s vector environment as a
-Stable-Baselines3 ``VecEnv``), then plays the trained policy (deterministic actions) on
-trials 0..T−1 of ``--seed`` and compares its mean weighted actual PCRB per slot with
-``proposed``, ``fixed-angle`` and ``receding-horizon`` on the same trials (the first episode of
-the vector environment with seed S is trials 0..N−1 of ``montecarlo --seed S``), and with a
-uniformly random action. It writes ``ppo_vs_builtins.png`` and ``ppo_vs_builtins.json`` to
-``--out``. Only its argument parsing is tested in CI.
+It trains PPO (observations normalised by ``VecNormalize``) for ``--timesteps``
+environment steps on N line trials stepped together by the stepped engine (an adapter
+presents ``uavisac.gym``'s core as a Stable-Baselines3 ``VecEnv``), then plays the trained
+policy (deterministic actions) on trials 0..T−1 of ``--seed`` and compares its mean weighted
+actual PCRB per slot with ``proposed``, ``fixed-angle`` and ``receding-horizon`` on the same
+trials (the first episode of the vector environment with seed S is trials 0..N−1 of
+``montecarlo --seed S``), and with a uniformly random action. It writes
+``ppo_vs_builtins.png`` and ``ppo_vs_builtins.json`` to ``--out``. Only its argument
+parsing is tested in CI.
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ def parse_args(argv=None):
     ap.add_argument("--num-envs", type=int, default=256,
                     help="trials stepped together while training (default 256)")
     ap.add_argument("--slots", type=int, default=100, help="episode length (default 100)")
+    ap.add_argument("--n-steps", type=int, default=128,
+                    help="PPO rollout steps per environment and update (default 128)")
+    ap.add_argument("--batch-size", type=int, default=1024,
+                    help="PPO minibatch size (default 1024)")
     ap.add_argument("--eval-trials", type=int, default=1024,
                     help="trials of the comparison (default 1024)")
     ap.add_argument("--seed", type=int, default=1, help="seed of the comparison (default 1)")
@@ -108,13 +113,18 @@ def main(argv=None):
 
     params = SystemParams()
     scen = Scenario(slots=args.slots)
+    from stable_baselines3.common.vec_env import VecNormalize
+
     train = TrackingCore("line", args.num_envs, params, scen, seed=args.train_seed)
-    model = PPO("MlpPolicy", sb3_vec_env(train), seed=args.train_seed, verbose=1)
+    venv = VecNormalize(sb3_vec_env(train), norm_obs=True, norm_reward=False)
+    model = PPO("MlpPolicy", venv, n_steps=args.n_steps, batch_size=args.batch_size,
+                seed=args.train_seed, verbose=1)
     model.learn(total_timesteps=args.timesteps)
+    venv.training = False
 
     ev = TrackingCore("line", args.eval_trials, params, scen, seed=args.seed)
-    curves = {"ppo": evaluate(ev, lambda o: model.predict(o.astype(np.float32),
-                                                          deterministic=True)[0])}
+    curves = {"ppo": evaluate(ev, lambda o: model.predict(
+        venv.normalize_obs(o.astype(np.float32)), deterministic=True)[0])}
     rng = np.random.default_rng(args.seed)
     curves["random"] = evaluate(ev, lambda o: rng.uniform(-1, 1, (len(o), 1)))
     for name in ("proposed", "fixed-angle", "receding-horizon"):
