@@ -141,6 +141,15 @@ def run_trial(run, trial: int) -> np.ndarray:
     """
     from uavisac.design.step import work_factory
 
+    if run.spec.batch:  # a batch policy: called from Python with N = 1
+        from uavisac.simulation.batch import run_batch_trial
+
+        if run.scenario.measurement_model == "signal":
+            raise ParameterError(f"policy {run.policy!r} is a batch policy, which runs with "
+                                 "measurement_model='gaussian' only; allowed with 'signal': "
+                                 "a compiled policy")
+
+        return run_batch_trial(run, trial)
     geom = run.geom
     k = run.k
     lq11, lq21, lq22 = run.lq
