@@ -53,15 +53,9 @@ from uavisac.engine import _cache
 from uavisac.engine.montecarlo import BLOCK, FASTMATH, N_ACC
 from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.batch import (
-    CONTEXT_FIELDS,
-    DESIGN_WIDTH,
     check_designs,
     context_struct,
     fill_designs,
-    given_line,
-    given_plane,
-    line_context_into,
-    plane_context_into,
 )
 from uavisac.simulation.geometry import get_geometry
 from uavisac.simulation.random import trial_key
@@ -85,8 +79,8 @@ def _kernels(geometry: str):
     init_slot = geom.init
     run_slot = geom.slot
     accumulate = geom.accumulate
-    given = given_line if geometry == "line" else given_plane
-    into = line_context_into if geometry == "line" else plane_context_into
+    given = geom.batch.given
+    into = geom.batch.context_into
 
     def stepped_init(S, out, C, keys, trials, key, init, alpha, x_star, k, gamma, block_sums,
                      totals_row):
@@ -205,12 +199,12 @@ class SteppedRun:
         self._fns = compiled(run.geometry)
         self._init = np.concatenate([run.init, run.p0])
         n = self.trials
-        n_ctx = len(CONTEXT_FIELDS[self.geometry])
+        n_ctx = len(get_geometry(self.geometry).batch.fields)
         self._S = np.empty((n, run.geom.n_state))
         self._out = np.empty((n, run.geom.n_fields))
         self._keys = np.empty(n, dtype=np.uint64)
         self._C = np.empty((n_ctx, n))
-        self._D = np.empty((n, DESIGN_WIDTH[self.geometry]))
+        self._D = np.empty((n, get_geometry(self.geometry).batch.design_width))
         self._block_sums = np.zeros(((n + BLOCK - 1) // BLOCK, N_ACC))
         self.sums = np.zeros((run.slots + 1, N_ACC))
         self.threads = threads
@@ -321,8 +315,8 @@ class SteppedRun:
                               run.x_star, options, run.k)
 
     def context_buffer(self) -> np.ndarray:
-        """The per-trial context fields of the next slot, shape (len(CONTEXT_FIELDS), N)
-        (rows ``simulation.batch.CONTEXT_FIELDS[geometry]``), without copies: the fast path
+        """The per-trial context fields of the next slot, shape (len(fields), N) (rows: the
+        geometry's ``simulation.batch.BatchKernels.fields``), without copies: the fast path
         of the Gymnasium environments. After the last slot it holds what the context of one
         more slot would be (the final observation). Overwritten by the next step."""
         return self._C
@@ -401,7 +395,7 @@ def _warm_up(run) -> float:
     t0 = time.perf_counter()
     one = SteppedRun(run.params, run.scenario.replace(slots=1), None, run.alpha, 1, run.seed)
     ctx = one.context()
-    one.step(ctx.eta if one.geometry == "line" else np.stack([ctx.eta_x, ctx.eta_y], axis=1))
+    one.step(get_geometry(one.geometry).batch.keep(ctx))
     return time.perf_counter() - t0
 
 

@@ -14,6 +14,8 @@ compiled one.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from uavisac._jit import jitable
@@ -34,9 +36,6 @@ LINE_CONTEXT_FIELDS = ("eta", "xhat", "vhat", "x_keep", "lo", "hi", "feasible", 
 PLANE_CONTEXT_FIELDS = ("eta_x", "eta_y", "xhat", "yhat", "vxhat", "vyhat", "qos_radius_m",
                         "altitude_m", "alt_lo_m", "alt_hi_m", "hold_altitude_m", "feasible",
                         "prev_x", "prev_y") + tuple(f"info_{f}" for f in Sym4._fields)
-CONTEXT_FIELDS = {"line": LINE_CONTEXT_FIELDS, "plane": PLANE_CONTEXT_FIELDS}
-#: Columns of a given-design row (line: x̆; plane: x̆, y̆, H̆ with NaN H̆ = hold).
-DESIGN_WIDTH = {"line": 1, "plane": 3}
 @jitable(inline="always")
 def given_line(ctx, state, work):
     """Policy kernel returning the design the batch policy gave (``work[0]``)."""
@@ -103,20 +102,93 @@ def plane_context_into(S, C, i, n, alpha, x_star, k):
     pl._store_sym4(C[:, i], 14, info)
 
 
-def context_struct(geometry: str, C: np.ndarray, n: int, alpha: float, x_star: float,
-                   options, k):
-    """The context named tuple of slot ``n`` from a buffer ``C`` (rows
-    :data:`CONTEXT_FIELDS`, one column per trial): per-trial fields arrays of shape (N,)
-    (``feasible`` bool; ``info`` a ``LineInfo`` / ``Sym4`` of arrays), run-wide fields
-    (``slot``, ``alpha``, ``x_star``, ``reach_m``, ``options``, ``k``) scalars."""
-    if geometry == "line":
-        return LineContext(int(n), C[0], C[1], C[2], C[3], C[4], C[5], C[6] != 0.0,
-                           float(alpha), float(x_star), LineInfo(C[7], C[8], C[9]), options,
-                           k)
+def _line_context_struct(C, n, alpha, x_star, options, k):
+    return LineContext(int(n), C[0], C[1], C[2], C[3], C[4], C[5], C[6] != 0.0, float(alpha),
+                       float(x_star), LineInfo(C[7], C[8], C[9]), options, k)
+
+
+def _plane_context_struct(C, n, alpha, x_star, options, k):
     return PlaneContext(int(n), C[0], C[1], C[2], C[3], C[4], C[5],
                         float(k.max_speed_mps * k.slot_s), C[6], C[7], C[8], C[9], C[10],
                         C[11] != 0.0, float(alpha), float(x_star), Sym4(*C[14:24]), C[12],
                         C[13], options, k)
+
+
+def _line_fill(D, a):
+    D[:, 0] = a
+
+
+def _plane_fill(D, a):
+    D[:, :2] = a[:, :2]
+    D[:, 2] = a[:, 2] if a.shape[1] == 3 else np.nan
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchKernels:
+    """A geometry's part of batch policies (``simulation.geometry.Geometry.batch``).
+
+    Attributes
+    ----------
+    fields : tuple of str
+        The per-trial context fields, the rows of a context buffer (one column per trial).
+    design_width : int
+        Columns of a given-design row (the ``work`` of :attr:`given`).
+    design_shapes : tuple of tuple of int
+        Allowed trailing shapes of the designs array (``()``: shape (N,)).
+    design_help : str
+        The allowed shapes in words, ``{n}`` for N (messages).
+    context_into : kernel
+        ``context_into(S, C, i, n, alpha, x_star, k)``: the context of slot n of trial i into
+        column i of ``C``, as the geometry's slot computes it.
+    given : kernel
+        The "given design" policy kernel (returns the design in its ``work``).
+    context : callable
+        ``context(C, n, alpha, x_star, options, k)``: the context named tuple of arrays.
+    fill : callable
+        ``fill(D, a)``: checked designs ``a`` into the given-design rows ``D``.
+    keep : callable
+        ``keep(ctx) -> designs``: η of every trial, the design that keeps the UAV's velocity.
+    """
+
+    fields: tuple[str, ...]
+    design_width: int
+    design_shapes: tuple[tuple[int, ...], ...]
+    design_help: str
+    context_into: object
+    given: object
+    context: object
+    fill: object
+    keep: object
+
+
+#: The line's batch kernels: designs x̆ of shape (N,).
+LINE_BATCH = BatchKernels(LINE_CONTEXT_FIELDS, 1, ((),), "({n},) (one x̆ per trial, m)",
+                          line_context_into, given_line, _line_context_struct, _line_fill,
+                          lambda ctx: ctx.eta)
+#: The plane's batch kernels: designs (x̆, y̆) or (x̆, y̆, H̆) of shape (N, 2) or (N, 3).
+PLANE_BATCH = BatchKernels(PLANE_CONTEXT_FIELDS, 3, ((2,), (3,)),
+                           "({n}, 2) (x̆, y̆, m) or ({n}, 3) (x̆, y̆, H̆, m)", plane_context_into,
+                           given_plane, _plane_context_struct, _plane_fill,
+                           lambda ctx: np.stack([ctx.eta_x, ctx.eta_y], axis=1))
+
+
+def _kernels_of(geometry: str) -> BatchKernels:
+    from uavisac.simulation.geometry import get_geometry
+
+    bk = get_geometry(geometry).batch
+    if bk is None:
+        raise ParameterError(f"batch policies are not available in the {geometry} geometry; "
+                             "allowed there: compiled policies")
+    return bk
+
+
+def context_struct(geometry: str, C: np.ndarray, n: int, alpha: float, x_star: float,
+                   options, k):
+    """The context named tuple of slot ``n`` from a buffer ``C`` (rows: the geometry's
+    ``BatchKernels.fields``, one column per trial): per-trial fields arrays of shape (N,)
+    (``feasible`` bool; ``info`` a ``LineInfo`` / ``Sym4`` of arrays), run-wide fields
+    (``slot``, ``alpha``, ``x_star``, ``reach_m``, ``options``, ``k``) scalars."""
+    return _kernels_of(geometry).context(C, n, alpha, x_star, options, k)
 
 
 def check_designs(designs, geometry: str, trial_ids, what: str = "designs") -> np.ndarray:
@@ -140,13 +212,10 @@ def check_designs(designs, geometry: str, trial_ids, what: str = "designs") -> n
     if a.dtype.kind not in "fiu":
         raise ParameterError(f"{what} of dtype {a.dtype} is not allowed; allowed: real "
                              "numbers (float or integer)")
-    if geometry == "line":
-        if a.shape != (n,):
-            raise ParameterError(f"{what} of shape {a.shape} is not allowed; allowed: "
-                                 f"({n},) (one x̆ per trial, m)")
-    elif a.shape not in ((n, 2), (n, 3)):
+    bk = _kernels_of(geometry)
+    if a.shape not in tuple((n, *t) for t in bk.design_shapes):
         raise ParameterError(f"{what} of shape {a.shape} is not allowed; allowed: "
-                             f"({n}, 2) (x̆, y̆, m) or ({n}, 3) (x̆, y̆, H̆, m)")
+                             f"{bk.design_help.format(n=n)}")
     a = a.astype(np.float64, copy=False)
     bad = ~np.isfinite(a)
     if bad.any():
@@ -157,12 +226,8 @@ def check_designs(designs, geometry: str, trial_ids, what: str = "designs") -> n
 
 
 def fill_designs(D: np.ndarray, a: np.ndarray, geometry: str) -> None:
-    """Write checked designs ``a`` into the given-design rows ``D`` (N, DESIGN_WIDTH)."""
-    if geometry == "line":
-        D[:, 0] = a
-    else:
-        D[:, :2] = a[:, :2]
-        D[:, 2] = a[:, 2] if a.shape[1] == 3 else np.nan
+    """Write checked designs ``a`` into the given-design rows ``D`` (N, design width)."""
+    _kernels_of(geometry).fill(D, a)
 
 
 def _disc_project_batch(px, py, cx, cy, r):
@@ -220,10 +285,11 @@ def run_batch_trial(run, trial: int) -> np.ndarray:
     init = np.concatenate([run.init, run.p0])
     trace = np.empty((run.slots + 1, geom.n_fields))
     S = np.empty(run.n_state)
-    C = np.empty((len(CONTEXT_FIELDS[geometry]), 1))
-    D = np.empty((1, DESIGN_WIDTH[geometry]))
-    into = line_context_into if geometry == "line" else plane_context_into
-    given = given_line if geometry == "line" else given_plane
+    bk = _kernels_of(geometry)
+    C = np.empty((len(bk.fields), 1))
+    D = np.empty((1, bk.design_width))
+    into = bk.context_into
+    given = bk.given
     ids = np.array([trial], dtype=np.int64)
     what = f"designs of policy {run.policy!r}"
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
@@ -238,7 +304,7 @@ def run_batch_trial(run, trial: int) -> np.ndarray:
     return trace
 
 
-__all__ = ["CONTEXT_FIELDS", "DESIGN_WIDTH", "LINE_CONTEXT_FIELDS", "PLANE_CONTEXT_FIELDS",
-           "check_designs", "context_struct", "fill_designs", "given_line", "given_plane",
-           "line_context_into", "plane_context_into", "project_feasible_batch",
+__all__ = ["LINE_BATCH", "LINE_CONTEXT_FIELDS", "PLANE_BATCH", "PLANE_CONTEXT_FIELDS",
+           "BatchKernels", "check_designs", "context_struct", "fill_designs", "given_line",
+           "given_plane", "line_context_into", "plane_context_into", "project_feasible_batch",
            "run_batch_trial"]

@@ -32,6 +32,7 @@ from uavisac.params import ParameterError
 from uavisac.simulation import closed_loop as cl
 from uavisac.simulation import plane_loop as pl
 from uavisac.simulation import signal_loop as sig
+from uavisac.simulation.batch import LINE_BATCH, PLANE_BATCH, BatchKernels
 from uavisac.simulation.schema import LINE_TRACE, PLANE_TRACE, Schema
 from uavisac.simulation.tracking import LINE_TRACKER, PLANE_TRACKER, TrackerKernels
 
@@ -189,6 +190,10 @@ class Geometry:
         Indices of the object's velocity in ``init`` (the bounded-speed truth's mean).
     roles : TraceRoles
         Which trace columns the summary reads (``simulator.summarise``).
+    batch : BatchKernels or None
+        Its part of batch policies and the stepped engine (``simulation.batch``): context
+        fields, the context kernel, the given-design kernel, the designs' shapes; None: no
+        batch policies.
     signal_slot : callable or None
         Its slot with signal-level measurements (``simulation.signal_loop``; the uniform
         slot signature plus the run's ``SensingSetup``), for
@@ -211,6 +216,7 @@ class Geometry:
     path_columns: tuple[tuple[str, ...], tuple[str, ...]]
     velocity_index: tuple[int, ...]
     roles: TraceRoles
+    batch: BatchKernels | None = None
     signal_slot: Callable | None = None
 
     def policies(self) -> tuple[str, ...]:
@@ -251,12 +257,14 @@ GEOMETRIES: dict[str, Geometry] = {
     "line": Geometry(
         "line", 2, LINE_TRACE, cl.N_STATE, cl.N_FIELDS, line_init, line_slot, line_accumulate,
         lambda p: p.line_constants(), LINE_TRACKER, LINE_STATIONARY, _LINE_START, _LINE_START,
-        (("position_m",), ("velocity_mps",)), (1,), _LINE_ROLES, sig.signal_slot_line),
+        (("position_m",), ("velocity_mps",)), (1,), _LINE_ROLES, LINE_BATCH,
+        sig.signal_slot_line),
     "plane": Geometry(
         "plane", 4, PLANE_TRACE, pl.NP_STATE, pl.NP_FIELDS, pl.init_plane_trial, plane_slot,
         plane_accumulate, lambda p: p.constants(), PLANE_TRACKER, PLANE_STATIONARY,
         _PLANE_START, (*_PLANE_START, "object_turn_rate_dps"),
-        (("x_m", "y_m"), ("vx_mps", "vy_mps")), (2, 3), _PLANE_ROLES, sig.plane_signal_slot),
+        (("x_m", "y_m"), ("vx_mps", "vy_mps")), (2, 3), _PLANE_ROLES, PLANE_BATCH,
+        sig.plane_signal_slot),
 }
 assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
 # each geometry has its policies' module and its policy-kernel adapter in the design layer
