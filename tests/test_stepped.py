@@ -258,3 +258,14 @@ def test_a_sweep_compares_a_batch_policy_with_its_builtin(tmp_path, capsys):
         a = v.isel(policy=0).values
         b = v.isel(policy=1).values
     assert np.all(np.isfinite(a[..., 1:])) and np.array_equal(a, b, equal_nan=True)
+
+
+def test_a_batch_policy_with_the_signal_model_is_refused():
+    """A batch policy runs on the Gaussian model only: with measurement_model='signal' it is
+    refused in one line (it would otherwise run the Gaussian slot silently)."""
+    wf = {"kind": "ofdm", "subcarriers": 16, "subcarrier_spacing_hz": 120e3, "symbols": 16}
+    scen = Scenario(slots=3, measurement_model="signal", waveform=wf)
+    with pytest.raises(ParameterError, match=r"batch policy, which runs with "
+                                             r"measurement_model='gaussian' only"):
+        simulate(SystemParams(n_tx=8, n_rx=8, rate_threshold_bps_hz=0.0), scen,
+                 f"{BATCH}:fixed_angle_np_line", seed=0)
