@@ -1,0 +1,729 @@
+"""Several objects (issue 18): power allocation over M beams and the joint design.
+
+One UAV tracks M objects in the plane geometry (:mod:`uavisac.model.plane`) and splits its
+transmit power over M ideal, mutually orthogonal beams: P_k = β_k P_A with β on the simplex
+(Σ β_k = 1, β_k >= 0). Object k's measurement noise variances are the plane's divided by
+β_k, so its Fisher information is β_k J_k (J_k: the plane's information at full power) and
+its (P1) objective at the designed relative state is
+
+    f_k(β_k) = α tr_r (M_p,k⁻¹ + β_k J_k)⁻¹ + (1 − α) tr_v (M_p,k⁻¹ + β_k J_k)⁻¹
+
+(tr_r, tr_v: traces of the position and velocity blocks; m² and m²/s²). With the Cholesky
+factor M_p,k⁻¹ = L Lᵀ and the eigen-decomposition L⁻¹ J_k L⁻ᵀ = U Λ Uᵀ,
+
+    f_k(β) = Σ_i c_i / (1 + β λ_i),  c = diag(Uᵀ L⁻¹ W L⁻ᵀ U) >= 0,  λ_i >= 0,
+
+W = diag(α, α, 1 − α, 1 − α): f_k is a positive sum of convex decreasing rational terms
+(:func:`object_terms`). β_k = 0 is no measurement (f_k(0) = the prior's weighted trace).
+
+The served device rides on object ``served`` and gets its beam's power: its SNR is
+β_s P_A N_t G_c / (σ_C² d_s²) = β_s snr_const_m2 / d_s², so the QoS constraint is the lower
+bound β_s >= qos_gain d_s² / snr_const_m2 (:func:`qos_share`; > 1: infeasible).
+
+At a fixed UAV position the allocation is convex and is solved exactly:
+
+- ``sum`` (:func:`allocate_sum`): min Σ w_k f_k(β_k). KKT: β_k(λ) = the β >= l_k where
+  −w_k f_k'(β) = λ (each a 1-D monotone solve, Newton from the left on a convex decreasing
+  function, never overshooting), l_k if −w_k f_k'(l_k) <= λ; λ by safeguarded Newton /
+  bisection on Σ β_k(λ) = 1 (decreasing in λ).
+- ``max`` (:func:`allocate_max`): min max_k w_k f_k(β_k): bisection (safeguarded Newton) on
+  the level t, β_k(t) = the least β >= l_k with w_k f_k(β) <= t, Σ β_k(t) = 1; power left
+  over at the optimal level (objects that need less than their share at t*) goes by the
+  ``sum`` allocation with the lower bounds β_k(t*), so the max-min solution is also
+  Pareto-optimal for the sum.
+
+The joint design (:func:`solve_objects`) chooses the UAV's horizontal displacement D in the
+slot (every designed relative position shifts with it: r̆_k = η_k − D, η_k the relative
+position of object k if the UAV keeps its velocity) and β. Its feasible set in the served
+object's coordinates r̆_s is the plane's (:mod:`uavisac.design.p1_plane`): the speed disc
+|r̆_s − η_s| <= v_max ΔT and the QoS disc |r̆_s| <= x_c(H) (β_s <= 1). The objective F(D) =
+min_β (allocation at D) is minimised globally like the plane's (P1): a star grid over the
+feasible set plus special points, then a projected pattern search from the best two. The
+altitude is the hold altitude (H_{n−1} clamped to the feasible range), or with climbing the
+best of the plane's outer altitude grid.
+
+All functions are kernels (``uavisac._jit.jitable``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from uavisac._jit import jitable
+from uavisac.bounds.plane import plane_fisher_information
+from uavisac.design.p1_plane import (
+    DEFAULT_N_ALT,
+    empty_set_fallback,
+    feasible_altitudes,
+    plane_qos_radius,
+    project_feasible,
+)
+from uavisac.sym4 import Sym4
+
+#: Objects at most (issue 18).
+MAX_OBJECTS = 16
+#: Objectives of the allocation (``objective`` of the scenario).
+OBJECTIVES = ("sum", "max")
+OBJ_SUM = 0
+OBJ_MAX = 1
+#: Iteration limits of the 1-D and outer solves.
+_MAX_NEWTON = 100
+_MAX_OUTER = 200
+#: Star grid of :func:`solve_objects` (directions per ring, rings).
+OBJ_N_DIR = 8
+OBJ_N_RING = 2
+#: Step tolerance of the pattern search, m, and its evaluation limit.
+OBJ_TOL_M = 1e-3
+OBJ_MAX_EVAL = 400
+
+
+class ObjectsDesign(NamedTuple):
+    """Result of :func:`solve_objects`.
+
+    Attributes
+    ----------
+    dx_m, dy_m : float
+        The UAV's displacement D against keeping its velocity, m (r̆_k = η_k − D).
+    altitude_m : float
+        Designed altitude H̆, m.
+    value : float
+        Objective Σ_k w_k f_k or max_k w_k f_k at the design (mix of m², m²/s²).
+    evaluations : int
+        Allocations solved.
+    qos_ok : bool
+        False when the served object's QoS region was out of reach (the plane's fallback).
+    """
+
+    dx_m: float
+    dy_m: float
+    altitude_m: float
+    value: float
+    evaluations: int
+    qos_ok: bool
+
+
+# ------------------------------------------------------------------------- one object
+@jitable
+def object_terms(prior_info, j, alpha, c, lam, row):
+    """Write the rational form of f_k (module docstring) of one object into row ``row`` of
+    ``c`` and ``lam`` (shape (M, 4)).
+
+    Parameters
+    ----------
+    prior_info : Sym4
+        M_p,k⁻¹ (positive definite).
+    j : Sym4
+        Fisher information J_k at full power (positive semidefinite).
+    alpha : float
+        Weight α in [0, 1].
+    c, lam : ndarray, shape (M, 4)
+        Coefficients c_i (mix of m², m²/s²) and eigenvalues λ_i (>= 0, dimensionless).
+    row : int
+    """
+    p = np.empty((4, 4))
+    q = np.empty((4, 4))
+    _fill(p, prior_info)
+    _fill(q, j)
+    el = np.linalg.cholesky(p)
+    li = np.linalg.inv(el)
+    g = li @ q @ li.T
+    g = 0.5 * (g + g.T)
+    ev, u = np.linalg.eigh(g)
+    wv = np.array([alpha, alpha, 1.0 - alpha, 1.0 - alpha])
+    b = li @ (wv.reshape(4, 1) * li.T)
+    bu = b @ u
+    for i in range(4):
+        s = 0.0
+        for r in range(4):
+            s += u[r, i] * bu[r, i]
+        c[row, i] = s if s > 0.0 else 0.0
+        lam[row, i] = ev[i] if ev[i] > 0.0 else 0.0
+
+
+@jitable(inline="always")
+def _fill(a, m):
+    a[0, 0] = m.m00
+    a[0, 1] = a[1, 0] = m.m01
+    a[0, 2] = a[2, 0] = m.m02
+    a[0, 3] = a[3, 0] = m.m03
+    a[1, 1] = m.m11
+    a[1, 2] = a[2, 1] = m.m12
+    a[1, 3] = a[3, 1] = m.m13
+    a[2, 2] = m.m22
+    a[2, 3] = a[3, 2] = m.m23
+    a[3, 3] = m.m33
+
+
+@jitable(inline="always")
+def share_value(c, lam, row, beta):
+    """f_k(β) of object ``row`` (its rational form), mix of m² and m²/s²."""
+    s = 0.0
+    for i in range(4):
+        s += c[row, i] / (1.0 + beta * lam[row, i])
+    return s
+
+
+@jitable(inline="always")
+def _slope(c, lam, row, beta):
+    """(−f'(β), −f''(β)): the decreasing convex slope g = −f' and its derivative."""
+    g = 0.0
+    dg = 0.0
+    for i in range(4):
+        q = 1.0 / (1.0 + beta * lam[row, i])
+        t = c[row, i] * lam[row, i] * q * q
+        g += t
+        dg -= 2.0 * t * lam[row, i] * q
+    return g, dg
+
+
+@jitable
+def _beta_at_slope(c, lam, row, w, target, lo):
+    """The β in [lo, 1] with w·g(β) = target (g = −f' convex decreasing), lo if
+    w·g(lo) <= target, 1 if w·g(1) > target; Newton from the left (monotone)."""
+    g, dg = _slope(c, lam, row, lo)
+    if not w * g > target:
+        return lo
+    g1, _ = _slope(c, lam, row, 1.0)
+    if w * g1 >= target:
+        return 1.0
+    b = lo
+    for _ in range(_MAX_NEWTON):
+        h = w * g - target
+        if not h > 0.0 or dg == 0.0:
+            break
+        step = -h / (w * dg)
+        nb = b + step
+        if nb >= 1.0:
+            nb = 1.0
+        if not nb > b:
+            break
+        b = nb
+        if step <= 1e-16 * (1.0 + b):
+            break
+        g, dg = _slope(c, lam, row, b)
+    return b
+
+
+@jitable
+def _beta_at_level(c, lam, row, w, t, lo):
+    """The least β in [lo, 1] with w·f(β) <= t (f convex decreasing; Newton from the left);
+    2.0 (infeasible) if w·f(1) > t."""
+    f = w * share_value(c, lam, row, lo)
+    if not f > t:
+        return lo
+    if w * share_value(c, lam, row, 1.0) > t:
+        return 2.0
+    b = lo
+    for _ in range(_MAX_NEWTON):
+        g, _ = _slope(c, lam, row, b)
+        h = f - t
+        if not h > 0.0 or g == 0.0:
+            break
+        step = h / (w * g)
+        nb = b + step
+        if nb >= 1.0:
+            nb = 1.0
+        if not nb > b:
+            break
+        b = nb
+        if step <= 1e-16 * (1.0 + b):
+            break
+        f = w * share_value(c, lam, row, b)
+    return b
+
+
+@jitable
+def _fix_sum(beta, lo, m):
+    """Put the rounding residual 1 − Σβ on the largest share above its lower bound."""
+    s = 0.0
+    big = 0
+    for i in range(m):
+        s += beta[i]
+        if beta[i] - lo[i] > beta[big] - lo[big]:
+            big = i
+    beta[big] += 1.0 - s
+    if beta[big] < lo[big]:
+        beta[big] = lo[big]
+
+
+# --------------------------------------------------------------------------- allocation
+@jitable
+def allocate_sum(c, lam, w, lo, m, beta):
+    """Exact minimiser of Σ_k w_k f_k(β_k) over {Σ β = 1, β_k >= lo_k} (module docstring).
+
+    Parameters
+    ----------
+    c, lam : ndarray, shape (>= m, 4)
+        Rational forms (:func:`object_terms`).
+    w : ndarray, shape (>= m,)
+        Weights w_k >= 0.
+    lo : ndarray, shape (>= m,)
+        Lower bounds (Σ lo <= 1).
+    m : int
+        Objects M.
+    beta : ndarray, shape (>= m,)
+        The shares, written.
+
+    Returns
+    -------
+    float
+        The objective Σ_k w_k f_k(β_k).
+    """
+    lam_hi = 0.0
+    slo = 0.0
+    for i in range(m):
+        slo += lo[i]
+        g, _ = _slope(c, lam, i, lo[i])
+        if w[i] * g > lam_hi:
+            lam_hi = w[i] * g
+    if not lam_hi > 0.0 or slo >= 1.0:
+        # no object gains from power (or the bounds take all of it): uniform beyond them
+        rest = (1.0 - slo) / m if slo < 1.0 else 0.0
+        for i in range(m):
+            beta[i] = lo[i] + rest
+        _fix_sum(beta, lo, m)
+        return _sum_value(c, lam, w, beta, m)
+    a = 0.0  # Σβ(a) >= 1
+    b = lam_hi  # Σβ(b) <= 1
+    x = 0.5 * b
+    for _ in range(_MAX_OUTER):
+        s = 0.0
+        ds = 0.0
+        for i in range(m):
+            bi = _beta_at_slope(c, lam, i, w[i], x, lo[i])
+            beta[i] = bi
+            s += bi
+            if bi > lo[i] and bi < 1.0:
+                _, dg = _slope(c, lam, i, bi)
+                if dg < 0.0:
+                    ds += 1.0 / (w[i] * dg)
+        phi = s - 1.0
+        if phi > 0.0:
+            a = x
+        else:
+            b = x
+        if abs(phi) <= 1e-15 or b - a <= 1e-15 * b:
+            break
+        nx = x - phi / ds if ds < 0.0 else -1.0
+        if not (nx > a and nx < b):
+            nx = 0.5 * (a + b)
+        x = nx
+    _fix_sum(beta, lo, m)
+    return _sum_value(c, lam, w, beta, m)
+
+
+@jitable
+def _sum_value(c, lam, w, beta, m):
+    s = 0.0
+    for i in range(m):
+        s += w[i] * share_value(c, lam, i, beta[i])
+    return s
+
+
+@jitable
+def _max_value(c, lam, w, beta, m):
+    s = 0.0
+    for i in range(m):
+        v = w[i] * share_value(c, lam, i, beta[i])
+        if v > s:
+            s = v
+    return s
+
+
+@jitable
+def allocate_max(c, lam, w, lo, m, beta, tmp):
+    """Exact minimiser of max_k w_k f_k(β_k) over {Σ β = 1, β_k >= lo_k} (module
+    docstring); ``tmp`` (shape (>= m,)): scratch. Returns the objective max_k w_k f_k(β_k).
+    """
+    t_lo = 0.0  # the least level each object can reach (at β = 1)
+    t_hi = 0.0  # the level with every β at its lower bound
+    for i in range(m):
+        v1 = w[i] * share_value(c, lam, i, 1.0)
+        v0 = w[i] * share_value(c, lam, i, lo[i])
+        if v1 > t_lo:
+            t_lo = v1
+        if v0 > t_hi:
+            t_hi = v0
+    a = t_lo
+    b = t_hi
+    # ψ(t) = Σ β_k(t) − 1 decreasing; ψ(t_hi) <= 0
+    s = 0.0
+    for i in range(m):
+        tmp[i] = _beta_at_level(c, lam, i, w[i], a, lo[i])
+        s += tmp[i]
+    if s <= 1.0 or not b > a:
+        t = a
+    else:
+        x = 0.5 * (a + b)
+        for _ in range(_MAX_OUTER):
+            s = 0.0
+            ds = 0.0
+            for i in range(m):
+                bi = _beta_at_level(c, lam, i, w[i], x, lo[i])
+                tmp[i] = bi
+                s += bi
+                if bi > lo[i] and bi < 1.0:
+                    g, _ = _slope(c, lam, i, bi)
+                    if g > 0.0:
+                        ds -= 1.0 / (w[i] * g)
+            phi = s - 1.0
+            if phi > 0.0:
+                a = x
+            else:
+                b = x
+            if abs(phi) <= 1e-15:
+                b = x
+                break
+            if b - a <= 1e-15 * b:
+                break
+            nx = x - phi / ds if ds < 0.0 else -1.0
+            if not (nx > a and nx < b):
+                nx = 0.5 * (a + b)
+            x = nx
+        t = b  # the least level found feasible
+        for i in range(m):
+            tmp[i] = _beta_at_level(c, lam, i, w[i], t, lo[i])
+    # the power left over at the optimal level: the sum allocation above these bounds
+    s = 0.0
+    for i in range(m):
+        if tmp[i] > 1.0:
+            tmp[i] = 1.0
+        s += tmp[i]
+    if s < 1.0:
+        allocate_sum(c, lam, w, tmp, m, beta)
+    else:
+        for i in range(m):
+            beta[i] = tmp[i]
+        # Σ over 1 by rounding only: scale the free shares down
+        _fix_sum(beta, lo, m)
+    return _max_value(c, lam, w, beta, m)
+
+
+@jitable
+def allocate(objective, c, lam, w, lo, m, beta, tmp):
+    """:func:`allocate_sum` (objective 0) or :func:`allocate_max` (1); the objective value."""
+    if objective == OBJ_MAX:
+        return allocate_max(c, lam, w, lo, m, beta, tmp)
+    return allocate_sum(c, lam, w, lo, m, beta)
+
+
+@jitable
+def objective_value(objective, c, lam, w, beta, m):
+    """Σ_k w_k f_k(β_k) (objective 0) or max_k w_k f_k(β_k) (1) at given shares."""
+    if objective == OBJ_MAX:
+        return _max_value(c, lam, w, beta, m)
+    return _sum_value(c, lam, w, beta, m)
+
+
+@jitable
+def qos_share(x, y, h, k):
+    """Least share β_s of the served object at relative position (x, y), altitude h:
+    qos_gain (x² + y² + h²) / snr_const_m2 (0 without a QoS constraint)."""
+    if not k.qos_gain > 0.0:
+        return 0.0
+    return k.qos_gain * (x * x + y * y + h * h) / k.snr_const_m2
+
+
+# ------------------------------------------------------------------------- joint design
+class ObjectsSlot(NamedTuple):
+    """The slot's data of the joint design, per object (arrays of shape (>= M,)):
+    η_k (eta_x, eta_y, m), r̂_{k,n−1} (xhat, yhat, m), the prior informations (info: a
+    tuple of M Sym4), weights w, and the scratch arrays c, lam (M, 4), lo, beta, tmp (M,)."""
+
+    eta_x: np.ndarray
+    eta_y: np.ndarray
+    xhat: np.ndarray
+    yhat: np.ndarray
+    w: np.ndarray
+    c: np.ndarray
+    lam: np.ndarray
+    lo: np.ndarray
+    beta: np.ndarray
+    tmp: np.ndarray
+
+
+@jitable
+def objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
+    """F(D) at the UAV displacement D = (dx, dy) and altitude h: the exact allocation's
+    objective with r̆_k = η_k − D (shares left in ``sl.beta``); +inf when the served
+    object's QoS cannot be met (β_s > 1)."""
+    idt = 1.0 / k.slot_s
+    vz = (h - h_prev) * idt
+    for i in range(m):
+        x = sl.eta_x[i] - dx
+        y = sl.eta_y[i] - dy
+        j = plane_fisher_information(x, y, (x - sl.xhat[i]) * idt, (y - sl.yhat[i]) * idt, h,
+                                     vz, k)
+        object_terms(row_sym4(infos, i), j, alpha, sl.c, sl.lam, i)
+        sl.lo[i] = 0.0
+    xs = sl.eta_x[served] - dx
+    ys = sl.eta_y[served] - dy
+    q = qos_share(xs, ys, h, k)
+    if q > 1.0:
+        # outside the QoS disc by rounding only (the design projects onto it)
+        if q > 1.0 + 1e-9:
+            return np.inf
+        q = 1.0
+    sl.lo[served] = q
+    return allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
+
+
+@jitable(inline="always")
+def row_sym4(a, i):
+    """Row i of an (M, 10) array of upper triangles (Sym4 order) as a Sym4."""
+    return Sym4(a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5], a[i, 6], a[i, 7],
+                a[i, 8], a[i, 9])
+
+
+@jitable
+def _project(px, py, es_x, es_y, w, rq):
+    """Nearest feasible r̆_s to (px, py) (the plane's lens)."""
+    return project_feasible(px, py, es_x, es_y, w, rq)
+
+
+@jitable
+def _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k):
+    """Global minimisation of F over the feasible set at altitude h (non-empty).
+    Returns (dx, dy, value, evaluations)."""
+    w = k.max_speed_mps * k.slot_s
+    rq = plane_qos_radius(h, k)
+    ex = sl.eta_x[served]
+    ey = sl.eta_y[served]
+    en = np.sqrt(ex * ex + ey * ey)
+    if en > 0.0:
+        ux = ex / en
+        uy = ey / en
+    else:
+        ux = 1.0
+        uy = 0.0
+    t0 = en - w
+    if -rq > t0:
+        t0 = -rq
+    t1 = en + w
+    if rq < t1:
+        t1 = rq
+    tc = 0.5 * (t0 + t1)
+    cx = tc * ux
+    cy = tc * uy
+    # candidates in the served object's coordinates r̆_s (D = η_s − r̆_s)
+    nd = OBJ_N_DIR
+    best = np.inf
+    bx = cx
+    by = cy
+    best2 = np.inf
+    b2x = cx
+    b2y = cy
+    evals = 0
+    reach = 0.0
+    n_special = 2 + 2 * m + 1
+    n_cand = 1 + OBJ_N_RING * nd + n_special
+    for q in range(n_cand):
+        if q == 0:
+            px = cx
+            py = cy
+        elif q <= OBJ_N_RING * nd:
+            j = (q - 1) // nd
+            i = (q - 1) % nd
+            ang = 2.0 * np.pi * i / nd + j * np.pi / nd
+            dxr = np.cos(ang) * ux - np.sin(ang) * uy
+            dyr = np.sin(ang) * ux + np.cos(ang) * uy
+            # distance to the boundary of the lens along the ray, by bisection-free bounds
+            tm = _exit(cx, cy, dxr, dyr, ex, ey, w)
+            t2 = _exit(cx, cy, dxr, dyr, 0.0, 0.0, rq)
+            if t2 < tm:
+                tm = t2
+            if tm > reach:
+                reach = tm
+            fr = (j + 1.0) / OBJ_N_RING
+            px = cx + fr * tm * dxr
+            py = cy + fr * tm * dyr
+        else:
+            s = q - 1 - OBJ_N_RING * nd
+            if s == 0:  # keep the velocity (D = 0)
+                px, py = ex, ey
+            elif s == 1:  # the warm start
+                if not (prev_dx == prev_dx and prev_dy == prev_dy):
+                    continue
+                px, py = ex - prev_dx, ey - prev_dy
+            elif s == 2 * m + 2:
+                continue
+            else:
+                o = (s - 2) // 2
+                if (s - 2) % 2 == 0:  # object o right below the UAV
+                    dd_x = sl.eta_x[o]
+                    dd_y = sl.eta_y[o]
+                else:  # object o's v̆ = 0 (r̆_o = r̂_o)
+                    dd_x = sl.eta_x[o] - sl.xhat[o]
+                    dd_y = sl.eta_y[o] - sl.yhat[o]
+                px = ex - dd_x
+                py = ey - dd_y
+            px, py = _project(px, py, ex, ey, w, rq)
+        f = objects_value(ex - px, ey - py, h, h_prev, infos, alpha, served, objective, m, sl,
+                          k)
+        evals += 1
+        if f < best:
+            best2, b2x, b2y = best, bx, by
+            best, bx, by = f, px, py
+        elif f < best2:
+            best2, b2x, b2y = f, px, py
+    step = 0.5 * reach / OBJ_N_RING
+    if not step > OBJ_TOL_M:
+        step = 2.0 * OBJ_TOL_M
+    xa, ya, fa, ea = _pattern(bx, by, best, step, h, h_prev, infos, alpha, served, objective,
+                              m, sl, ex, ey, w, rq, k)
+    evals += ea
+    if best2 < np.inf and (b2x - xa) ** 2 + (b2y - ya) ** 2 > step * step:
+        xb, yb, fb, eb = _pattern(b2x, b2y, best2, step, h, h_prev, infos, alpha, served,
+                                  objective, m, sl, ex, ey, w, rq, k)
+        evals += eb
+        if fb < fa:
+            xa, ya, fa = xb, yb, fb
+    return ex - xa, ey - ya, fa, evals
+
+
+@jitable
+def _exit(cx, cy, dx, dy, qx, qy, r):
+    """Distance t >= 0 from (cx, cy) along the unit (dx, dy) to the circle |p − q| = r."""
+    if not r < np.inf:
+        return np.inf
+    ox = cx - qx
+    oy = cy - qy
+    b = ox * dx + oy * dy
+    cc = ox * ox + oy * oy - r * r
+    disc = b * b - cc
+    if disc < 0.0:
+        return 0.0
+    t = -b + np.sqrt(disc)
+    return t if t > 0.0 else 0.0
+
+
+@jitable
+def _pattern(x, y, f, step, h, h_prev, infos, alpha, served, objective, m, sl, ex, ey, w, rq,
+             k):
+    """Projected pattern search (8 directions, step halving) from the feasible (x, y) in
+    r̆_s coordinates. Returns (x, y, value, evaluations)."""
+    evals = 0
+    c8 = np.sqrt(0.5)
+    while step > OBJ_TOL_M and evals < OBJ_MAX_EVAL:
+        moved = False
+        bx = x
+        by = y
+        bf = f
+        for d in range(8):
+            if d == 0:
+                ddx, ddy = 1.0, 0.0
+            elif d == 1:
+                ddx, ddy = c8, c8
+            elif d == 2:
+                ddx, ddy = 0.0, 1.0
+            elif d == 3:
+                ddx, ddy = -c8, c8
+            elif d == 4:
+                ddx, ddy = -1.0, 0.0
+            elif d == 5:
+                ddx, ddy = -c8, -c8
+            elif d == 6:
+                ddx, ddy = 0.0, -1.0
+            else:
+                ddx, ddy = c8, -c8
+            px, py = _project(x + step * ddx, y + step * ddy, ex, ey, w, rq)
+            if (px - x) ** 2 + (py - y) ** 2 < 1e-24:
+                continue
+            v = objects_value(ex - px, ey - py, h, h_prev, infos, alpha, served, objective, m,
+                              sl, k)
+            evals += 1
+            if v < bf:
+                bx, by, bf = px, py, v
+                moved = True
+        if moved:
+            x, y, f = bx, by, bf
+        else:
+            step *= 0.5
+    return x, y, f, evals
+
+
+@jitable
+def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k):
+    """Joint design of one slot: the UAV displacement D, the altitude and the shares β
+    (module docstring).
+
+    Parameters
+    ----------
+    h_prev : float
+        H_{n−1}, m.
+    infos : ndarray, shape (>= M, 10)
+        Prior informations M_p,k⁻¹ of the M objects (upper triangles in Sym4 order).
+    alpha : float
+        Weight α.
+    served : int
+        Index of the served object.
+    objective : int
+        :data:`OBJ_SUM` or :data:`OBJ_MAX`.
+    m : int
+        Objects M.
+    sl : ObjectsSlot
+        η_k, r̂_k, weights and scratch; ``sl.beta`` receives the shares of the design.
+    prev_dx, prev_dy : float
+        Warm start (the previous displacement, m; NaN: none).
+    k : ModelConstants
+
+    Returns
+    -------
+    ObjectsDesign
+    """
+    es_x = sl.eta_x[served]
+    es_y = sl.eta_y[served]
+    hl, hu, ok = feasible_altitudes(es_x, es_y, h_prev, k)
+    if not ok:
+        px, py = empty_set_fallback(es_x, es_y, k)
+        dx = es_x - px
+        dy = es_y - py
+        # the served object gets all the power it can use: the allocation above β_s = 1
+        f = objects_value(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k)
+        if not f < np.inf:
+            for i in range(m):
+                sl.lo[i] = 0.0
+            sl.lo[served] = 1.0
+            f = allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
+        return ObjectsDesign(dx, dy, hl, f, 1, False)
+    if not hu > hl:
+        dx, dy, f, e = _solve_at(hl, h_prev, infos, alpha, served, objective, m, sl, prev_dx,
+                                 prev_dy, k)
+        objects_value(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k)
+        return ObjectsDesign(dx, dy, hl, f, e + 1, True)
+    best_f = np.inf
+    best_h = hl
+    best_x = 0.0
+    best_y = 0.0
+    evals = 0
+    step = (hu - hl) / (DEFAULT_N_ALT - 1)
+    for i in range(DEFAULT_N_ALT + 1):
+        if i < DEFAULT_N_ALT:
+            h = hl + i * step if i < DEFAULT_N_ALT - 1 else hu
+        else:
+            h = h_prev
+            if not (h > hl and h < hu):
+                continue
+        dx, dy, f, e = _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx,
+                                 prev_dy, k)
+        evals += e
+        if f < best_f:
+            best_f, best_h, best_x, best_y = f, h, dx, dy
+    objects_value(best_x, best_y, best_h, h_prev, infos, alpha, served, objective, m, sl, k)
+    return ObjectsDesign(best_x, best_y, best_h, best_f, evals + 1, True)
+
+
+def objects_slot_arrays(m: int, eta_x, eta_y, xhat, yhat, weights) -> ObjectsSlot:
+    """An :class:`ObjectsSlot` for M = ``m`` objects from Python (scratch allocated)."""
+    f = np.ascontiguousarray
+    return ObjectsSlot(f(eta_x, dtype=float), f(eta_y, dtype=float), f(xhat, dtype=float),
+                       f(yhat, dtype=float), f(weights, dtype=float), np.zeros((m, 4)),
+                       np.zeros((m, 4)), np.zeros(m), np.zeros(m), np.zeros(m))
+
+
+__all__ = ["MAX_OBJECTS", "OBJECTIVES", "OBJ_MAX", "OBJ_SUM", "ObjectsDesign", "ObjectsSlot",
+           "allocate", "allocate_max", "allocate_sum", "object_terms", "objective_value",
+           "objects_slot_arrays", "objects_value", "qos_share", "row_sym4", "share_value",
+           "solve_objects"]
