@@ -8,6 +8,8 @@ objective values), brute-force grids over the simplex and over the UAV displacem
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -200,3 +202,28 @@ def test_zero_share_is_the_prior():
     c, lam = _terms(ps, js, alpha)
     ref = float(np.trace(_weights(alpha) @ np.linalg.inv(ps[0])))
     assert ob.share_value(c, lam, 0, 0.0) == pytest.approx(ref, rel=1e-10)
+
+
+# ------------------------------------------------------------------------- joint design
+def test_joint_design_against_brute_force():
+    """The joint design within 0.1 % of the brute force (fine grid × exact allocation,
+    tests/objects_reference.py) in >= 99 % of 300 random states with M = 1..4 (the 99.9 %
+    count over 10⁴ states: benchmarks/objects_design_gaps.py, docs/objects.md)."""
+    from objects_reference import brute_force, random_state, solve
+
+    rng = np.random.default_rng(2026)
+    n = 0
+    good = 0
+    for trial in range(300):
+        m = 1 + trial % 4
+        st = random_state(rng, m, K)
+        dx, dy, v, ok, _ = solve(*st, K)
+        bdx, bdy, bv = brute_force(*st, K, 0.25)
+        if not ok:
+            assert math.isnan(bv)
+            continue
+        assert dx * dx + dy * dy <= (K.max_speed_mps * K.slot_s) ** 2 * (1 + 1e-12)
+        n += 1
+        good += v <= bv * (1 + 1e-3)
+    assert n >= 200
+    assert good >= 0.99 * n, (good, n)

@@ -60,7 +60,7 @@ from uavisac.design.p1_plane import (
     plane_qos_radius,
     project_feasible,
 )
-from uavisac.sym4 import Sym4
+from uavisac.sym4 import Sym4, sym4_inverse_factor
 
 #: Objects at most (issue 18).
 MAX_OBJECTS = 16
@@ -110,6 +110,9 @@ def object_terms(prior_info, j, alpha, c, lam, row):
     """Write the rational form of f_k (module docstring) of one object into row ``row`` of
     ``c`` and ``lam`` (shape (M, 4)).
 
+    L⁻¹ by ``sym4.sym4_inverse_factor``, G = L⁻¹ J L⁻ᵀ and its eigen-decomposition by cyclic
+    Jacobi rotations (to rounding: off-diagonal below 1e-15 of the norm; no LAPACK call).
+
     Parameters
     ----------
     prior_info : Sym4
@@ -122,24 +125,94 @@ def object_terms(prior_info, j, alpha, c, lam, row):
         Coefficients c_i (mix of m², m²/s²) and eigenvalues λ_i (>= 0, dimensionless).
     row : int
     """
-    p = np.empty((4, 4))
+    li = sym4_inverse_factor(prior_info)
+    el = np.zeros((4, 4))
+    el[0, 0] = li.l00
+    el[1, 0] = li.l10
+    el[1, 1] = li.l11
+    el[2, 0] = li.l20
+    el[2, 1] = li.l21
+    el[2, 2] = li.l22
+    el[3, 0] = li.l30
+    el[3, 1] = li.l31
+    el[3, 2] = li.l32
+    el[3, 3] = li.l33
     q = np.empty((4, 4))
-    _fill(p, prior_info)
     _fill(q, j)
-    el = np.linalg.cholesky(p)
-    li = np.linalg.inv(el)
-    g = li @ q @ li.T
-    g = 0.5 * (g + g.T)
-    ev, u = np.linalg.eigh(g)
-    wv = np.array([alpha, alpha, 1.0 - alpha, 1.0 - alpha])
-    b = li @ (wv.reshape(4, 1) * li.T)
-    bu = b @ u
+    t = np.zeros((4, 4))  # L⁻¹ J
+    for a in range(4):
+        for b in range(4):
+            acc = 0.0
+            for r in range(a + 1):
+                acc += el[a, r] * q[r, b]
+            t[a, b] = acc
+    g = np.empty((4, 4))  # L⁻¹ J L⁻ᵀ
+    for a in range(4):
+        for b in range(a, 4):
+            acc = 0.0
+            for r in range(b + 1):
+                acc += t[a, r] * el[b, r]
+            g[a, b] = acc
+            g[b, a] = acc
+    u = np.eye(4)
+    _jacobi4(g, u)
+    # c_i = u_iᵀ L⁻¹ W L⁻ᵀ u_i = Σ_r W_rr ((L⁻ᵀ u_i)_r)²
     for i in range(4):
         s = 0.0
         for r in range(4):
-            s += u[r, i] * bu[r, i]
-        c[row, i] = s if s > 0.0 else 0.0
-        lam[row, i] = ev[i] if ev[i] > 0.0 else 0.0
+            v = 0.0
+            for a in range(r, 4):
+                v += el[a, r] * u[a, i]
+            wr = alpha if r < 2 else 1.0 - alpha
+            s += wr * v * v
+        c[row, i] = s
+    # eigenvalues below rounding of the largest are 0 (J has rank 3 at most off the nadir:
+    # four measurements, one of them the Doppler's only velocity information)
+    top = max(g[0, 0], g[1, 1], g[2, 2], g[3, 3])
+    for i in range(4):
+        e = g[i, i]
+        lam[row, i] = e if e > 1e-13 * top else 0.0
+
+
+@jitable
+def _jacobi4(g, u):
+    """Diagonalise the symmetric 4 × 4 ``g`` in place by cyclic Jacobi rotations,
+    accumulating them in ``u`` (g_in = u diag(g_out) uᵀ)."""
+    for _ in range(30):
+        off = 0.0
+        tot = 0.0
+        for a in range(4):
+            tot += g[a, a] * g[a, a]
+            for b in range(a + 1, 4):
+                off += g[a, b] * g[a, b]
+        if not off > 1e-30 * tot:
+            break
+        for p in range(3):
+            for q in range(p + 1, 4):
+                apq = g[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (g[q, q] - g[p, p]) / (2.0 * apq)
+                tt = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    tt = -tt
+                cs = 1.0 / np.sqrt(tt * tt + 1.0)
+                sn = tt * cs
+                for r in range(4):
+                    grp = g[r, p]
+                    grq = g[r, q]
+                    g[r, p] = cs * grp - sn * grq
+                    g[r, q] = sn * grp + cs * grq
+                for r in range(4):
+                    gpr = g[p, r]
+                    gqr = g[q, r]
+                    g[p, r] = cs * gpr - sn * gqr
+                    g[q, r] = sn * gpr + cs * gqr
+                for r in range(4):
+                    urp = u[r, p]
+                    urq = u[r, q]
+                    u[r, p] = cs * urp - sn * urq
+                    u[r, q] = sn * urp + cs * urq
 
 
 @jitable(inline="always")
@@ -156,7 +229,7 @@ def _fill(a, m):
     a[3, 3] = m.m33
 
 
-@jitable(inline="always")
+@jitable
 def share_value(c, lam, row, beta):
     """f_k(β) of object ``row`` (its rational form), mix of m² and m²/s²."""
     s = 0.0
@@ -165,7 +238,7 @@ def share_value(c, lam, row, beta):
     return s
 
 
-@jitable(inline="always")
+@jitable
 def _slope(c, lam, row, beta):
     """(−f'(β), −f''(β)): the decreasing convex slope g = −f' and its derivative."""
     g = 0.0
@@ -179,59 +252,111 @@ def _slope(c, lam, row, beta):
 
 
 @jitable
-def _beta_at_slope(c, lam, row, w, target, lo):
-    """The β in [lo, 1] with w·g(β) = target (g = −f' convex decreasing), lo if
-    w·g(lo) <= target, 1 if w·g(1) > target; Newton from the left (monotone)."""
-    g, dg = _slope(c, lam, row, lo)
-    if not w * g > target:
-        return lo
-    g1, _ = _slope(c, lam, row, 1.0)
-    if w * g1 >= target:
-        return 1.0
-    b = lo
-    for _ in range(_MAX_NEWTON):
-        h = w * g - target
-        if not h > 0.0 or dg == 0.0:
-            break
-        step = -h / (w * dg)
-        nb = b + step
-        if nb >= 1.0:
-            nb = 1.0
-        if not nb > b:
-            break
-        b = nb
-        if step <= 1e-16 * (1.0 + b):
-            break
-        g, dg = _slope(c, lam, row, b)
-    return b
+def _transformed(c, lam, row, w, mode, beta):
+    """p(β) and p'(β), increasing in β and close to linear: mode 0 p = (w g)^(−1/2) (the
+    slope g = −f'), mode 1 p = 1/(w (f − f_∞)) (f_∞ = Σ_{λ_i = 0} c_i, the information-less
+    directions); for a single rational term both are exactly linear in β."""
+    if mode == 0:
+        g, dg = _slope(c, lam, row, beta)
+        wg = w * g
+        if not wg > 0.0:
+            return np.inf, 0.0
+        p = 1.0 / np.sqrt(wg)
+        return p, -0.5 * p * dg / g
+    f = 0.0
+    for i in range(4):
+        if lam[row, i] > 0.0:
+            f += c[row, i] / (1.0 + beta * lam[row, i])
+    g, _ = _slope(c, lam, row, beta)
+    if not f > 0.0:
+        return np.inf, 0.0
+    return 1.0 / (w * f), g / (w * f * f)
 
 
 @jitable
-def _beta_at_level(c, lam, row, w, t, lo):
-    """The least β in [lo, 1] with w·f(β) <= t (f convex decreasing; Newton from the left);
-    2.0 (infeasible) if w·f(1) > t."""
-    f = w * share_value(c, lam, row, lo)
-    if not f > t:
-        return lo
-    if w * share_value(c, lam, row, 1.0) > t:
-        return 2.0
-    b = lo
+def _inverse(c, lam, row, w, mode, target, lo):
+    """The β in [lo, 1] with p(β) = target (:func:`_transformed`; lo if p(lo) >= target, 1
+    if p(1) <= target) by Newton's method safeguarded by bisection; with dβ/dtarget
+    (1/p'(β); 0 at a clipped end)."""
+    pa, da = _transformed(c, lam, row, w, mode, lo)
+    if pa >= target:
+        return lo, 0.0
+    pb, db = _transformed(c, lam, row, w, mode, 1.0)
+    if pb <= target:
+        return 1.0, 0.0
+    a = lo
+    b = 1.0
+    x = lo + (target - pa) / (pb - pa) * (1.0 - lo)
+    dp = 0.0
     for _ in range(_MAX_NEWTON):
-        g, _ = _slope(c, lam, row, b)
-        h = f - t
-        if not h > 0.0 or g == 0.0:
+        px, dp = _transformed(c, lam, row, w, mode, x)
+        h = px - target
+        if h == 0.0:
             break
-        step = h / (w * g)
-        nb = b + step
-        if nb >= 1.0:
-            nb = 1.0
-        if not nb > b:
+        if h < 0.0:
+            a = x
+        else:
+            b = x
+        nx = x - h / dp if dp > 0.0 else -1.0
+        if not (nx > a and nx < b):
+            nx = 0.5 * (a + b)
+        if abs(nx - x) <= 1e-15 * (1.0 + x) or b - a <= 1e-15 * (1.0 + b):
+            x = nx
             break
-        b = nb
-        if step <= 1e-16 * (1.0 + b):
+        x = nx
+    return x, (1.0 / dp if dp > 0.0 else 0.0)
+
+
+@jitable
+def _at_level(c, lam, row, w, t, lo):
+    """The least β in [lo, 1] with w f(β) <= t and dβ/dt (<= 0; 0 when clipped)."""
+    if w * share_value(c, lam, row, lo) <= t:
+        return lo, 0.0
+    f_inf = 0.0
+    for i in range(4):
+        if not lam[row, i] > 0.0:
+            f_inf += c[row, i]
+    gap = t - w * f_inf
+    if not gap > 0.0:
+        return 1.0, 0.0
+    q = 1.0 / gap
+    b, db = _inverse(c, lam, row, w, 1, q, lo)
+    return b, -db * q * q
+
+
+@jitable
+def _outer(c, lam, w, lo, m, mode, beta, s_lo, s_hi):
+    """The s in [s_lo, s_hi] with Σ_k β_k(s) = 1 (β_k(s) = :func:`_inverse` (…, s, lo_k),
+    increasing in s; Σ <= 1 at s_lo, >= 1 at s_hi) by safeguarded Newton; the shares are
+    left in ``beta``. Returns s."""
+    a = s_lo
+    b = s_hi
+    x = s_lo
+    for _ in range(_MAX_OUTER):
+        tot = 0.0
+        ds = 0.0
+        for i in range(m):
+            bi, di = _inverse(c, lam, i, w[i], mode, x, lo[i])
+            beta[i] = bi
+            tot += bi
+            ds += di
+        phi = tot - 1.0
+        if abs(phi) <= 1e-14:
             break
-        f = w * share_value(c, lam, row, b)
-    return b
+        if phi < 0.0:
+            a = x
+        else:
+            b = x
+        nx = x - phi / ds if ds > 0.0 else -1.0
+        if not (nx > a and nx < b):
+            nx = 0.5 * (a + b)
+        if b - a <= 1e-15 * abs(b):
+            x = b
+            for i in range(m):
+                beta[i], _ = _inverse(c, lam, i, w[i], mode, x, lo[i])
+            break
+        x = nx
+    return x
 
 
 @jitable
@@ -271,45 +396,26 @@ def allocate_sum(c, lam, w, lo, m, beta):
     float
         The objective Σ_k w_k f_k(β_k).
     """
-    lam_hi = 0.0
     slo = 0.0
+    s_lo = np.inf  # λ^(−1/2) at which every share is at its lower bound
+    s_hi = 0.0  # ... at which every share is 1
     for i in range(m):
         slo += lo[i]
-        g, _ = _slope(c, lam, i, lo[i])
-        if w[i] * g > lam_hi:
-            lam_hi = w[i] * g
-    if not lam_hi > 0.0 or slo >= 1.0:
-        # no object gains from power (or the bounds take all of it): uniform beyond them
+        p0, _ = _transformed(c, lam, i, w[i], 0, lo[i])
+        p1, _ = _transformed(c, lam, i, w[i], 0, 1.0)
+        if p0 < s_lo:
+            s_lo = p0
+        if p1 > s_hi and p1 < np.inf:
+            s_hi = p1
+    if not s_lo < np.inf or slo >= 1.0 or m == 1:
+        # no object gains from power, the bounds take all of it, or one object: uniform
+        # beyond the bounds
         rest = (1.0 - slo) / m if slo < 1.0 else 0.0
         for i in range(m):
             beta[i] = lo[i] + rest
         _fix_sum(beta, lo, m)
         return _sum_value(c, lam, w, beta, m)
-    a = 0.0  # Σβ(a) >= 1
-    b = lam_hi  # Σβ(b) <= 1
-    x = 0.5 * b
-    for _ in range(_MAX_OUTER):
-        s = 0.0
-        ds = 0.0
-        for i in range(m):
-            bi = _beta_at_slope(c, lam, i, w[i], x, lo[i])
-            beta[i] = bi
-            s += bi
-            if bi > lo[i] and bi < 1.0:
-                _, dg = _slope(c, lam, i, bi)
-                if dg < 0.0:
-                    ds += 1.0 / (w[i] * dg)
-        phi = s - 1.0
-        if phi > 0.0:
-            a = x
-        else:
-            b = x
-        if abs(phi) <= 1e-15 or b - a <= 1e-15 * b:
-            break
-        nx = x - phi / ds if ds < 0.0 else -1.0
-        if not (nx > a and nx < b):
-            nx = 0.5 * (a + b)
-        x = nx
+    _outer(c, lam, w, lo, m, 0, beta, s_lo, s_hi)
     _fix_sum(beta, lo, m)
     return _sum_value(c, lam, w, beta, m)
 
@@ -337,8 +443,8 @@ def allocate_max(c, lam, w, lo, m, beta, tmp):
     """Exact minimiser of max_k w_k f_k(β_k) over {Σ β = 1, β_k >= lo_k} (module
     docstring); ``tmp`` (shape (>= m,)): scratch. Returns the objective max_k w_k f_k(β_k).
     """
-    t_lo = 0.0  # the least level each object can reach (at β = 1)
-    t_hi = 0.0  # the level with every β at its lower bound
+    t_lo = 0.0  # the least level every object reaches (at β = 1)
+    t_hi = 0.0  # the level with every share at its lower bound
     for i in range(m):
         v1 = w[i] * share_value(c, lam, i, 1.0)
         v0 = w[i] * share_value(c, lam, i, lo[i])
@@ -346,45 +452,35 @@ def allocate_max(c, lam, w, lo, m, beta, tmp):
             t_lo = v1
         if v0 > t_hi:
             t_hi = v0
+    # ψ(t) = Σ β_k(t) − 1, decreasing and convex in t, ψ(t_hi) <= 0: Newton from t_lo
+    # (monotone from the left), safeguarded by the bracket
     a = t_lo
     b = t_hi
-    # ψ(t) = Σ β_k(t) − 1 decreasing; ψ(t_hi) <= 0
-    s = 0.0
-    for i in range(m):
-        tmp[i] = _beta_at_level(c, lam, i, w[i], a, lo[i])
-        s += tmp[i]
-    if s <= 1.0 or not b > a:
-        t = a
-    else:
-        x = 0.5 * (a + b)
-        for _ in range(_MAX_OUTER):
-            s = 0.0
-            ds = 0.0
-            for i in range(m):
-                bi = _beta_at_level(c, lam, i, w[i], x, lo[i])
-                tmp[i] = bi
-                s += bi
-                if bi > lo[i] and bi < 1.0:
-                    g, _ = _slope(c, lam, i, bi)
-                    if g > 0.0:
-                        ds -= 1.0 / (w[i] * g)
-            phi = s - 1.0
-            if phi > 0.0:
-                a = x
-            else:
-                b = x
-            if abs(phi) <= 1e-15:
-                b = x
-                break
-            if b - a <= 1e-15 * b:
-                break
-            nx = x - phi / ds if ds < 0.0 else -1.0
-            if not (nx > a and nx < b):
-                nx = 0.5 * (a + b)
-            x = nx
-        t = b  # the least level found feasible
+    x = t_lo
+    for _ in range(_MAX_OUTER):
+        tot = 0.0
+        ds = 0.0
         for i in range(m):
-            tmp[i] = _beta_at_level(c, lam, i, w[i], t, lo[i])
+            bi, di = _at_level(c, lam, i, w[i], x, lo[i])
+            tmp[i] = bi
+            tot += bi
+            ds += di
+        phi = tot - 1.0
+        if abs(phi) <= 1e-14 or (phi <= 0.0 and x == t_lo):
+            break
+        if phi < 0.0:
+            b = x
+        else:
+            a = x
+        nx = x - phi / ds if ds < 0.0 else -1.0
+        if not (nx > a and nx < b):
+            nx = 0.5 * (a + b)
+        if b - a <= 1e-15 * b:
+            nx = b
+            for i in range(m):
+                tmp[i], _ = _at_level(c, lam, i, w[i], nx, lo[i])
+            break
+        x = nx
     # the power left over at the optimal level: the sum allocation above these bounds
     s = 0.0
     for i in range(m):
