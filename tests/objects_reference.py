@@ -55,7 +55,7 @@ def solve(ex, ey, xh, yh, infos, w, alpha, served, objective, k):
     sl = ob.ObjectsSlot(ex, ey, xh, yh, w, np.zeros((m, 4)), np.zeros((m, 4)), np.zeros(m),
                         np.zeros(m), np.zeros(m))
     d = ob.solve_objects(k.altitude_m, infos, alpha, served, objective, m, sl, np.nan, np.nan,
-                         k)
+                         k, False)
     return d.dx_m, d.dy_m, d.value, d.qos_ok, d.evaluations
 
 
@@ -91,7 +91,7 @@ def brute_force(ex, ey, xh, yh, infos, w, alpha, served, objective, k, step_m):
             dy = r * np.sin(a)
         px, py = project_feasible(es_x - dx, es_y - dy, es_x, es_y, r, rq)
         f = ob.objects_value(es_x - px, es_y - py, h, h, infos, alpha, served, objective, m,
-                             sl, k)
+                             sl, k, False)
         if f < bf[2]:
             # keep three well-separated best points
             far = True
@@ -125,7 +125,7 @@ def brute_force(ex, ey, xh, yh, infos, w, alpha, served, objective, k, step_m):
                 ddy = s if d == 2 else (-s if d == 3 else 0.0)
                 px, py = project_feasible(x + ddx, y + ddy, es_x, es_y, r, rq)
                 v = ob.objects_value(es_x - px, es_y - py, h, h, infos, alpha, served,
-                                     objective, m, sl, k)
+                                     objective, m, sl, k, False)
                 if v < f:
                     x, y, f = px, py, v
                     moved = True

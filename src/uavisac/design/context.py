@@ -146,4 +146,80 @@ class PlaneContext(NamedTuple):
     k: Any
 
 
-__all__ = ["LineContext", "LineInfo", "PlaneContext"]
+class ObjectsContext(NamedTuple):
+    """Policy context of the objects geometry (issue 18: one UAV, M objects in the plane,
+    power split over M beams).
+
+    The per-object fields are arrays of shape (>= M,) (``info``: (>= M, 10)); object k's
+    entries are its :class:`PlaneContext` fields. A policy returns
+    ``(x̆_s, y̆_s, H̆, iterations)``, the **served** object's designed relative position
+    (every other object's is r̆_k = η_k − (η_s − r̆_s): one UAV displacement), and writes the
+    power shares β_k into ``shares`` (pre-filled with 1/M; the framework clips them to
+    [0, 1] and renormalises them to sum 1).
+
+    Attributes
+    ----------
+    slot : int
+    m : int
+        Number of objects M (1..16).
+    served : int
+        Index of the served object (its device gets its beam's power: the QoS disc depends
+        on its share).
+    objective : int
+        0: Σ_k w_k f_k ("sum"); 1: max_k w_k f_k ("max").
+    weights : ndarray
+        w_k >= 0.
+    eta_x, eta_y, xhat, yhat, vxhat, vyhat : ndarray
+        Per object, as in :class:`PlaneContext`, m and m/s.
+    info : ndarray, shape (>= M, 10)
+        Prior informations M_p,k⁻¹ (upper triangles in ``uavisac.sym4.Sym4`` order).
+    reach_m : float
+        v_max ΔT, m.
+    qos_radius_m : float
+        The served object's QoS radius at ``hold_altitude_m`` with all the power
+        (β_s = 1), m; with share β: ``model.communication.qos_radius_from_gain(β
+        snr_const_m2, qos_gain, H)``.
+    altitude_m, alt_lo_m, alt_hi_m, hold_altitude_m : float
+        As in :class:`PlaneContext` (for the served object at β_s = 1), m.
+    feasible : bool
+        Whether the served object's QoS region is in reach (at β_s = 1).
+    alpha, x_star : float
+    prev_x, prev_y : float
+        The served object's previous design r̆_{s,n−1}, m (NaN at n = 1).
+    shares : ndarray
+        The power shares β_k, written by the policy.
+    options : tuple
+    k : ModelConstants
+        The model constants at full power (``design.objects.power_constants`` (k, β): at
+        share β).
+    """
+
+    slot: int
+    m: int
+    served: int
+    objective: int
+    weights: Any
+    eta_x: Any
+    eta_y: Any
+    xhat: Any
+    yhat: Any
+    vxhat: Any
+    vyhat: Any
+    info: Any
+    reach_m: float
+    qos_radius_m: float
+    altitude_m: float
+    alt_lo_m: float
+    alt_hi_m: float
+    hold_altitude_m: float
+    feasible: bool
+    alpha: float
+    x_star: float
+    prev_x: float
+    prev_y: float
+    shares: Any
+    options: Any
+    k: Any
+
+
+__all__ = ["LineContext", "LineInfo", "ObjectsContext", "PlaneContext"]

@@ -34,7 +34,7 @@ At a fixed UAV position the allocation is convex and is solved exactly:
 
 The joint design (:func:`solve_objects`) chooses the UAV's horizontal displacement D in the
 slot (every designed relative position shifts with it: r̆_k = η_k − D, η_k the relative
-position of object k if the UAV keeps its velocity) and β. Its feasible set in the served
+position of object k if the UAV hovers; |D| <= v_max ΔT) and β. Its feasible set in the served
 object's coordinates r̆_s is the plane's (:mod:`uavisac.design.p1_plane`): the speed disc
 |r̆_s − η_s| <= v_max ΔT and the QoS disc |r̆_s| <= x_c(H) (β_s <= 1). The objective F(D) =
 min_β (allocation at D) is minimised globally like the plane's (P1): a star grid over the
@@ -60,6 +60,7 @@ from uavisac.design.p1_plane import (
     plane_qos_radius,
     project_feasible,
 )
+from uavisac.params import ModelConstants
 from uavisac.sym4 import Sym4, sym4_inverse_factor
 
 #: Objects at most (issue 18).
@@ -85,7 +86,7 @@ class ObjectsDesign(NamedTuple):
     Attributes
     ----------
     dx_m, dy_m : float
-        The UAV's displacement D against keeping its velocity, m (r̆_k = η_k − D).
+        The UAV's displacement D in the slot, m (r̆_k = η_k − D).
     altitude_m : float
         Designed altitude H̆, m.
     value : float
@@ -373,6 +374,18 @@ def _fix_sum(beta, lo, m):
         beta[big] = lo[big]
 
 
+@jitable
+def power_constants(k, share):
+    """The model constants of a beam with the power share β = ``share`` (> 0): the
+    measurement variance scales c_1..c_4 divided by β, the SNR constant times β (β = 1:
+    the same numbers)."""
+    return ModelConstants(k.altitude_m, k.carrier_hz, k.c_mps, k.var_scale_1 / share,
+                          k.var_scale_2 / share, k.var_scale_3 / share,
+                          k.snr_const_m2 * share, k.qos_radius_m, k.slot_s, k.process_noise,
+                          k.max_speed_mps, k.alpha, k.var_scale_4 / share, k.qos_gain,
+                          k.min_altitude_m, k.max_altitude_m, k.max_climb_mps)
+
+
 # --------------------------------------------------------------------------- allocation
 @jitable
 def allocate_sum(c, lam, w, lo, m, beta):
@@ -541,10 +554,12 @@ class ObjectsSlot(NamedTuple):
 
 
 @jitable
-def objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
+def objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, fixed):
     """F(D) at the UAV displacement D = (dx, dy) and altitude h: the exact allocation's
     objective with r̆_k = η_k − D (shares left in ``sl.beta``); +inf when the served
-    object's QoS cannot be met (β_s > 1)."""
+    object's QoS cannot be met (β_s > 1). With ``fixed`` the shares are not optimised: every
+    β_k = 1 under the constants ``k`` (pass ``power_constants(k, 1/M)`` for uniform
+    power)."""
     idt = 1.0 / k.slot_s
     vz = (h - h_prev) * idt
     for i in range(m):
@@ -563,6 +578,10 @@ def objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
             return np.inf
         q = 1.0
     sl.lo[served] = q
+    if fixed:
+        for i in range(m):
+            sl.beta[i] = 1.0
+        return objective_value(objective, sl.c, sl.lam, sl.w, sl.beta, m)
     return allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
 
 
@@ -580,7 +599,7 @@ def _project(px, py, es_x, es_y, w, rq):
 
 
 @jitable
-def _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k):
+def _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k, fixed):
     """Global minimisation of F over the feasible set at altitude h (non-empty).
     Returns (dx, dy, value, evaluations)."""
     w = k.max_speed_mps * k.slot_s
@@ -657,7 +676,7 @@ def _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_d
                 py = ey - dd_y
             px, py = _project(px, py, ex, ey, w, rq)
         f = objects_value(ex - px, ey - py, h, h_prev, infos, alpha, served, objective, m, sl,
-                          k)
+                          k, fixed)
         evals += 1
         if f < best:
             best2, b2x, b2y = best, bx, by
@@ -668,11 +687,11 @@ def _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_d
     if not step > OBJ_TOL_M:
         step = 2.0 * OBJ_TOL_M
     xa, ya, fa, ea = _pattern(bx, by, best, step, h, h_prev, infos, alpha, served, objective,
-                              m, sl, ex, ey, w, rq, k)
+                              m, sl, ex, ey, w, rq, k, fixed)
     evals += ea
     if best2 < np.inf and (b2x - xa) ** 2 + (b2y - ya) ** 2 > step * step:
         xb, yb, fb, eb = _pattern(b2x, b2y, best2, step, h, h_prev, infos, alpha, served,
-                                  objective, m, sl, ex, ey, w, rq, k)
+                                  objective, m, sl, ex, ey, w, rq, k, fixed)
         evals += eb
         if fb < fa:
             xa, ya, fa = xb, yb, fb
@@ -697,7 +716,7 @@ def _exit(cx, cy, dx, dy, qx, qy, r):
 
 @jitable
 def _pattern(x, y, f, step, h, h_prev, infos, alpha, served, objective, m, sl, ex, ey, w, rq,
-             k):
+             k, fixed):
     """Projected pattern search (8 directions, step halving) from the feasible (x, y) in
     r̆_s coordinates. Returns (x, y, value, evaluations)."""
     evals = 0
@@ -728,7 +747,7 @@ def _pattern(x, y, f, step, h, h_prev, infos, alpha, served, objective, m, sl, e
             if (px - x) ** 2 + (py - y) ** 2 < 1e-24:
                 continue
             v = objects_value(ex - px, ey - py, h, h_prev, infos, alpha, served, objective, m,
-                              sl, k)
+                              sl, k, fixed)
             evals += 1
             if v < bf:
                 bx, by, bf = px, py, v
@@ -741,7 +760,7 @@ def _pattern(x, y, f, step, h, h_prev, infos, alpha, served, objective, m, sl, e
 
 
 @jitable
-def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k):
+def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k, fixed):
     """Joint design of one slot: the UAV displacement D, the altitude and the shares β
     (module docstring).
 
@@ -764,6 +783,9 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
     prev_dx, prev_dy : float
         Warm start (the previous displacement, m; NaN: none).
     k : ModelConstants
+        (For ``fixed``: the constants at the fixed share, ``power_constants(k, β)``.)
+    fixed : bool
+        Design the position only, every β_k = 1 under ``k`` (the ``uniform`` policy).
 
     Returns
     -------
@@ -777,17 +799,20 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
         dx = es_x - px
         dy = es_y - py
         # the served object gets all the power it can use: the allocation above β_s = 1
-        f = objects_value(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k)
+        f = objects_value(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k, fixed)
         if not f < np.inf:
             for i in range(m):
                 sl.lo[i] = 0.0
             sl.lo[served] = 1.0
-            f = allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
+            if fixed:
+                f = objective_value(objective, sl.c, sl.lam, sl.w, sl.beta, m)
+            else:
+                f = allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
         return ObjectsDesign(dx, dy, hl, f, 1, False)
     if not hu > hl:
         dx, dy, f, e = _solve_at(hl, h_prev, infos, alpha, served, objective, m, sl, prev_dx,
-                                 prev_dy, k)
-        objects_value(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k)
+                                 prev_dy, k, fixed)
+        objects_value(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k, fixed)
         return ObjectsDesign(dx, dy, hl, f, e + 1, True)
     best_f = np.inf
     best_h = hl
@@ -803,11 +828,12 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
             if not (h > hl and h < hu):
                 continue
         dx, dy, f, e = _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx,
-                                 prev_dy, k)
+                                 prev_dy, k, fixed)
         evals += e
         if f < best_f:
             best_f, best_h, best_x, best_y = f, h, dx, dy
-    objects_value(best_x, best_y, best_h, h_prev, infos, alpha, served, objective, m, sl, k)
+    objects_value(best_x, best_y, best_h, h_prev, infos, alpha, served, objective, m, sl, k,
+                  fixed)
     return ObjectsDesign(best_x, best_y, best_h, best_f, evals + 1, True)
 
 
@@ -821,5 +847,5 @@ def objects_slot_arrays(m: int, eta_x, eta_y, xhat, yhat, weights) -> ObjectsSlo
 
 __all__ = ["MAX_OBJECTS", "OBJECTIVES", "OBJ_MAX", "OBJ_SUM", "ObjectsDesign", "ObjectsSlot",
            "allocate", "allocate_max", "allocate_sum", "object_terms", "objective_value",
-           "objects_slot_arrays", "objects_value", "qos_share", "row_sym4", "share_value",
-           "solve_objects"]
+           "objects_slot_arrays", "objects_value", "power_constants", "qos_share", "row_sym4",
+           "share_value", "solve_objects"]

@@ -43,23 +43,28 @@ from typing import Any
 from uavisac.params import ParameterError
 
 #: The geometries a policy can be registered for.
-GEOMETRIES: tuple[str, ...] = ("line", "plane")
+GEOMETRIES: tuple[str, ...] = ("line", "plane", "objects")
 
 #: The built-in policies: name -> the geometries it is registered for (by the modules of
 #: ``_BUILTIN_MODULES``, imported on first use).
 BUILTIN_POLICIES: dict[str, tuple[str, ...]] = {
-    "proposed": ("line", "plane"),
+    "proposed": ("line", "plane", "objects"),
     "paper-sca": ("line",),
-    "fixed-angle": ("line", "plane"),
-    "right-above": ("line", "plane"),
-    "receding-horizon": ("line", "plane"),
+    "fixed-angle": ("line", "plane", "objects"),
+    "right-above": ("line", "plane", "objects"),
+    "receding-horizon": ("line", "plane", "objects"),
+    "uniform": ("objects",),
 }
-_BUILTIN_MODULES = {"line": "uavisac.design.policies", "plane": "uavisac.design.plane_policies"}
+_BUILTIN_MODULES = {"line": "uavisac.design.policies", "plane": "uavisac.design.plane_policies",
+                    "objects": "uavisac.design.objects_policies"}
 
 #: Names of the built-in policies (kept for callers that list them).
-POLICIES: tuple[str, ...] = tuple(BUILTIN_POLICIES)
+POLICIES: tuple[str, ...] = tuple(n for n, g in BUILTIN_POLICIES.items() if g != ("objects",))
 #: Built-in policies the plane geometry runs (the paper's SCA is a 1-D method).
 PLANE_POLICIES: tuple[str, ...] = tuple(n for n, g in BUILTIN_POLICIES.items() if "plane" in g)
+#: Built-in policies of the objects geometry (issue 18).
+OBJECTS_POLICIES: tuple[str, ...] = tuple(n for n, g in BUILTIN_POLICIES.items()
+                                          if "objects" in g)
 
 #: Entry-point group through which installed packages add policies (value ``module:attr``).
 ENTRY_POINT_GROUP = "uavisac.policies"
@@ -442,6 +447,6 @@ def check_plane_policy(name: str) -> None:
     get_policy(name, "plane")
 
 
-__all__ = ["BUILTIN_POLICIES", "ENTRY_POINT_GROUP", "GEOMETRIES", "PLANE_POLICIES", "POLICIES",
-           "PolicySpec", "all_policies", "check_plane_policy", "check_policy", "get_policy",
-           "load_policies", "policy", "policy_names", "policy_ref"]
+__all__ = ["BUILTIN_POLICIES", "ENTRY_POINT_GROUP", "GEOMETRIES", "OBJECTS_POLICIES",
+           "PLANE_POLICIES", "POLICIES", "PolicySpec", "all_policies", "check_plane_policy",
+           "check_policy", "get_policy", "load_policies", "policy", "policy_names", "policy_ref"]

@@ -25,7 +25,8 @@ from typing import NamedTuple
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.design.context import LineContext, LineInfo, PlaneContext
+from uavisac.design.context import LineContext, LineInfo, ObjectsContext, PlaneContext
+from uavisac.design.objects import power_constants
 from uavisac.design.p1 import feasible_interval
 from uavisac.design.p1_plane import (
     empty_set_fallback,
@@ -234,5 +235,102 @@ def work_factory(spec):
     return jitable(inline="always")(new_work)
 
 
-__all__ = ["PROJECT_TOL", "Design", "line_context", "line_design", "plane_context",
-           "plane_design", "policy_kernel", "work_factory"]
+
+# ------------------------------------------------------------------- the objects geometry
+@jitable(inline="always")
+def objects_context(n, m, served, objective, weights, eta_x, eta_y, xhat, yhat, vxhat, vyhat,
+                    h_prev, info, prev_x, prev_y, alpha, x_star, shares, options, k):
+    """The :class:`~uavisac.design.context.ObjectsContext` of slot ``n`` (the feasible
+    altitudes and QoS radius of the served object at full power, as
+    :func:`plane_context`); the one place it is built."""
+    alt_lo, alt_hi, feasible = feasible_altitudes(eta_x[served], eta_y[served], h_prev, k)
+    hold = h_prev
+    if hold > alt_hi:
+        hold = alt_hi
+    if hold < alt_lo:
+        hold = alt_lo
+    return ObjectsContext(n, m, served, objective, weights, eta_x, eta_y, xhat, yhat, vxhat,
+                          vyhat, info, k.max_speed_mps * k.slot_s, plane_qos_radius(hold, k),
+                          h_prev, alt_lo, alt_hi, hold, feasible, alpha, x_star, prev_x,
+                          prev_y, shares, options, k)
+
+
+@jitable(inline="always")
+def objects_design(kernel, ctx, state, work):
+    """Call the objects policy ``kernel`` and make its design feasible.
+
+    The shares (``ctx.shares``, pre-filled with 1/M) are clipped to [0, 1] and
+    renormalised to sum 1 (all zero or NaN: uniform; counted as projected). Then, with the
+    served object's share β_s, the design is projected as :func:`plane_design` does for the
+    served object with the constants of its beam (``design.objects.power_constants``): the
+    QoS disc at β_s; if the served object's QoS region is out of reach at β_s, the E11
+    point (``qos_ok`` = False).
+
+    Returns
+    -------
+    Design
+        The served object's designed relative position, the altitude, ...
+    """
+    m = ctx.m
+    sh = ctx.shares
+    for i in range(m):
+        sh[i] = 1.0 / m
+    x, y, h, it = kernel(ctx, state, work)
+    projected = False
+    tot = 0.0
+    for i in range(m):
+        b = sh[i]
+        if not b >= 0.0:
+            b = 0.0
+            projected = True
+        elif b > 1.0:
+            b = 1.0
+            projected = True
+        sh[i] = b
+        tot += b
+    if not tot > 0.0:
+        projected = True
+        for i in range(m):
+            sh[i] = 1.0 / m
+    elif abs(tot - 1.0) > 1e-12:
+        projected = True
+        for i in range(m):
+            sh[i] = sh[i] / tot
+    k = ctx.k
+    s = ctx.served
+    ks = power_constants(k, sh[s])
+    ex = ctx.eta_x[s]
+    ey = ctx.eta_y[s]
+    alt_lo, alt_hi, feasible = feasible_altitudes(ex, ey, ctx.altitude_m, ks)
+    if not feasible:
+        px, py = empty_set_fallback(ex, ey, k)
+        return Design(px, py, alt_lo, 0, False, projected)
+    hold = ctx.altitude_m
+    if hold > alt_hi:
+        hold = alt_hi
+    if hold < alt_lo:
+        hold = alt_lo
+    if not (h >= alt_lo and h <= alt_hi):
+        projected = True
+        if h != h:
+            h = hold
+        elif h < alt_lo:
+            h = alt_lo
+        else:
+            h = alt_hi
+    rq = plane_qos_radius(h, ks)
+    w = ctx.reach_m
+    tol = PROJECT_TOL * w + 1e-9
+    dx = x - ex
+    dy = y - ey
+    if not (np.sqrt(dx * dx + dy * dy) <= w + tol and np.sqrt(x * x + y * y) <= rq + tol):
+        projected = True
+        if x != x or y != y:
+            x = ex
+            y = ey
+        x, y = project_feasible(x, y, ex, ey, w, rq)
+    return Design(x, y, h, it, True, projected)
+
+
+__all__ = ["PROJECT_TOL", "Design", "line_context", "line_design", "objects_context",
+           "objects_design", "plane_context", "plane_design", "policy_kernel", "work_factory"]

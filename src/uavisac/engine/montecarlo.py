@@ -345,9 +345,10 @@ def _next_chunk(last_n: int, last_s: float, threads: int, max_n: int,
     return int(min(max_n, max(unit, unit * int(want // unit))))
 
 
-def _max_chunk(trials: int, slots: int) -> int:
-    """Largest chunk of an adaptive run: the block sums within :data:`CHUNK_BYTES`."""
-    per_block_bytes = (slots + 1) * N_ACC * 8
+def _max_chunk(trials: int, slots: int, width: int = N_ACC) -> int:
+    """Largest chunk of an adaptive run: the block sums (``width`` columns) within
+    :data:`CHUNK_BYTES`."""
+    per_block_bytes = (slots + 1) * width * 8
     blocks = max(1, CHUNK_BYTES // per_block_bytes)
     return min(blocks * BLOCK, BLOCK * math.ceil(trials / BLOCK))
 
@@ -486,7 +487,7 @@ def run_montecarlo(
     use_threads = threads if threads is not None else n_threads
     adaptive = chunk is None
     if adaptive:  # chunk_n: the block-sum buffer; the first chunk: one block per thread
-        chunk_n = _max_chunk(trials, n_slots)
+        chunk_n = _max_chunk(trials, n_slots, run.geom.acc_width)
         next_n = min(chunk_n, BLOCK * use_threads)
     else:
         chunk_n = BLOCK * math.ceil(_check_int("chunk", chunk, 1) / BLOCK)
@@ -499,8 +500,9 @@ def run_montecarlo(
     trace_ids = np.array(ids, dtype=np.int64)
     traces = np.full((len(ids), n_slots + 1, len(trace_schema(run.geometry))), np.nan)
     n_chunk_blocks = chunk_n // BLOCK
-    block_sums = np.zeros((n_chunk_blocks, n_slots + 1, N_ACC))
-    totals = np.zeros((n_slots + 1, N_ACC))
+    width = run.geom.acc_width  # the geometry's per-slot sums (objects: per object)
+    block_sums = np.zeros((n_chunk_blocks, n_slots + 1, width))
+    totals = np.zeros((n_slots + 1, width))
     args = (float(alpha), float(run.x_star), run.options, lq11, lq21, lq22, run.truth, k,
             init, float(gamma), run.path)
     run_chunk = chunk_loop(run)
@@ -541,7 +543,8 @@ def run_montecarlo(
         if threads is not None:
             numba.set_num_threads(n_threads)
 
-    stats = stats_from_sums(totals, trials, params.slot_s, dof=nees_dof(run.geometry))
+    stats = stats_from_sums(totals[:, :N_ACC], trials, params.slot_s,
+                            dof=nees_dof(run.geometry))
     stats.attrs.update(policy=policy, alpha=alpha, seed=int(seed), trials=trials,
                        params=json.dumps(params.to_dict()),
                        scenario=json.dumps(dataclasses.asdict(scenario)))

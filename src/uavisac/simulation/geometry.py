@@ -26,6 +26,7 @@ import numpy as np
 from uavisac._jit import jitable
 from uavisac.params import ParameterError
 from uavisac.simulation import closed_loop as cl
+from uavisac.simulation import objects_loop as ol
 from uavisac.simulation import plane_loop as pl
 from uavisac.simulation.schema import LINE_TRACE, PLANE_TRACE, Schema
 
@@ -165,6 +166,15 @@ class Geometry:
         The uniform kernels (module docstring).
     constants : callable
         ``constants(params)``: the model constants its kernels read.
+    acc_width : int
+        Columns of its per-slot sums (the engine's block sums): :data:`N_ACC`, or more for a
+        geometry that accumulates more (the objects geometry: :data:`N_ACC` per object and
+        the objective's aggregate); the first :data:`N_ACC` are the statistics of
+        :data:`ACC_FIELDS`.
+    setup : callable or None
+        ``setup(scenario, params) -> (init, path)``: the initial array and the given paths
+        of a run when the scenario's own (``Scenario.initial_state``, ``Scenario.path``)
+        do not describe it (the objects geometry); None: those.
     """
 
     name: str
@@ -176,6 +186,42 @@ class Geometry:
     slot: Callable
     accumulate: Callable
     constants: Callable
+    acc_width: int = N_ACC
+    setup: Callable | None = None
+
+
+# --------------------------------------------------------------------------- the objects
+#: Columns of the objects geometry's per-slot sums: :data:`N_ACC` per object (object k's at
+#: k N_ACC), then the objective's aggregate of the weighted PCRBs (Σ_k w_k or max_k w_k of
+#: ``pcrb_weighted_pred``, then of ``pcrb_weighted_actual``).
+A_OBJECTS_AGG = ol.MAX_OBJECTS * N_ACC
+N_ACC_OBJECTS = A_OBJECTS_AGG + 2
+
+
+@jitable(inline="always")
+def objects_accumulate(acc, out, gamma, vmax):
+    """Add an objects output row to the per-slot sums: each object's as the plane's
+    (:func:`plane_accumulate`) in its own :data:`N_ACC` columns, and the aggregate."""
+    m = int(out[0])
+    agg_p = 0.0
+    agg_a = 0.0
+    for i in range(m):
+        r = ol.R_HEAD + i * ol.NO_ROW
+        o = out[r:r + ol.NO_ROW]
+        plane_accumulate(acc[i * N_ACC:(i + 1) * N_ACC], o, gamma, vmax)
+        w = o[ol.R_WEIGHT]
+        vp = w * o[pl.PF_PCRB_W_PRED]
+        va = w * o[pl.PF_PCRB_W_ACT]
+        if out[1] == 0.0:
+            agg_p += vp
+            agg_a += va
+        else:
+            if not vp <= agg_p:
+                agg_p = vp
+            if not va <= agg_a:
+                agg_a = va
+    acc[A_OBJECTS_AGG] += agg_p
+    acc[A_OBJECTS_AGG + 1] += agg_a
 
 
 #: The geometries by name.
@@ -184,6 +230,9 @@ GEOMETRIES: dict[str, Geometry] = {
                      line_accumulate, lambda p: p.line_constants()),
     "plane": Geometry("plane", 4, PLANE_TRACE, pl.NP_STATE, pl.NP_FIELDS, pl.init_plane_trial,
                       plane_slot, plane_accumulate, lambda p: p.constants()),
+    "objects": Geometry("objects", 4, ol.OBJECTS_TRACE, ol.NO_STATE, ol.NO_FIELDS,
+                        ol.objects_init, ol.objects_slot, objects_accumulate,
+                        lambda p: p.constants(), N_ACC_OBJECTS, ol.objects_init_array),
 }
 assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
 
@@ -197,5 +246,6 @@ def get_geometry(name: str) -> Geometry:
                              f"{', '.join(GEOMETRIES)}") from None
 
 
-__all__ = ["ACC_FIELDS", "GEOMETRIES", "Geometry", "N_ACC", "get_geometry", "line_accumulate",
-           "line_init", "line_slot", "plane_accumulate", "plane_slot"]
+__all__ = ["ACC_FIELDS", "A_OBJECTS_AGG", "GEOMETRIES", "Geometry", "N_ACC", "N_ACC_OBJECTS",
+           "get_geometry", "line_accumulate", "line_init", "line_slot", "objects_accumulate",
+           "plane_accumulate", "plane_slot"]

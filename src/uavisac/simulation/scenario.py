@@ -87,6 +87,14 @@ class Scenario:
     object_turn_rate_dps : float
         Plane geometry: the truth moves on a coordinated turn at this rate, deg/s (positive
         counter-clockwise), with the CV process noise on top; 0 = constant velocity.
+    objects : tuple
+        Objects geometry (issue 18): the ``[[objects]]`` tables (mappings of
+        ``simulation.objects_loop.OBJECT_KEYS``), stored as tuples in that order; empty: one
+        object, the plane's default. The UAV starts at ``uav_x_m`` … ``uav_vy_mps``.
+    served_object : int
+        Objects geometry: the index of the object whose device is served (QoS).
+    objective : {"sum", "max"}
+        Objects geometry: Σ_k w_k f_k or max_k w_k f_k.
     object_speed_tau_s : float
         Both geometries: the object's velocity reverts to its initial value with this time
         constant, s (each slot its deviation is multiplied by exp(−ΔT/τ) before the CV
@@ -115,6 +123,9 @@ class Scenario:
     uav_vy_mps: float = 0.0
     object_turn_rate_dps: float = 0.0
     object_speed_tau_s: float = 0.0
+    objects: tuple = ()
+    served_object: int = 0
+    objective: str = "sum"
 
     def __post_init__(self) -> None:
         _check_trajectory_name(self.trajectory_csv)
@@ -124,7 +135,7 @@ class Scenario:
                 f"{', '.join(GEOMETRIES)}")
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name in ("trajectory_csv", "geometry"):
+            if f.name in ("trajectory_csv", "geometry", "objects", "objective"):
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
                 value
@@ -155,6 +166,10 @@ class Scenario:
             raise ParameterError(
                 f"scenario object_turn_rate_dps={self.object_turn_rate_dps!r} out of range; "
                 "allowed: [-360, 360]")
+        from uavisac.simulation.objects_loop import check_objects_scenario  # issue 18
+
+        objs = check_objects_scenario(self)
+        object.__setattr__(self, "objects", objs)
 
     @property
     def prior_cov(self) -> np.ndarray:
@@ -203,7 +218,7 @@ class Scenario:
 
 
 #: The geometries (``Scenario.geometry``).
-GEOMETRIES = ("line", "plane")
+GEOMETRIES = ("line", "plane", "objects")
 #: Scenario keys of the line geometry only.
 LINE_KEYS = ("object_pos_m", "object_vel_mps", "uav_pos_m", "uav_vel_mps")
 #: Scenario keys of the plane geometry only.
@@ -253,7 +268,7 @@ SCENARIO_KEYS: dict[str, ScenarioKeySpec] = {
                                          "velocity (per axis)", allowed="> 0"),
     "trajectory_csv": ScenarioKeySpec("", "CSV file of the object's given path",
                                       allowed="a file", option="scenario file"),
-    "geometry": ScenarioKeySpec("", "line or plane", allowed="line, plane",
+    "geometry": ScenarioKeySpec("", "line, plane or objects", allowed="line, plane, objects",
                                 option="--geometry"),
     "object_x_m": ScenarioKeySpec("m", "initial object x", "plane"),
     "object_y_m": ScenarioKeySpec("m", "initial object y", "plane"),
@@ -269,6 +284,14 @@ SCENARIO_KEYS: dict[str, ScenarioKeySpec] = {
     "object_speed_tau_s": ScenarioKeySpec("s", "time constant of the object's mean-reverting "
                                           "velocity (0: the CV random walk, unbounded "
                                           "speed)", allowed="0 or > 0"),
+    "objects": ScenarioKeySpec("", "[[objects]] tables: x_m, y_m, vx_mps, vy_mps, optional "
+                               "turn_rate_dps, trajectory_csv, prior_std_pos_m, "
+                               "prior_std_vel_mps, weight", "objects",
+                               allowed="1..16 tables", option="scenario file or --objects"),
+    "served_object": ScenarioKeySpec("1", "index of the object whose device is served",
+                                     "objects", allowed="0..M-1", option="scenario file"),
+    "objective": ScenarioKeySpec("", "sum or max of the weighted objects' PCRBs", "objects",
+                                 allowed="sum, max", option="scenario file"),
 }
 if set(SCENARIO_KEYS) != set(scenario_names()):  # pragma: no cover - a programming error
     raise RuntimeError("SCENARIO_KEYS and the Scenario fields differ: "

@@ -118,7 +118,12 @@ STATS = Schema("stats", (
 
 
 def trace_schema(geometry: str) -> Schema:
-    """The trace schema of ``geometry`` ("line" or "plane")."""
+    """The trace schema of ``geometry`` ("line", "plane" or "objects": the wide row of
+    ``simulation.objects_loop.OBJECTS_TRACE``)."""
+    if geometry == "objects":
+        from uavisac.simulation.objects_loop import OBJECTS_TRACE
+
+        return OBJECTS_TRACE
     return PLANE_TRACE if geometry == "plane" else LINE_TRACE
 
 

@@ -116,7 +116,8 @@ class RunSetup:
         Initial truth (``Scenario.initial_state``), the object's part replaced by the given
         path's first row when there is one.
     p0 : ndarray, shape (3,)
-        Prior MSE per axis (p0_11, p0_12, p0_22).
+        Prior MSE per axis (p0_11, p0_12, p0_22); empty for a geometry with its own initial
+        array (``Geometry.setup``: the objects geometry, whose priors are in ``init``).
     path : ndarray, shape (slots + 1, 4)
         The object's given path (NaN rows: move by the truth model), ``Scenario.path``.
     truth : TruthModel
@@ -194,12 +195,15 @@ def prepare_run(params: SystemParams | None, scenario: Scenario | None, policy,
         else:
             init[0:4] = path[0]
     p0 = scenario.prior_cov
+    p0 = np.array([p0[0, 0], p0[0, 1], p0[1, 1]])
+    if geom.setup is not None:  # a geometry whose initial array is its own (objects)
+        init, path = geom.setup(scenario, params)
+        p0 = np.empty(0)
     return RunSetup(
         params=params, scenario=scenario, geometry=geometry, geom=geom, policy=spec.ref,
         spec=spec, kernel=policy_kernel(spec), options=spec.options_for(params), alpha=alpha,
         seed=int(seed), key=key, k=geom.constants(params), x_star=x_star,
-        lq=process_noise_chol(params), init=init,
-        p0=np.array([p0[0, 0], p0[0, 1], p0[1, 1]]), path=path,
+        lq=process_noise_chol(params), init=init, p0=p0, path=path,
         truth=truth_model(scenario, params, init),
     )
 
