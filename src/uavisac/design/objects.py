@@ -52,7 +52,11 @@ from typing import NamedTuple
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.bounds.plane import plane_fisher_information
+from uavisac.bounds.plane import (
+    plane_fisher_information,
+    plane_pcrb_blocks,
+    plane_prior_blocks,
+)
 from uavisac.design.p1_plane import (
     DEFAULT_N_ALT,
     empty_set_fallback,
@@ -562,13 +566,6 @@ def objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, 
     power)."""
     idt = 1.0 / k.slot_s
     vz = (h - h_prev) * idt
-    for i in range(m):
-        x = sl.eta_x[i] - dx
-        y = sl.eta_y[i] - dy
-        j = plane_fisher_information(x, y, (x - sl.xhat[i]) * idt, (y - sl.yhat[i]) * idt, h,
-                                     vz, k)
-        object_terms(row_sym4(infos, i), j, alpha, sl.c, sl.lam, i)
-        sl.lo[i] = 0.0
     xs = sl.eta_x[served] - dx
     ys = sl.eta_y[served] - dy
     q = qos_share(xs, ys, h, k)
@@ -577,11 +574,29 @@ def objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, 
         if q > 1.0 + 1e-9:
             return np.inf
         q = 1.0
-    sl.lo[served] = q
-    if fixed:
+    if fixed:  # the plane's block algebra per object, no eigen-decomposition
+        total = 0.0
         for i in range(m):
+            x = sl.eta_x[i] - dx
+            y = sl.eta_y[i] - dy
+            pos, vel = plane_pcrb_blocks(x, y, (x - sl.xhat[i]) * idt, (y - sl.yhat[i]) * idt,
+                                         h * vz, plane_prior_blocks(h, row_sym4(infos, i), k))
+            v = sl.w[i] * (alpha * pos + (1.0 - alpha) * vel)
             sl.beta[i] = 1.0
-        return objective_value(objective, sl.c, sl.lam, sl.w, sl.beta, m)
+            if objective == OBJ_MAX:
+                if not v <= total:
+                    total = v
+            else:
+                total += v
+        return total
+    for i in range(m):
+        x = sl.eta_x[i] - dx
+        y = sl.eta_y[i] - dy
+        j = plane_fisher_information(x, y, (x - sl.xhat[i]) * idt, (y - sl.yhat[i]) * idt, h,
+                                     vz, k)
+        object_terms(row_sym4(infos, i), j, alpha, sl.c, sl.lam, i)
+        sl.lo[i] = 0.0
+    sl.lo[served] = q
     return allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
 
 
@@ -805,7 +820,7 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
                 sl.lo[i] = 0.0
             sl.lo[served] = 1.0
             if fixed:
-                f = objective_value(objective, sl.c, sl.lam, sl.w, sl.beta, m)
+                f = np.inf
             else:
                 f = allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
         return ObjectsDesign(dx, dy, hl, f, 1, False)

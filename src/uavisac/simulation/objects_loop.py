@@ -325,6 +325,8 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
         o[R_OBJECT] = i
         o[R_SHARE] = beta
         o[R_WEIGHT] = S[b + B_W]
+    out[0] = m
+    out[1] = objective
     S[O_UAV_X] = ux
     S[O_UAV_Y] = uy
     S[O_UAV_VX] = uvx
