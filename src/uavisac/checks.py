@@ -218,7 +218,8 @@ def assess_simulation(result) -> Health:
     Line geometry: errors and variances of (x, v); plane: Euclidean errors against the
     traces of the position and velocity blocks of the covariance.
     """
-    tr = np.asarray(result.trace)[1:]
+    tr = np.asarray(result.trace)
+    tr = tr[tr[:, 0] >= 1]  # slots 1..N (the objects geometry: every object's rows)
     col = {name: tr[:, i] for i, name in enumerate(result.schema.names)}
     if "est_pos_m" in col:
         err_p = np.abs(col["est_pos_m"] - col["rel_pos_m"])

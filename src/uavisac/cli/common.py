@@ -88,13 +88,17 @@ def resolve_run_inputs(
     geometry: str | None = None,
     altitude: float | None = None,
     scenario_param: list[str] | None = None,
+    objects: int | None = None,
 ) -> RunInputs:
     """Combine defaults < scenario file < flags into validated run inputs.
 
     Raises
     ------
     ParameterError
-        For any invalid or unknown name or value (the message names it), a name given twice
+        For any invalid or unknown name or value (the message names it), ``objects`` (the
+        ``--objects N`` flag: N objects in the default layout of
+        ``simulation.objects_loop.default_layout``) outside 1..16 or with another geometry,
+        a name given twice
         with different values in one level, and a plane-only parameter other than its
         default in the line geometry.
     FileNotFoundError
@@ -120,6 +124,12 @@ def resolve_run_inputs(
         changes["geometry"] = geometry
     if slots is not None:
         changes["slots"] = slots
+    if objects is not None:  # issue 18: N objects in the default layout
+        from uavisac.simulation.objects_loop import default_layout
+
+        changes["objects"] = default_layout(objects)
+        if geometry is None:
+            changes["geometry"] = "objects"
     if changes:
         scenario = scenario.replace(**changes)
     check_geometry_params(params, scenario.geometry)

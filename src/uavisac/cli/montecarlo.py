@@ -66,7 +66,11 @@ def montecarlo_command(
     scenario_param: list[str] | None = typer.Option(
         None, "--scenario-param", help=SCENARIO_PARAM_HELP),
     geometry: str | None = typer.Option(
-        None, "--geometry", help="line (default) or plane (overrides the scenario file)."),
+        None, "--geometry", help="line (default), plane or objects (overrides the scenario "
+        "file)."),
+    objects: int | None = typer.Option(
+        None, "--objects", help="N objects (1..16) in the default layout (docs/objects.md); "
+        "sets --geometry objects; stats.csv gets an object column."),
     trace_trial: list[int] | None = typer.Option(
         None, "--trace-trial", help="Keep the full trace of this trial (repeatable)."),
     threads: int | None = typer.Option(None, "--threads", help="numba threads (default: "
@@ -90,7 +94,8 @@ def montecarlo_command(
     if isinstance(trials, bool) or trials < 1:
         raise ParameterError(f"trials={trials!r} is not allowed; allowed: an integer >= 1")
     inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry=geometry,
-                                altitude=altitude, scenario_param=scenario_param)
+                                altitude=altitude, scenario_param=scenario_param,
+                                objects=objects)
     traced = sorted(set(trace_trial or ()))
     if traced and (traced[0] < 0 or traced[-1] >= trials):
         raise ParameterError(f"--trace-trial {traced[-1] if traced[-1] >= trials else traced[0]}"

@@ -33,7 +33,12 @@ def simulate_command(
     scenario_param: list[str] | None = typer.Option(
         None, "--scenario-param", help=SCENARIO_PARAM_HELP),
     geometry: str | None = typer.Option(
-        None, "--geometry", help="line (default) or plane (overrides the scenario file)."),
+        None, "--geometry", help="line (default), plane or objects (overrides the scenario "
+        "file)."),
+    objects: int | None = typer.Option(
+        None, "--objects", help="N objects (1..16) in the default layout (object 0 the "
+        "plane's default, the others on a 40 m circle; docs/objects.md); sets "
+        "--geometry objects."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace the results of "
                                    "another run in OUT instead of refusing."),
     quiet: bool = typer.Option(False, "--quiet", help="No notes on stderr (as montecarlo "
@@ -46,7 +51,8 @@ def simulate_command(
     from uavisac.simulation.simulator import simulate, write_outputs
 
     inputs = resolve_run_inputs(config, param, policy, alpha, slots, seed, geometry=geometry,
-                                altitude=altitude, scenario_param=scenario_param)
+                                altitude=altitude, scenario_param=scenario_param,
+                                objects=objects)
     n_slots = inputs.scenario.slots
     checks.check_memory(checks.simulate_memory_bytes(n_slots, inputs.scenario.geometry),
                         f"simulate with slots={n_slots}")

@@ -354,6 +354,10 @@ def load_scenario_file(path: Path) -> ScenarioFile:
     _check_trajectory_name(data.get("trajectory_csv"))
     if "trajectory_csv" in data and not Path(data["trajectory_csv"]).is_absolute():
         data["trajectory_csv"] = str(path.parent / data["trajectory_csv"])
+    for o in data.get("objects", ()) if isinstance(data.get("objects"), list) else ():
+        csv = o.get("trajectory_csv") if isinstance(o, dict) else None
+        if isinstance(csv, str) and not Path(csv).is_absolute():  # relative to the file
+            o["trajectory_csv"] = str(path.parent / csv)
     return ScenarioFile(Scenario(**data), params, run)
 
 

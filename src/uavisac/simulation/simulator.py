@@ -67,7 +67,12 @@ class SimulationResult:
 
     @property
     def schema(self):
-        """The trace schema (names and units of the columns) of the geometry."""
+        """The trace schema (names and units of the columns) of the geometry (objects: the
+        long form ``simulation.objects_loop.LONG_TRACE``, one row per (slot, object))."""
+        if self.scenario.geometry == "objects":
+            from uavisac.simulation.objects_loop import LONG_TRACE
+
+            return LONG_TRACE
         return trace_schema(self.scenario.geometry)
 
     def summary(self) -> dict[str, Any]:
@@ -127,6 +132,10 @@ def simulate(
         raise ParameterError(f"trial={trial!r} is not allowed; allowed: an integer >= 0")
     run = prepare_run(params, scenario, policy, alpha, seed)
     trace = run_trial(run, trial)
+    if run.geometry == "objects":  # one row per (slot, object)
+        from uavisac.simulation.objects_loop import long_trace
+
+        trace = long_trace(trace)
     return SimulationResult(trace, run.params, run.scenario, run.policy, run.alpha, int(seed),
                             trial)
 
@@ -159,10 +168,11 @@ def run_trial(run, trial: int) -> np.ndarray:
 
 def summarise(result: SimulationResult) -> dict[str, Any]:
     """Summary metrics of a trial over slots 1..N."""
-    tr = result.trace[1:]
+    tr = result.trace[result.trace[:, 0] >= 1]  # slots 1..N (objects: every object's rows)
     col = {name: tr[:, i] for i, name in enumerate(result.schema.names)}
     vmax = result.params.max_speed_mps
-    if result.geometry == "plane":  # errors as Euclidean norms
+    if result.geometry in ("plane", "objects"):  # errors as Euclidean norms (objects: all
+        # rows of every object; per object in ``metrics["objects"]``)
         speed = np.hypot(col["object_vx_mps"], col["object_vy_mps"])
         err_p = np.hypot(col["est_x_m"] - col["rel_x_m"], col["est_y_m"] - col["rel_y_m"])
         err_v = np.hypot(col["est_vx_mps"] - col["rel_vx_mps"],
@@ -200,6 +210,8 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
         "final_elev_deg": float(np.degrees(col["elev_rad"][-1])),
         **final,
     }
+    if result.geometry == "objects":
+        metrics["objects"] = _objects_metrics(col, err_p, err_v)
     return {
         "params": result.params.to_dict(),
         "geometry": result.geometry,
@@ -211,6 +223,23 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
         "slots": result.scenario.slots,
         "metrics": metrics,
     }
+
+
+def _objects_metrics(col, err_p, err_v) -> list[dict[str, float]]:
+    """Per-object metrics of a long objects trace (slots 1..N): RMSEs, mean actual weighted
+    PCRB, mean NEES and mean power share."""
+    out = []
+    for i in np.unique(col["object"]).astype(int):
+        sel = col["object"] == i
+        out.append({
+            "object": int(i),
+            "rmse_pos_m": float(np.sqrt(np.mean(err_p[sel] ** 2))),
+            "rmse_vel_mps": float(np.sqrt(np.mean(err_v[sel] ** 2))),
+            "mean_pcrb_weighted_actual": float(np.mean(col["pcrb_weighted_actual"][sel])),
+            "mean_nees": float(np.mean(col["nees"][sel])),
+            "mean_power_share": float(np.mean(col["power_share"][sel])),
+        })
+    return out
 
 
 def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
