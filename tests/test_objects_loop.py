@@ -186,3 +186,25 @@ def test_engine_reproduces_simulate_with_two_objects(engine_runs):
     assert np.array_equal(np.isnan(got), np.isnan(tr))
     ok = ~np.isnan(tr)
     np.testing.assert_allclose(got[ok], tr[ok], rtol=1e-9, atol=1e-9)
+
+
+def test_figure_objects(tmp_path):
+    """``uavisac figure objects``: the files, and the data: the shares of ``proposed`` on
+    the simplex and ``uniform``'s 1/3, the objective column the sum of the objects'."""
+    import csv
+
+    from uavisac.experiments import FIGURES
+    from uavisac.experiments.fig_objects import make_figure
+
+    assert FIGURES["objects"] == "uavisac.experiments.fig_objects:make_figure"
+    paths = make_figure(tmp_path, slots=4)
+    assert {p.name for p in paths} >= {"figobjects.csv", "figobjects.png", "figobjects.pdf"}
+    with open(tmp_path / "figobjects.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 5
+    for r in rows[1:]:
+        s = [float(r[f"share_{k}_proposed"]) for k in range(3)]
+        assert min(s) >= 0.0 and abs(sum(s) - 1.0) < 1e-12
+        assert all(abs(float(r[f"share_{k}_uniform"]) - 1 / 3) < 1e-15 for k in range(3))
+        tot = sum(float(r[f"pcrb_weighted_actual_{k}_proposed"]) for k in range(3))
+        assert abs(float(r["objective_actual_proposed"]) - tot) <= 1e-12 * tot

@@ -16,4 +16,5 @@ FIGURES: dict[str, str] = {
     "policies": "uavisac.experiments.fig_policies:make_figure",
     "steady-state": "uavisac.experiments.fig_steady_state:make_figure",
     "plane": "uavisac.experiments.fig_plane:make_figure",
+    "objects": "uavisac.experiments.fig_objects:make_figure",
 }
