@@ -33,6 +33,10 @@ def test_every_builtin_is_registered_for_the_geometries_it_claims():
 
 
 def _scenario(spec):
+    if spec.geometry == "objects":
+        from uavisac.simulation.objects_loop import default_layout
+
+        return Scenario(geometry="objects", slots=4, objects=default_layout(2))
     if spec.geometry == "plane":
         return Scenario(geometry="plane", slots=12, object_vy_mps=2.0)
     return Scenario(slots=25)
@@ -43,10 +47,14 @@ def test_policy_contract(spec):
     scen = _scenario(spec)
     s = simulate(scenario=scen, policy=spec.name, seed=11, trial=3)
     names = s.schema.names
-    tr = s.trace[1:]
+    tr = s.trace[s.trace[:, 0] >= 1]  # slots 1..N (objects: one row per object)
     assert np.isfinite(tr[:, names.index("pcrb_weighted_actual")]).all()
     assert (tr[:, names.index("projected")] == 0.0).all()
     assert (tr[:, names.index("design_iters")] >= 0).all()
+    if spec.geometry == "objects":
+        # the engine runs of the objects geometry (one compile each) are in
+        # tests/test_objects_loop.py (proposed, fixed-angle, uniform: engine = simulate)
+        return
     r = run_montecarlo(scenario=scen, policy=spec.name, trials=64, seed=11, trace_trials=(3,),
                        threads=2)
     assert r.policy == spec.ref == spec.name

@@ -198,7 +198,7 @@ A_OBJECTS_AGG = ol.MAX_OBJECTS * N_ACC
 N_ACC_OBJECTS = A_OBJECTS_AGG + 2
 
 
-@jitable(inline="always")
+@jitable
 def objects_accumulate(acc, out, gamma, vmax):
     """Add an objects output row to the per-slot sums: each object's as the plane's
     (:func:`plane_accumulate`) in its own :data:`N_ACC` columns, and the aggregate."""
