@@ -176,7 +176,8 @@ def test_relative_paths_and_refs(tmp_path, monkeypatch):
     assert registry.policy_ref("proposed") == "proposed"
     assert registry.policy_ref("pkg.mod:f") == "pkg.mod:f"
     # the built-ins first, in their order; paper-sca is not a plane policy
-    assert registry.policy_names("line")[:5] == list(registry.BUILTIN_POLICIES)
+    assert registry.policy_names("line")[:5] == [n for n, g in registry.BUILTIN_POLICIES.items()
+                                                 if "line" in g]
     assert "paper-sca" not in registry.policy_names("plane")
 
 
