@@ -16,8 +16,8 @@ A slot n >= 1:
    ``design.step.objects_design``; the UAV's displacement D = η_s − r̆_s (every r̆_k =
    η_k − D);
 3. fly: v_{A,n} = D/ΔT (the plane's rule);
-4.–7. per object: truth, measurement with its beam's constants, iterated EKF update and
-   bounds, as the plane's slot.
+4. per object, as the plane's slot (its steps 4 to 7): truth, measurement with its beam's
+   constants, iterated EKF update and bounds.
 
 Random streams: object 0 draws exactly the plane geometry's numbers (key ``tkey``, the
 plane's draw indices), so M = 1 is the plane geometry; object k >= 1 draws the same indices
