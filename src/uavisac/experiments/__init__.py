@@ -17,4 +17,5 @@ FIGURES: dict[str, str] = {
     "steady-state": "uavisac.experiments.fig_steady_state:make_figure",
     "plane": "uavisac.experiments.fig_plane:make_figure",
     "calibration": "uavisac.experiments.fig_calibration:make_figure",
+    "objects": "uavisac.experiments.fig_objects:make_figure",
 }

@@ -30,6 +30,7 @@ from uavisac.design.registry import GEOMETRIES as POLICY_GEOMETRIES
 from uavisac.design.step import KERNEL_ADAPTERS
 from uavisac.params import ParameterError
 from uavisac.simulation import closed_loop as cl
+from uavisac.simulation import objects_loop as ol
 from uavisac.simulation import plane_loop as pl
 from uavisac.simulation import signal_loop as sig
 from uavisac.simulation.batch import LINE_BATCH, PLANE_BATCH, BatchKernels
@@ -172,11 +173,12 @@ class Geometry:
         The uniform kernels (module docstring).
     constants : callable
         ``constants(params)``: the model constants its kernels read.
-    tracker : TrackerKernels
+    tracker : TrackerKernels or None
         What the real-time tracker (``engine.realtime.Tracker``) needs: its state layout and
-        plan / update kernels (``simulation.tracking``).
-    stationary : StationaryModel
-        Its steady-state bound (``bounds.steady_state``; ``uavisac steady-state``).
+        plan / update kernels (``simulation.tracking``); None: no tracker.
+    stationary : StationaryModel or None
+        Its steady-state bound (``bounds.steady_state``; ``uavisac steady-state``); None:
+        none.
     start_keys : tuple of str
         The ``Scenario`` fields of the initial truth, in the order of the init kernel's
         ``init`` vector (the object's state, then the UAV's).
@@ -198,6 +200,23 @@ class Geometry:
         Its slot with signal-level measurements (``simulation.signal_loop``; the uniform
         slot signature plus the run's ``SensingSetup``), for
         ``measurement_model = "signal"``; None: not available.
+    acc_width : int
+        Columns of its per-slot sums (the engine's block sums): :data:`N_ACC`, or more for a
+        geometry that accumulates more (the objects geometry: :data:`N_ACC` per object and
+        the objective's aggregate); the first :data:`N_ACC` are the statistics of
+        :data:`ACC_FIELDS`.
+    setup : callable or None
+        ``setup(scenario, params) -> (init, path)``: the initial array and the given paths
+        of a run when the scenario's own (``Scenario.initial_state``, ``Scenario.path``)
+        do not describe it (the objects geometry); None: those.
+    output_trace : Schema or None
+        The rows of ``simulate``'s output when they are not the trace's (the objects
+        geometry: one row per slot and object); None: the trace.
+    to_output : callable or None
+        ``to_output(trace) -> rows`` of :attr:`output_trace`.
+    summary_extra : callable or None
+        ``summary_extra(col, se_pos, se_vel) -> dict``: metrics the summary adds (columns
+        of the output rows of slots 1..N, squared position and velocity errors).
     """
 
     name: str
@@ -209,8 +228,8 @@ class Geometry:
     slot: Callable
     accumulate: Callable
     constants: Callable
-    tracker: TrackerKernels
-    stationary: StationaryModel
+    tracker: TrackerKernels | None
+    stationary: StationaryModel | None
     start_keys: tuple[str, ...]
     scenario_keys: tuple[str, ...]
     path_columns: tuple[tuple[str, ...], tuple[str, ...]]
@@ -218,6 +237,11 @@ class Geometry:
     roles: TraceRoles
     batch: BatchKernels | None = None
     signal_slot: Callable | None = None
+    acc_width: int = N_ACC
+    setup: Callable | None = None
+    output_trace: Schema | None = None
+    to_output: Callable | None = None
+    summary_extra: Callable | None = None
 
     def policies(self) -> tuple[str, ...]:
         """The names of the registered policies of this geometry (``uavisac policies``)."""
@@ -252,6 +276,40 @@ _PLANE_START = ("object_x_m", "object_y_m", "object_vx_mps", "object_vy_mps", "u
                 "uav_y_m", "uav_vx_mps", "uav_vy_mps")
 
 
+# --------------------------------------------------------------------------- the objects
+#: Columns of the objects geometry's per-slot sums: :data:`N_ACC` per object (object k's at
+#: k N_ACC), then the objective's aggregate of the weighted PCRBs (Σ_k w_k or max_k w_k of
+#: ``pcrb_weighted_pred``, then of ``pcrb_weighted_actual``).
+A_OBJECTS_AGG = ol.MAX_OBJECTS * N_ACC
+N_ACC_OBJECTS = A_OBJECTS_AGG + 2
+
+
+@jitable
+def objects_accumulate(acc, out, gamma, vmax):
+    """Add an objects output row to the per-slot sums: each object's as the plane's
+    (:func:`plane_accumulate`) in its own :data:`N_ACC` columns, and the aggregate."""
+    m = int(out[0])
+    agg_p = 0.0
+    agg_a = 0.0
+    for i in range(m):
+        r = ol.R_HEAD + i * ol.NO_ROW
+        o = out[r:r + ol.NO_ROW]
+        plane_accumulate(acc[i * N_ACC:(i + 1) * N_ACC], o, gamma, vmax)
+        w = o[ol.R_WEIGHT]
+        vp = w * o[pl.PF_PCRB_W_PRED]
+        va = w * o[pl.PF_PCRB_W_ACT]
+        if out[1] == 0.0:
+            agg_p += vp
+            agg_a += va
+        else:
+            if not vp <= agg_p:
+                agg_p = vp
+            if not va <= agg_a:
+                agg_a = va
+    acc[A_OBJECTS_AGG] += agg_p
+    acc[A_OBJECTS_AGG + 1] += agg_a
+
+
 #: The geometries by name.
 GEOMETRIES: dict[str, Geometry] = {
     "line": Geometry(
@@ -265,11 +323,20 @@ GEOMETRIES: dict[str, Geometry] = {
         _PLANE_START, (*_PLANE_START, "object_turn_rate_dps"),
         (("x_m", "y_m"), ("vx_mps", "vy_mps")), (2, 3), _PLANE_ROLES, PLANE_BATCH,
         sig.plane_signal_slot),
+    "objects": Geometry(
+        "objects", 4, ol.OBJECTS_TRACE, ol.NO_STATE, ol.NO_FIELDS, ol.objects_init,
+        ol.objects_slot, objects_accumulate, lambda p: p.constants(), tracker=None,
+        stationary=None, start_keys=(), scenario_keys=ol.SCENARIO_KEYS,
+        path_columns=(("x_m", "y_m"), ("vx_mps", "vy_mps")), velocity_index=(),
+        roles=_PLANE_ROLES, acc_width=N_ACC_OBJECTS, setup=ol.objects_init_array,
+        output_trace=ol.LONG_TRACE, to_output=ol.long_trace,
+        summary_extra=ol.summary_metrics),
 }
 assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
 # each geometry has its policies' module and its policy-kernel adapter in the design layer
 assert tuple(GEOMETRIES) == POLICY_GEOMETRIES == tuple(KERNEL_ADAPTERS)
-assert all(set(g.roles.final.values()) <= set(g.trace.names) for g in GEOMETRIES.values())
+assert all(set(g.roles.final.values()) <= set((g.output_trace or g.trace).names)
+           for g in GEOMETRIES.values())
 
 
 def get_geometry(name: str) -> Geometry:
@@ -281,5 +348,6 @@ def get_geometry(name: str) -> Geometry:
                              f"{', '.join(GEOMETRIES)}") from None
 
 
-__all__ = ["ACC_FIELDS", "GEOMETRIES", "N_ACC", "Geometry", "TraceRoles", "get_geometry",
-           "line_accumulate", "line_init", "line_slot", "plane_accumulate", "plane_slot"]
+__all__ = ["ACC_FIELDS", "A_OBJECTS_AGG", "GEOMETRIES", "N_ACC", "N_ACC_OBJECTS", "Geometry",
+           "TraceRoles", "get_geometry", "line_accumulate", "line_init", "line_slot",
+           "objects_accumulate", "plane_accumulate", "plane_slot"]

@@ -87,6 +87,14 @@ class Scenario:
     object_turn_rate_dps : float
         Plane geometry: the truth moves on a coordinated turn at this rate, deg/s (positive
         counter-clockwise), with the CV process noise on top; 0 = constant velocity.
+    objects : tuple
+        Objects geometry (issue 18): the ``[[objects]]`` tables (mappings of
+        ``simulation.objects_loop.OBJECT_KEYS``), stored as tuples in that order; empty: one
+        object, the plane's default. The UAV starts at ``uav_x_m`` … ``uav_vy_mps``.
+    served_object : int
+        Objects geometry: the index of the object whose device is served (QoS).
+    objective : {"sum", "max"}
+        Objects geometry: Σ_k w_k f_k or max_k w_k f_k.
     object_speed_tau_s : float
         Both geometries: the object's velocity reverts to its initial value with this time
         constant, s (each slot its deviation is multiplied by exp(−ΔT/τ) before the CV
@@ -124,6 +132,9 @@ class Scenario:
     object_speed_tau_s: float = 0.0
     measurement_model: str = "gaussian"
     waveform: dict | None = None
+    objects: tuple = ()
+    served_object: int = 0
+    objective: str = "sum"
 
     def __post_init__(self) -> None:
         from uavisac.simulation.geometry import GEOMETRIES
@@ -136,7 +147,8 @@ class Scenario:
                 f"{', '.join(GEOMETRIES)}")
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name in ("trajectory_csv", "geometry", "measurement_model", "waveform"):
+            if f.name in ("trajectory_csv", "geometry", "measurement_model", "waveform",
+                          "objects", "objective"):
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
                 value
@@ -152,6 +164,10 @@ class Scenario:
                 raise ParameterError(
                     f"scenario {name}={getattr(self, name)!r} out of range; allowed: > 0"
                 )
+        from uavisac.simulation.objects_loop import check_objects_scenario  # issue 18
+
+        objs = check_objects_scenario(self)
+        object.__setattr__(self, "objects", objs)
         own = set(GEOMETRIES[self.geometry].scenario_keys)
         for g in GEOMETRIES.values():
             for name in g.scenario_keys:
@@ -257,7 +273,7 @@ SCENARIO_KEYS: dict[str, ScenarioKeySpec] = {
                                          "velocity (per axis)", allowed="> 0"),
     "trajectory_csv": ScenarioKeySpec("", "CSV file of the object's given path",
                                       allowed="a file", option="scenario file"),
-    "geometry": ScenarioKeySpec("", "line or plane", allowed="line, plane",
+    "geometry": ScenarioKeySpec("", "line, plane or objects", allowed="line, plane, objects",
                                 option="--geometry"),
     "object_x_m": ScenarioKeySpec("m", "initial object x", "plane"),
     "object_y_m": ScenarioKeySpec("m", "initial object y", "plane"),
@@ -279,6 +295,14 @@ SCENARIO_KEYS: dict[str, ScenarioKeySpec] = {
     "waveform": ScenarioKeySpec("", "[waveform] table: its a_i and resource elements "
                                 "replace a1..a4 and n_symbols", allowed="a table",
                                 option="scenario file"),
+    "objects": ScenarioKeySpec("", "[[objects]] tables: x_m, y_m, vx_mps, vy_mps, optional "
+                               "turn_rate_dps, trajectory_csv, prior_std_pos_m, "
+                               "prior_std_vel_mps, weight", "objects",
+                               allowed="1..16 tables", option="scenario file or --objects"),
+    "served_object": ScenarioKeySpec("1", "index of the object whose device is served",
+                                     "objects", allowed="0..M-1", option="scenario file"),
+    "objective": ScenarioKeySpec("", "sum or max of the weighted objects' PCRBs", "objects",
+                                 allowed="sum, max", option="scenario file"),
 }
 if set(SCENARIO_KEYS) != set(scenario_names()):  # pragma: no cover - a programming error
     raise RuntimeError("SCENARIO_KEYS and the Scenario fields differ: "
@@ -341,6 +365,10 @@ def load_scenario_file(path: Path) -> ScenarioFile:
     _check_trajectory_name(data.get("trajectory_csv"))
     if "trajectory_csv" in data and not Path(data["trajectory_csv"]).is_absolute():
         data["trajectory_csv"] = str(path.parent / data["trajectory_csv"])
+    for o in data.get("objects", ()) if isinstance(data.get("objects"), list) else ():
+        csv = o.get("trajectory_csv") if isinstance(o, dict) else None
+        if isinstance(csv, str) and not Path(csv).is_absolute():  # relative to the file
+            o["trajectory_csv"] = str(path.parent / csv)
     return ScenarioFile(Scenario(**data), params, run)
 
 

@@ -118,7 +118,8 @@ STATS = Schema("stats", (
 
 
 def trace_schema(geometry: str) -> Schema:
-    """The trace schema of ``geometry`` (its descriptor's, ``simulation.geometry``)."""
+    """The trace schema of ``geometry`` (its descriptor's, ``simulation.geometry``; the
+    objects geometry: the wide row of ``simulation.objects_loop.OBJECTS_TRACE``)."""
     from uavisac.simulation.geometry import get_geometry
 
     return get_geometry(geometry).trace

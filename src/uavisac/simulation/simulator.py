@@ -20,7 +20,7 @@ from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation.geometry import get_geometry
 from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
-from uavisac.simulation.schema import LINE_TRACE, trace_schema
+from uavisac.simulation.schema import LINE_TRACE
 from uavisac.simulation.setup import (  # noqa: F401 (re-exported)
     fixed_angle_target,
     prepare_run,
@@ -68,8 +68,11 @@ class SimulationResult:
 
     @property
     def schema(self):
-        """The trace schema (names and units of the columns) of the geometry."""
-        return trace_schema(self.scenario.geometry)
+        """The schema (names and units of the columns) of the trace rows: the geometry's
+        output rows (``Geometry.output_trace``; objects: one row per (slot, object)) or its
+        trace."""
+        geom = get_geometry(self.scenario.geometry)
+        return geom.output_trace or geom.trace
 
     def summary(self) -> dict[str, Any]:
         """Parameters used and summary metrics (RMSEs, mean PCRBs, QoS, iterations)."""
@@ -128,6 +131,8 @@ def simulate(
         raise ParameterError(f"trial={trial!r} is not allowed; allowed: an integer >= 0")
     run = prepare_run(params, scenario, policy, alpha, seed)
     trace = run_trial(run, trial)
+    if run.geom.to_output is not None:  # the geometry's output rows (objects: long form)
+        trace = run.geom.to_output(trace)
     return SimulationResult(trace, run.params, run.scenario, run.policy, run.alpha, int(seed),
                             trial)
 
@@ -174,7 +179,7 @@ def run_trial(run, trial: int) -> np.ndarray:
 
 def summarise(result: SimulationResult) -> dict[str, Any]:
     """Summary metrics of a trial over slots 1..N."""
-    tr = result.trace[1:]
+    tr = result.trace[result.trace[:, 0] >= 1]  # slots 1..N (objects: every object's rows)
     col = {name: tr[:, i] for i, name in enumerate(result.schema.names)}
     vmax = result.params.max_speed_mps
     roles = get_geometry(result.geometry).roles  # errors as Euclidean norms
@@ -214,6 +219,9 @@ def summarise(result: SimulationResult) -> dict[str, Any]:
         "final_elev_deg": float(np.degrees(col["elev_rad"][-1])),
         **final,
     }
+    extra = get_geometry(result.geometry).summary_extra
+    if extra is not None:  # the geometry's own metrics (objects: per object)
+        metrics.update(extra(col, se_p, se_v))
     return {
         "params": result.params.to_dict(),
         "geometry": result.geometry,
