@@ -134,15 +134,25 @@ def test_model_page_rows_as_written():
 
 
 # ------------------------------------------------------------------------- docs extensions
-def test_reexported_names_resolve_to_their_definition():
+def test_reexported_names_resolve_to_their_definition(monkeypatch):
+    import numba
+
+    import uavisac.engine.realtime as rt
     from uavisac_refs import canonical_name
+
+    def _probe():  # a numba dispatcher as a module attribute: its Python function's name
+        return 0
+
+    _probe.__module__ = rt.__name__
+    _probe.__qualname__ = "_probe"
+    monkeypatch.setattr(rt, "_probe", numba.njit(_probe), raising=False)
 
     assert canonical_name("uavisac.engine.run_montecarlo") == \
         "uavisac.engine.montecarlo.run_montecarlo"
     assert canonical_name("uavisac.sweep.SweepSpec") == "uavisac.sweep.spec.SweepSpec"
     assert canonical_name("uavisac.SystemParams") == "uavisac.params.SystemParams"
-    assert canonical_name("uavisac.engine.realtime.rt_update") == \
-        "uavisac.engine.realtime.rt_update"  # a numba dispatcher
+    assert canonical_name("uavisac.engine.realtime._probe") == \
+        "uavisac.engine.realtime._probe"  # a numba dispatcher
     assert canonical_name("uavisac.model") == "uavisac.model"
     assert canonical_name("uavisac.model.no_such_function") is None
 
