@@ -136,9 +136,9 @@ def test_model_page_rows_as_written():
 # ------------------------------------------------------------------------- docs extensions
 def test_reexported_names_resolve_to_their_definition(monkeypatch):
     import numba
+    from uavisac_refs import canonical_name
 
     import uavisac.engine.realtime as rt
-    from uavisac_refs import canonical_name
 
     def _probe():  # a numba dispatcher as a module attribute: its Python function's name
         return 0
