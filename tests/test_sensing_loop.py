@@ -59,16 +59,29 @@ def test_bad_scenarios_refused(changes, needle):
     assert needle in str(info.value)
 
 
-def test_scenario_file_and_montecarlo_refusal(tmp_path):
+def test_scenario_file_and_montecarlo_of_the_signal_model(tmp_path):
+    """montecarlo with the signal model: its sums are the geometry's accumulator over
+    simulate's trials (an independent sum here, in trial order) and its traces simulate's."""
     from uavisac.engine.montecarlo import run_montecarlo
+    from uavisac.simulation.geometry import get_geometry
 
     f = tmp_path / "s.toml"
     f.write_text('slots = 2\nmeasurement_model = "signal"\n[waveform]\nkind = "single-carrier"'
                  '\nbandwidth_hz = 1e6\nsymbols = 64\n')
     sc = load_scenario_file(f).scenario
     assert sc.waveform == {"kind": "single-carrier", "bandwidth_hz": 1e6, "symbols": 64}
-    with pytest.raises(ParameterError, match="runs in `uavisac simulate` only"):
-        run_montecarlo(PARAMS, sc, trials=1)
+    mc = run_montecarlo(PARAMS, sc, trials=3, seed=4, trace_trials=(2,))
+    geom = get_geometry("line")
+    expect = np.zeros_like(mc.sums)
+    for i in range(3):
+        tr = simulate(PARAMS, sc, "proposed", seed=4, trial=i).trace
+        for n in range(tr.shape[0]):
+            geom.accumulate(expect[n], tr[n], PARAMS.rate_threshold_bps_hz,
+                            PARAMS.max_speed_mps)
+        if i == 2:
+            np.testing.assert_array_equal(mc.trace(2), tr)
+    np.testing.assert_allclose(mc.sums, expect, rtol=1e-15, atol=0)
+    assert np.isfinite(mc.stats["rmse_pos_m"].values[1:]).all()
 
 
 def test_doppler_beyond_range_refused_at_the_slot():

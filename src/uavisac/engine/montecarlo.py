@@ -484,10 +484,6 @@ def run_montecarlo(
     scenario = scenario if scenario is not None else Scenario()
     if slots is not None:
         scenario = scenario.replace(slots=slots)
-    if scenario.measurement_model == "signal":
-        raise ParameterError("scenario measurement_model='signal' runs in `uavisac simulate` "
-                             "only in this version; allowed here: gaussian (a [waveform] "
-                             "table then sets the a_i)")
     run = prepare_run(params, scenario, policy, alpha, seed)
     params, alpha, key, n_slots = run.params, run.alpha, run.key, run.slots
     trials = _check_int("trials", trials, 1)
@@ -498,6 +494,8 @@ def run_montecarlo(
         from uavisac.engine.stepped import run_batch_montecarlo
 
         return run_batch_montecarlo(run, trials, ids, progress, threads, checkpoint, t_start)
+    if scenario.measurement_model == "signal":  # synthesised echoes: trial by trial
+        return run_signal_montecarlo(run, trials, ids, progress, checkpoint, t_start)
     n_threads = numba.get_num_threads()
     if threads is not None:
         threads = _check_int("threads", threads, 1)
@@ -575,6 +573,60 @@ def run_montecarlo(
         trial_steps_per_s=total_steps / loop_s if loop_s > 0 else math.inf,
         compile_s=compile_s, wall_s=time.perf_counter() - t_start,
     )
+
+
+def run_signal_montecarlo(run, trials: int, ids, progress=None, checkpoint=None,
+                          t_start=None) -> MonteCarloResult:
+    """``run_montecarlo`` with signal-level measurements (``measurement_model = "signal"``):
+    the trials run one after another in Python (``simulator.run_trial``, the echo synthesis
+    and estimators of ``uavisac.sensing`` in NumPy; trial i is ``simulate``'s trial i), and
+    their rows are added to the per-slot sums by the geometry's accumulator in the engine's
+    block order, so the statistics are those the compiled engine would give for the same
+    trials. The checkpoint is saved after every block of :data:`BLOCK` trials."""
+    from uavisac.simulation.simulator import run_trial
+
+    t_start = time.perf_counter() if t_start is None else t_start
+    params, n_slots = run.params, run.slots
+    geom = run.geom
+    gamma = float(params.rate_threshold_bps_hz)
+    vmax = run.k.max_speed_mps
+    traces = np.full((len(ids), n_slots + 1, len(trace_schema(run.geometry))), np.nan)
+    totals = np.zeros((n_slots + 1, geom.acc_width))
+    start = 0
+    if checkpoint is not None:
+        run_id = _run_identity(params, run.scenario, run.spec, run.alpha, trials, run.seed,
+                               ids, run.path)
+        start = _load_checkpoint(checkpoint, run_id, totals, traces)
+    t0 = time.perf_counter()
+    first = start
+    while first < trials:
+        acc = np.zeros((n_slots + 1, geom.acc_width))
+        last = min(first + BLOCK, trials)
+        for i in range(first, last):
+            trace = run_trial(run, i)
+            for n in range(n_slots + 1):
+                geom.accumulate(acc[n], trace[n], gamma, vmax)
+            if i in ids:
+                traces[ids.index(i)] = trace
+        totals += acc
+        first = last
+        if checkpoint is not None:
+            _save_checkpoint(checkpoint, run_id, first, totals, traces)
+        if progress is not None:
+            progress(first * n_slots, trials * n_slots)
+    loop_s = time.perf_counter() - t0
+    stats = stats_from_sums(totals[:, :N_ACC], trials, params.slot_s,
+                            dof=nees_dof(run.geometry))
+    stats.attrs.update(policy=run.policy, alpha=run.alpha, seed=int(run.seed), trials=trials,
+                       params=json.dumps(params.to_dict()),
+                       scenario=json.dumps(dataclasses.asdict(run.scenario)))
+    steps = (trials - start) * n_slots
+    return MonteCarloResult(
+        stats=stats, sums=totals, traces=traces, trace_trials=tuple(ids), params=params,
+        scenario=run.scenario, policy=run.policy, alpha=float(run.alpha), seed=int(run.seed),
+        trials=trials, slots=n_slots, threads=1,
+        trial_steps_per_s=steps / loop_s if loop_s > 0 else math.inf, compile_s=0.0,
+        wall_s=time.perf_counter() - t_start)
 
 
 def _compile(run_chunk, run, args) -> None:

@@ -290,7 +290,8 @@ SCENARIO_KEYS: dict[str, ScenarioKeySpec] = {
                                           "velocity (0: the CV random walk, unbounded "
                                           "speed)", allowed="0 or > 0"),
     "measurement_model": ScenarioKeySpec("", "gaussian (the paper's) or signal (estimates "
-                                         "from synthesised echoes; simulate only)",
+                                         "from synthesised echoes; montecarlo runs it trial by "
+                                         "trial in Python)",
                                          allowed="gaussian, signal", option="scenario file"),
     "waveform": ScenarioKeySpec("", "[waveform] table: its a_i and resource elements "
                                 "replace a1..a4 and n_symbols", allowed="a table",
