@@ -243,3 +243,10 @@ def test_help_lists_commands_in_the_declared_order(capsys):
     names = [r.split()[0] for r in rows if r.startswith("  ") and not r.startswith("   ")]
     assert names == list(COMMAND_ORDER)
     assert names != sorted(names)  # deliberate, not alphabetical
+
+
+def test_steady_state_of_a_geometry_without_one_refused(capsys):
+    """The objects geometry has no steady-state bound (its descriptor has none): one line
+    naming the geometries that have one."""
+    _refused(capsys, ["steady-state", "--geometry", "objects"], "'objects'",
+             "no steady-state bound", "allowed: line, plane")

@@ -31,6 +31,13 @@ def steady_state_command(
 
     params = _sp1_params(param, altitude, alpha, geometry)
     model = get_geometry(geometry).stationary
+    if model is None:
+        from uavisac.params import ParameterError
+        from uavisac.simulation.geometry import GEOMETRIES
+
+        allowed = [g.name for g in GEOMETRIES.values() if g.stationary is not None]
+        raise ParameterError(f"--geometry {geometry!r} has no steady-state bound; allowed: "
+                             f"{', '.join(allowed)}")
     s = steady_state(params, geometry=model)
     if as_json:
         echo_json(s.to_dict(), JSON_KEYS)
