@@ -277,6 +277,8 @@ def test_tracker_layouts_are_derived_and_measurements_checked():
 
     for name, geom in GEOMETRIES.items():
         tk = geom.tracker
+        if tk is None:  # a geometry without a tracker (its Tracker is refused, below)
+            continue
         ends = [o + n for (_, n), o in zip(tk.fields, tk.offsets.values(), strict=True)]
         assert list(tk.offsets.values()) == [0, *ends[:-1]], name
         assert ends[-1] == tk.n_state and {"planned", "slot"} <= set(tk.offsets), name
@@ -289,3 +291,8 @@ def test_tracker_layouts_are_derived_and_measurements_checked():
         trk.update_raw([0.1, 1e-7])
     trk.update_raw([np.nan] * 3)  # prediction only
     assert not trk.planned and trk.state["xhat"].shape == (1,)
+    without = [g for g in GEOMETRIES.values() if g.tracker is None]
+    for geom in without:
+        with pytest.raises(ParameterError, match=f"the {geom.name} geometry has no real-time "
+                                                 "tracker"):
+            Tracker(SystemParams(), "fixed-angle", 0.5, [0.0] * 4, np.eye(4), {}, geom.name)

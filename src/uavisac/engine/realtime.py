@@ -32,7 +32,7 @@ import numpy as np
 
 from uavisac.engine import _cache
 from uavisac.params import ParameterError, SystemParams
-from uavisac.simulation.geometry import get_geometry
+from uavisac.simulation.geometry import GEOMETRIES, get_geometry
 from uavisac.simulation.tracking import (  # noqa: F401 (the layouts, re-exported)
     PR_EST,
     PR_PLANNED,
@@ -115,8 +115,12 @@ class Tracker:
         from uavisac.simulation.setup import fixed_angle_target, resolve_alpha
 
         geom = get_geometry(geometry)
-        spec = _resolve(policy, geometry)
         tk = geom.tracker
+        if tk is None:
+            allowed = [g for g, d in GEOMETRIES.items() if d.tracker is not None]
+            raise ParameterError(f"the {geometry} geometry has no real-time tracker; allowed: "
+                                 f"{', '.join(allowed)}")
+        spec = _resolve(policy, geometry)
         self.params = params
         self.geometry = geometry
         self.policy = spec.ref
