@@ -442,6 +442,52 @@ def default_layout(n: int) -> tuple[tuple, ...]:
     return tuple(out)
 
 
+def _fixed_layout(name: str, objects: tuple[tuple, ...]):
+    """A layout of a fixed number of objects, as a function of n (refusing other n)."""
+    def layout(n: int) -> tuple[tuple, ...]:
+        if n != len(objects):
+            raise ParameterError(f"layout {name!r} with n_objects={n!r} is not allowed; "
+                                 f"allowed: n_objects={len(objects)} (the layout has "
+                                 f"{len(objects)} objects)")
+        return objects
+
+    layout.__doc__ = f"The {name!r} layout ({len(objects)} objects; any other n refused)."
+    layout.n_objects = len(objects)
+    return layout
+
+
+def _o(x_m: float, y_m: float, vx_mps: float, vy_mps: float) -> tuple:
+    return (x_m, y_m, vx_mps, vy_mps, 0.0, None, None, 1.0, None)
+
+
+#: Named layouts of the objects (sweep axis ``layout``): name -> function of the number of
+#: objects n returning the object tuples (:data:`OBJECT_KEYS` order). ``default``:
+#: :func:`default_layout` (n = 1..16); ``ranges`` (three objects at unequal ranges moving
+#: with the UAV: (0, 0), (25, 10), (30, −45) m, 10 m/s along x) and ``crossing`` (objects at
+#: (0, 0) and (−10, 40) m with 10 m/s along x, object 2 from (10, −30) m crossing under the
+#: UAV's path at 12 m/s along y) are docs/objects.md's and ``benchmarks/objects_gains.py``'s
+#: layouts of three objects (n = 3 only).
+LAYOUTS = {
+    "default": default_layout,
+    "ranges": _fixed_layout("ranges", (_o(0.0, 0.0, 10.0, 0.0), _o(25.0, 10.0, 10.0, 0.0),
+                                       _o(30.0, -45.0, 10.0, 0.0))),
+    "crossing": _fixed_layout("crossing", (_o(0.0, 0.0, 10.0, 0.0),
+                                           _o(-10.0, 40.0, 10.0, 0.0),
+                                           _o(10.0, -30.0, 0.0, 12.0))),
+}
+
+
+def layout(name: str, n: int) -> tuple[tuple, ...]:
+    """The objects of layout ``name`` (:data:`LAYOUTS`) with ``n`` objects; a one-line
+    ParameterError for an unknown name or a number of objects the layout does not have."""
+    if name not in LAYOUTS:
+        raise ParameterError(f"layout {name!r} is not allowed; allowed: {', '.join(LAYOUTS)}")
+    if name == "default" and (isinstance(n, bool) or not isinstance(n, int)
+                              or not 1 <= n <= MAX_OBJECTS):
+        raise ParameterError(f"n_objects={n!r} out of range; allowed: 1..{MAX_OBJECTS}")
+    return LAYOUTS[name](n)
+
+
 def objects_init_array(sc, params) -> tuple[np.ndarray, np.ndarray]:
     """(init, path) of an objects run: :data:`I_HEAD` + :data:`I_STRIDE` M floats (module
     docstring) and the given paths (slots + 1, 4 M) (NaN: the truth model)."""
@@ -506,6 +552,7 @@ def long_trace(wide: np.ndarray) -> np.ndarray:
     return np.array(rows)
 
 
-__all__ = ["LONG_TRACE", "NO_FIELDS", "NO_STATE", "OBJECTS_TRACE", "OBJECT_KEYS", "SCENARIO_KEYS",
-           "check_objects_scenario", "default_layout", "long_trace", "normalise_objects",
+__all__ = ["LAYOUTS", "LONG_TRACE", "NO_FIELDS", "NO_STATE", "OBJECTS_TRACE", "OBJECT_KEYS",
+           "SCENARIO_KEYS", "check_objects_scenario", "default_layout", "layout", "long_trace",
+           "normalise_objects",
            "objects_init", "objects_init_array", "objects_slot", "summary_metrics"]

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from uavisac.params import ParameterError
-from uavisac.sweep.spec import SweepSpec
+from uavisac.sweep.spec import OBJECTS_STATS, SweepSpec
 from uavisac.sweep.store import check_store, done_mask, open_writer
 
 #: Seconds to wait for a first worker on an external scheduler.
@@ -129,7 +129,7 @@ def point_store_bytes(spec: SweepSpec, block: int = 4096) -> int:
 
     data = 8 * (spec.slots + 1) + 64  # + the chunk's header
     per_stat = block + block * -(-data // block)  # its directory and the file
-    return len(stat_names()) * per_stat + len(POINT_VARS) * block
+    return len(stat_names(spec.has_objects)) * per_stat + len(POINT_VARS) * block
 
 
 def estimate_sweep(spec: SweepSpec, store: Path, workers: int, overwrite: bool = False
@@ -246,7 +246,8 @@ def _payload(spec: SweepSpec, index: int) -> dict:
     p = spec.point(index)
     return {"index": index, "params": p.params.to_dict(),
             "scenario": dataclasses.asdict(p.scenario), "policy": p.policy,
-            "alpha": p.alpha, "trials": spec.trials, "seed": spec.seed}
+            "alpha": p.alpha, "trials": spec.trials, "seed": spec.seed,
+            "objects_stats": spec.has_objects}
 
 
 def run_sweep(spec: SweepSpec, store: Path, *, workers: int | None = None,
@@ -393,7 +394,8 @@ def _compute(spec, writer, client, as_completed, pending, already, total, progre
                     f"a worker runs other uavisac engine sources than this store was made "
                     f"with (grid point {point.label()}); restart the workers with the same "
                     "installation, or --overwrite")
-            stats = dict(zip(res["names"], res["data"], strict=True))
+            stats = {k: v for k, v in zip(res["names"], res["data"], strict=True)
+                     if k not in OBJECTS_STATS}  # NaN on points of another geometry
             health = checks.assess_montecarlo_stats(stats, spec.trials,
                                                     nees_dof(point.scenario.geometry),
                                                     point.params.max_speed_mps,

@@ -15,6 +15,19 @@ A spec names the Monte Carlo settings and a grid whose Cartesian product is the 
     policy = ["proposed", "right-above", "my_policy.py:mine"]  # names, PATH.py:NAME (relative
                                      # to this file) or MODULE:NAME (`uavisac policies`)
     geometry = ["line", "plane"]     # the geometry (the scenario's keys of that geometry)
+    n_objects = [1, 2, 4]            # objects geometry only: M objects of the layout
+    layout = ["default", "crossing"]  # objects geometry only: simulation.objects_loop.LAYOUTS
+    objective = ["sum", "max"]       # objects geometry only: the design's objective
+
+The objects axes (``n_objects``, ``layout``, ``objective``) need every point's geometry to
+be ``"objects"``. A point with ``n_objects`` or ``layout`` gets the objects of
+``simulation.objects_loop.layout(layout, n_objects)`` (layout ``"default"`` when it is not
+an axis; when n_objects is not an axis, the layout's own number of objects for the layouts
+of a fixed size, else the scenario's number of objects); ``objective`` replaces the
+scenario's. The store of a sweep with the objects geometry holds the served
+object's statistics (``served_object``, 0 by default) under the usual names and the
+objective's aggregate ``objective_pred`` / ``objective_actual`` (see
+:data:`OBJECTS_STATS`).
 
 The axes keep the order of the file: the first axis varies slowest (C order), point ``i`` of
 the sweep is ``numpy.unravel_index(i, shape)``. A grid has at most :data:`MAX_POINTS` points.
@@ -61,12 +74,18 @@ TOP_KEYS = ("trials", "slots", "seed", "scenario", "geometry", "grid")
 MAX_POINTS = 100_000
 #: Grid axis names besides the SystemParams names (string-valued axes).
 EXTRA_AXES = ("policy", "geometry")
+#: Grid axes of the objects geometry only (issue 18): number of objects, layout, objective.
+OBJECTS_AXES = ("n_objects", "layout", "objective")
+#: Statistics a sweep with the objects geometry stores besides the engine's STATS_UNITS
+#: (those of the served object): the objective's aggregate per slot (trial mean of Σ_k w_k
+#: f_k or max_k w_k f_k of the weighted predicted / actual PCRBs; ``objects_stats``).
+OBJECTS_STATS = {"objective_pred": "mixed", "objective_actual": "mixed"}
 
 
 def axis_names() -> tuple[str, ...]:
     """Names a grid axis may have: every SystemParams name (including ``alpha``), ``policy``,
     ``geometry``."""
-    return SystemParams.names() + EXTRA_AXES
+    return SystemParams.names() + EXTRA_AXES + OBJECTS_AXES
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,6 +148,12 @@ class SweepSpec:
         return math.prod(self.shape)
 
     @property
+    def has_objects(self) -> bool:
+        """True if some point has the objects geometry (the store then also holds
+        :data:`OBJECTS_STATS`)."""
+        return "objects" in dict(self.grid).get("geometry", (self.scenario.geometry,))
+
+    @property
     def coords(self) -> dict[str, tuple[Any, ...]]:
         return dict(self.grid)
 
@@ -136,7 +161,8 @@ class SweepSpec:
         """Grid point number ``index`` (C order over the axes)."""
         idx = tuple(int(i) for i in np.unravel_index(index, self.shape))
         values = {name: vals[i] for (name, vals), i in zip(self.grid, idx, strict=True)}
-        changes = {k: v for k, v in values.items() if k not in EXTRA_AXES}
+        changes = {k: v for k, v in values.items()
+                   if k not in EXTRA_AXES + OBJECTS_AXES}
         params = self.base_params.replace(**changes) if changes else self.base_params
         from uavisac.design.registry import policy_ref
 
@@ -145,6 +171,7 @@ class SweepSpec:
         scenario = self.scenario
         if "geometry" in values and values["geometry"] != scenario.geometry:
             scenario = scenario.replace(geometry=values["geometry"])
+        scenario = _objects_scenario(scenario, values)
         return GridPoint(index, idx, values, params, policy, alpha, scenario)
 
     def points(self) -> Iterator[GridPoint]:
@@ -185,6 +212,22 @@ class SweepSpec:
         return json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
 
 
+def _objects_scenario(scenario: Scenario, values: Mapping[str, Any]) -> Scenario:
+    """The scenario of a point with objects axes (module docstring); ``scenario`` if none."""
+    changes: dict[str, Any] = {}
+    if "n_objects" in values or "layout" in values:
+        from uavisac.simulation.objects_loop import LAYOUTS, layout
+
+        name = values.get("layout", "default")
+        fixed = getattr(LAYOUTS.get(name), "n_objects", None)  # a layout of fixed size
+        n = values.get("n_objects", fixed or len(scenario.objects) or 1)
+        changes["objects"] = layout(name, n)
+        changes["served_object"] = scenario.served_object
+    if "objective" in values:
+        changes["objective"] = values["objective"]
+    return scenario.replace(**changes) if changes else scenario
+
+
 def _fmt(v: Any) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
 
@@ -215,6 +258,24 @@ def _normalise_axis(name: str, values: Any) -> tuple[Any, ...]:
                 raise ParameterError(
                     f"grid.geometry value {v!r} is not allowed; allowed: "
                     f"{', '.join(GEOMETRIES)}")
+            out.append(v)
+            continue
+        if name in ("layout", "objective"):
+            from uavisac.design.objects import OBJECTIVES
+            from uavisac.simulation.objects_loop import LAYOUTS
+
+            allowed = LAYOUTS if name == "layout" else OBJECTIVES
+            if v not in allowed:
+                raise ParameterError(f"grid.{name} value {v!r} is not allowed; allowed: "
+                                     f"{', '.join(allowed)}")
+            out.append(v)
+            continue
+        if name == "n_objects":
+            from uavisac.design.objects import MAX_OBJECTS
+
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_OBJECTS:
+                raise ParameterError(f"grid.n_objects value {v!r} out of range; allowed: "
+                                     f"an integer 1..{MAX_OBJECTS}")
             out.append(v)
             continue
         kind = PARAM_SPECS[name].kind
@@ -300,7 +361,8 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None,
     if not isinstance(grid, dict) or not grid:
         raise ParameterError("spec needs a non-empty [grid] table (axis name = list of values)")
     check_names(grid, axis_names(), "grid axis",
-                "allowed: a SystemParams name — see `uavisac params` — or policy")
+                "allowed: a SystemParams name — see `uavisac params` — policy, geometry, "
+                "n_objects, layout or objective")
     axes = tuple((name, _normalise_axis(name, values)) for name, values in grid.items())
     spec = SweepSpec(trials, slots, seed, scenario, base, policy, alpha, axes,
                      None if base_dir is None else str(Path(base_dir).resolve()))
@@ -312,7 +374,34 @@ def parse_spec(data: Mapping[str, Any], base_dir: Path | None = None,
             "files); split the sweep into several specs")
     _validate_points(spec)
     _validate_geometries(spec)
+    _validate_objects(spec)
     return spec
+
+
+def _validate_objects(spec: SweepSpec) -> None:
+    """Objects axes only with the objects geometry; every combination of them builds."""
+    obj_axes = [(name, values) for name, values in spec.grid if name in OBJECTS_AXES]
+    if not obj_axes:
+        return
+    geos = dict(spec.grid).get("geometry", (spec.scenario.geometry,))
+    other = [g for g in geos if g != "objects"]
+    if other:
+        name, values = obj_axes[0]
+        where = "grid point" if "geometry" in spec.axes else "spec"
+        raise ParameterError(
+            f"grid.{name} = [{', '.join(map(_fmt, values))}] is not allowed with the "
+            f"{where} geometry={other[0]!r}; allowed: geometry = \"objects\" (the objects "
+            "axes apply to the objects geometry only)")
+    scen = spec.scenario if spec.scenario.geometry == "objects" else spec.scenario.replace(
+        geometry="objects")
+    names = [name for name, _ in obj_axes]
+    for combo in itertools.product(*(values for _, values in obj_axes)):
+        values = dict(zip(names, combo, strict=True))
+        try:
+            _objects_scenario(scen, values)  # validates the objects and served_object
+        except ParameterError as exc:
+            where = ", ".join(f"{k}={_fmt(v)}" for k, v in values.items())
+            raise ParameterError(f"grid point {where}: {exc}") from None
 
 
 def _validate_geometries(spec: SweepSpec) -> None:
@@ -342,7 +431,8 @@ def _validate_geometries(spec: SweepSpec) -> None:
 
 def _validate_points(spec: SweepSpec) -> None:
     """Build the SystemParams of every distinct parameter combination of the grid."""
-    param_axes = [(name, values) for name, values in spec.grid if name not in EXTRA_AXES]
+    param_axes = [(name, values) for name, values in spec.grid
+                  if name not in EXTRA_AXES + OBJECTS_AXES]
     names = [name for name, _ in param_axes]
     for combo in itertools.product(*(values for _, values in param_axes)):
         changes = dict(zip(names, combo, strict=True))
@@ -365,4 +455,5 @@ def load_spec(path: Path, geometry: str | None = None) -> SweepSpec:
     return parse_spec(data, base_dir=path.parent, geometry_option=option)
 
 
-__all__ = ["GridPoint", "SweepSpec", "axis_names", "load_spec", "parse_spec"]
+__all__ = ["OBJECTS_AXES", "OBJECTS_STATS", "GridPoint", "SweepSpec", "axis_names", "load_spec",
+           "parse_spec"]

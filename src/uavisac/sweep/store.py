@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from uavisac.checks import FLAG_DESCRIPTION
-from uavisac.sweep.spec import EXTRA_AXES, SweepSpec
+from uavisac.sweep.spec import EXTRA_AXES, OBJECTS_STATS, SweepSpec
 
 ATTR_SPEC = "uavisac_sweep_spec"
 ATTR_FORMAT = "uavisac_store_format"
@@ -87,11 +87,22 @@ def engine_stamp() -> str:
     return _cache.package_stamp().hex()
 
 
-def stat_names() -> list[str]:
-    """Names of the per-slot statistics stored per point (engine ``STATS_UNITS`` order)."""
+def stat_names(objects: bool = False) -> list[str]:
+    """Names of the per-slot statistics stored per point (engine ``STATS_UNITS`` order; with
+    ``objects``, a sweep with the objects geometry: then ``spec.OBJECTS_STATS``)."""
     from uavisac.engine.montecarlo import STATS_UNITS
 
-    return list(STATS_UNITS)
+    return list(STATS_UNITS) + (list(OBJECTS_STATS) if objects else [])
+
+
+def _store_has_objects(path: Path) -> bool:
+    """True if the store's spec has the objects geometry (its layout has OBJECTS_STATS)."""
+    try:
+        spec = json.loads(read_attrs(path).get(ATTR_SPEC, "{}"))
+    except Exception:  # noqa: BLE001 - not a store: the caller reports it
+        return False
+    grid = dict((name, values) for name, values in spec.get("grid", ()))
+    return "objects" in grid.get("geometry", (spec.get("scenario", {}).get("geometry"),))
 
 
 def template(spec: SweepSpec):
@@ -105,14 +116,15 @@ def template(spec: SweepSpec):
     n = spec.slots + 1
     coords: dict[str, Any] = {}
     for name, values in spec.grid:
-        coords[name] = np.array(values, dtype=object if name in EXTRA_AXES else None)
+        strings = name in EXTRA_AXES or name in ("layout", "objective")
+        coords[name] = np.array(values, dtype=object if strings else None)
     coords["slot"] = np.arange(n)
     # One dask chunk per variable (never computed: creation writes metadata only, and a
     # dask graph of one task per point would cost O(points) time and memory); the Zarr
     # chunks, one per grid point, are set by the encoding (see store_encoding).
     data = {
         name: (axes + ("slot",), da.full(shape + (n,), np.nan, chunks=-1), {"units": unit})
-        for name, unit in STATS_UNITS.items()
+        for name, unit in (STATS_UNITS | (OBJECTS_STATS if spec.has_objects else {})).items()
     }
     data[CHECKSUM] = (axes, da.zeros(shape, dtype=np.uint64, chunks=-1),
                       {"description": "first 8 bytes (big-endian) of the SHA-256 of the "
@@ -268,8 +280,9 @@ class StoreWriter:
             import zarr
 
             group = zarr.open_group(str(self.path), mode="r+")
-            self._arrays = {name: group[name] for name in stat_names() + POINT_VARS}
-        if list(names) != stat_names():
+            self._arrays = {name: group[name]
+                            for name in stat_names(self.spec.has_objects) + POINT_VARS}
+        if list(names) != stat_names(self.spec.has_objects):
             raise SweepStoreError("a worker returned statistics that do not match this "
                                   "version's store layout (mixed uavisac versions?)")
         idx = tuple(int(i) for i in indices)
@@ -362,7 +375,7 @@ def _open_arrays(path: Path) -> dict[str, Any]:
     import zarr
 
     out = {}
-    for name in stat_names() + POINT_VARS:
+    for name in stat_names(_store_has_objects(path)) + POINT_VARS:
         try:
             out[name] = zarr.open_array(str(Path(path) / name), mode="r")
         except Exception as exc:  # noqa: BLE001 - missing, truncated or altered metadata
@@ -393,7 +406,7 @@ def damaged_points(path: Path) -> list[tuple[int, ...]]:
     idx = [tuple(int(i) for i in ix) for ix in np.argwhere(done)]
     if not idx:
         return []
-    names = stat_names()
+    names = stat_names(_store_has_objects(path))
     full = {}
     for name in names + [WARNINGS, CHECKSUM]:
         a = arrays[name]

@@ -34,7 +34,9 @@ def point_task(point: dict[str, Any]) -> dict[str, Any]:
     ----------
     point : dict
         ``index``, ``params`` (SystemParams dict), ``scenario`` (Scenario dict), ``policy``,
-        ``alpha``, ``trials``, ``seed``.
+        ``alpha``, ``trials``, ``seed``, optional ``objects_stats`` (the sweep has the objects
+        geometry: the statistics are the served object's, followed by
+        ``spec.OBJECTS_STATS``, NaN for a point of another geometry).
 
     Returns
     -------
@@ -54,8 +56,21 @@ def point_task(point: dict[str, Any]) -> dict[str, Any]:
     result = run_montecarlo(params, scenario, point["policy"], point["alpha"],
                             trials=point["trials"], seed=point["seed"], threads=1)
     names = list(STATS_UNITS)
-    data = np.stack([np.asarray(result.stats[name].values, dtype=np.float64)
-                     for name in names])
+    stats = result.stats
+    extra = np.empty((0, result.slots + 1))
+    if point.get("objects_stats", False):
+        from uavisac.engine.montecarlo import objects_stats
+        from uavisac.sweep.spec import OBJECTS_STATS
+
+        extra = np.full((len(OBJECTS_STATS), result.slots + 1), np.nan)
+        if scenario.geometry == "objects":
+            os_ = objects_stats(result)
+            stats = os_.isel(object=scenario.served_object)
+            extra = np.stack([np.asarray(os_[name].values, dtype=np.float64)
+                              for name in OBJECTS_STATS])
+        names += list(OBJECTS_STATS)
+    data = np.concatenate([np.stack([np.asarray(stats[name].values, dtype=np.float64)
+                                     for name in STATS_UNITS]), extra])
     return {"index": point["index"], "names": names, "data": data,
             "trial_steps": result.trials * result.slots,
             "seconds": time.perf_counter() - t0, "engine": stamp}
