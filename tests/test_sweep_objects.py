@@ -4,7 +4,8 @@
 Each stored point must equal an independent ``run_montecarlo`` of the scenario written out
 here (not built by the sweep code): the served object's statistics under the usual names and
 the objective's aggregate. Bad objects axes are refused with one line before anything is
-written. Tiny runs of the ``uniform`` policy (the ``proposed`` objects design is slow).
+written. Tiny runs of the ``fixed-angle`` policy (compiled for the objects and plane
+geometries by other tests too; the ``proposed`` objects design is slow).
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ def cluster():
     from uavisac.simulation.scenario import Scenario
 
     def warm():
-        run_montecarlo(None, Scenario(geometry="objects", slots=1), "uniform", trials=1,
+        run_montecarlo(None, Scenario(geometry="objects", slots=1), "fixed-angle", trials=1,
                        threads=1)
 
     warm()
@@ -77,7 +78,7 @@ def _reference(objects, objective):
     from uavisac.simulation.scenario import Scenario
 
     sc = Scenario(geometry="objects", slots=SLOTS, objects=tuple(objects), objective=objective)
-    return objects_stats(run_montecarlo(SystemParams(), sc, "uniform", None, trials=TRIALS,
+    return objects_stats(run_montecarlo(SystemParams(), sc, "fixed-angle", None, trials=TRIALS,
                                         seed=SEED))
 
 
@@ -100,7 +101,7 @@ def test_objects_sweep_points_equal_the_engine(cluster, tmp_path):
     the served object's statistics and the objective's aggregate."""
     spec = parse_spec({"trials": TRIALS, "slots": SLOTS, "seed": SEED, "geometry": "objects",
                        "grid": {"n_objects": [1, 3], "objective": ["sum", "max"],
-                                "policy": ["uniform"]}})
+                                "policy": ["fixed-angle"]}})
     store = tmp_path / "o.zarr"
     report = run_sweep(spec, store, client=cluster)
     assert report.computed == 4
@@ -110,7 +111,7 @@ def test_objects_sweep_points_equal_the_engine(cluster, tmp_path):
     for n in (1, 3):
         for objective in ("sum", "max"):
             ref = _reference(_default_objects(n), objective)
-            got = ds.sel(n_objects=n, objective=objective, policy="uniform")
+            got = ds.sel(n_objects=n, objective=objective, policy="fixed-angle")
             for name in ("rmse_pos_m", "mean_pcrb_weighted_actual", "nees_mean",
                          "mean_rate_bps_hz"):
                 np.testing.assert_array_equal(got[name].values,
@@ -119,7 +120,7 @@ def test_objects_sweep_points_equal_the_engine(cluster, tmp_path):
                 np.testing.assert_array_equal(got[name].values, ref[name].values,
                                               err_msg=name)
     # the aggregate depends on the objective at M = 3 (sum of three > their max)
-    agg = ds["objective_actual"].sel(n_objects=3, policy="uniform").values[:, 1:]
+    agg = ds["objective_actual"].sel(n_objects=3, policy="fixed-angle").values[:, 1:]
     assert np.all(agg[0] > agg[1])
 
 
@@ -128,16 +129,56 @@ def test_layout_axis_equals_the_engine(cluster, tmp_path):
     of the layout written out in this file."""
     spec = parse_spec({"trials": TRIALS, "slots": SLOTS, "seed": SEED,
                        "grid": {"geometry": ["objects"], "layout": ["crossing", "ranges"],
-                                "policy": ["uniform"]}})
+                                "policy": ["fixed-angle"]}})
     run_sweep(spec, tmp_path / "l.zarr", client=cluster)
     ds = open_sweep(tmp_path / "l.zarr")
     for name, objs in (("crossing", CROSSING), ("ranges", RANGES)):
         ref = _reference(objs, "sum")
-        got = ds.sel(layout=name, geometry="objects", policy="uniform")
+        got = ds.sel(layout=name, geometry="objects", policy="fixed-angle")
         np.testing.assert_array_equal(got["objective_actual"].values,
                                       ref["objective_actual"].values)
         np.testing.assert_array_equal(got["rmse_vel_mps"].values,
                                       ref["rmse_vel_mps"].isel(object=0).values)
+
+
+def test_served_object_statistics_and_mixed_geometries(cluster, tmp_path):
+    """The stored statistics are the served object's (served_object = 1 of a scenario file);
+    a geometry axis mixing plane and objects stores NaN aggregates on the plane point and
+    the plane's engine statistics."""
+    from uavisac.engine.montecarlo import objects_stats, run_montecarlo
+    from uavisac.params import SystemParams
+    from uavisac.simulation.scenario import Scenario
+
+    scen = tmp_path / "scen.toml"
+    scen.write_text('geometry = "objects"\nserved_object = 1\npolicy = "fixed-angle"\n' + "".join(
+        "[[objects]]\n" + "".join(f"{k} = {v}\n" for k, v in o.items()) for o in RANGES))
+    spec = parse_spec({"trials": TRIALS, "slots": SLOTS, "seed": SEED, "scenario": "scen.toml",
+                       "grid": {"objective": ["max"]}}, base_dir=tmp_path)
+    run_sweep(spec, tmp_path / "s.zarr", client=cluster)
+    got = open_sweep(tmp_path / "s.zarr").sel(objective="max")
+    sc = Scenario(geometry="objects", slots=SLOTS, objects=tuple(RANGES), served_object=1,
+                  objective="max")
+    ref = objects_stats(run_montecarlo(SystemParams(), sc, "fixed-angle", None, trials=TRIALS,
+                                       seed=SEED))
+    for name in ("rmse_pos_m", "mean_rate_bps_hz", "objective_actual"):
+        want = ref[name].isel(object=1) if "object" in ref[name].dims else ref[name]
+        np.testing.assert_array_equal(got[name].values, want.values, err_msg=name)
+    assert not np.array_equal(ref["rmse_pos_m"].isel(object=0).values,
+                              ref["rmse_pos_m"].isel(object=1).values)
+
+    spec = parse_spec({"trials": TRIALS, "slots": SLOTS, "seed": SEED,
+                       "grid": {"geometry": ["plane", "objects"], "policy": ["fixed-angle"]}})
+    run_sweep(spec, tmp_path / "m.zarr", client=cluster)
+    ds = open_sweep(tmp_path / "m.zarr").sel(policy="fixed-angle")
+    plane = run_montecarlo(SystemParams(), Scenario(geometry="plane", slots=SLOTS),
+                           "fixed-angle", None, trials=TRIALS, seed=SEED)
+    np.testing.assert_array_equal(ds["rmse_pos_m"].sel(geometry="plane").values,
+                                  plane.stats["rmse_pos_m"].values)
+    assert np.all(np.isnan(ds["objective_pred"].sel(geometry="plane").values))
+    one = objects_stats(run_montecarlo(SystemParams(), Scenario(geometry="objects", slots=SLOTS),
+                                       "fixed-angle", None, trials=TRIALS, seed=SEED))
+    np.testing.assert_array_equal(ds["objective_pred"].sel(geometry="objects").values,
+                                  one["objective_pred"].values)
 
 
 @pytest.mark.parametrize("data, message", [
