@@ -26,18 +26,9 @@ from uavisac.engine.montecarlo import nees_band, objects_stats, run_montecarlo
 from uavisac.simulation import objects_loop as ol
 from uavisac.simulation.scenario import Scenario
 
-
-def _obj(x, y, vx, vy):
-    return {"x_m": x, "y_m": y, "vx_mps": vx, "vy_mps": vy}
-
-
-LAYOUTS = {
-    "default": ol.default_layout(3),
-    "ranges": (_obj(0.0, 0.0, 10.0, 0.0), _obj(25.0, 10.0, 10.0, 0.0),
-               _obj(30.0, -45.0, 10.0, 0.0)),
-    "crossing": (_obj(0.0, 0.0, 10.0, 0.0), _obj(-10.0, 40.0, 10.0, 0.0),
-                 _obj(10.0, -30.0, 0.0, 12.0)),
-}
+#: The three layouts of three objects (``simulation.objects_loop.LAYOUTS``, the sweep axis
+#: ``layout``'s registry).
+LAYOUTS = {name: ol.layout(name, 3) for name in ("default", "ranges", "crossing")}
 
 
 def main(argv=None) -> None:
