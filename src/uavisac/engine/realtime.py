@@ -432,5 +432,149 @@ class PlaneRealTimeTracker(Tracker):
         return self.estimate, self._waypoint()
 
 
-__all__ = ["Estimate", "PlaneRealTimeTracker", "PlaneWaypoint", "RealTimeTracker", "Tracker",
-           "Waypoint", "tracker_functions"]
+@dataclasses.dataclass(frozen=True)
+class ObjectsWaypoint:
+    """The UAV motion and the power split planned for an objects slot.
+
+    Attributes
+    ----------
+    slot : int
+    uav_x_m, uav_y_m, altitude_m : float
+        The UAV's position at the end of the slot, m.
+    uav_vx_mps, uav_vy_mps, uav_vz_mps : float
+        Its velocity during the slot, m/s.
+    design_x_m, design_y_m : float
+        The served object's designed relative position r̆_s, m.
+    design_iters : int
+    qos_ok : bool
+    power_shares : tuple of float
+        Each object's power share β_k (sum 1; 0: the object is not measured this slot).
+    pcrb_pos_pred, pcrb_vel_pred : tuple of float
+        Each object's predicted PCRBs (traces of the position and velocity blocks) at its
+        prediction with its beam's constants.
+    """
+
+    slot: int
+    uav_x_m: float
+    uav_y_m: float
+    altitude_m: float
+    uav_vx_mps: float
+    uav_vy_mps: float
+    uav_vz_mps: float
+    design_x_m: float
+    design_y_m: float
+    design_iters: int
+    qos_ok: bool
+    power_shares: tuple[float, ...]
+    pcrb_pos_pred: tuple[float, ...]
+    pcrb_vel_pred: tuple[float, ...]
+
+
+class ObjectsRealTimeTracker(Tracker):
+    """Slot-by-slot design, power split and tracking of M objects by one UAV (issue 18; one
+    compiled call per slot).
+
+    The equations are the objects closed loop's (the steps of
+    :func:`uavisac.simulation.objects_loop.objects_slot`, through
+    ``simulation.tracking.OBJECTS_TRACKER``): driven with the measurements of an objects
+    ``simulate`` trace it reproduces that trace's waypoints, shares and estimates.
+
+    Parameters
+    ----------
+    params : SystemParams
+    policy : str or PolicySpec
+        A registered objects policy (``uavisac policies``), ``PATH.py:NAME`` or
+        ``MODULE:NAME``.
+    alpha : float or None
+    priors : sequence of (s0, P0)
+        Per object (1 <= M <= 16) the prior mean of its relative state [x, y, v_x, v_y]
+        (object − UAV, m and m/s) and its 4 × 4 MSE matrix (symmetric positive definite).
+    uav_xy : (float, float)
+        The UAV's current horizontal position, m.
+    uav_vxy : (float, float)
+        Its current horizontal velocity, m/s.
+    altitude_m : float, optional
+        Its current altitude (default ``params.altitude_m``).
+    served_object : int
+        The object the served device rides on (0..M − 1).
+    weights : sequence of float, optional
+        The objective's weights w_k >= 0, not all 0 (default all 1).
+    objective : {"sum", "max"}
+    """
+
+    def __init__(self, params: SystemParams, policy, alpha: float | None, priors, uav_xy,
+                 uav_vxy, altitude_m: float | None = None, served_object: int = 0,
+                 weights=None, objective: str = "sum"):
+        try:
+            pairs = [tuple(p) for p in priors]
+        except TypeError:
+            pairs = None
+        if not pairs or any(len(p) != 2 for p in pairs):
+            raise ParameterError(f"priors={priors!r} is not allowed; allowed: 1..16 "
+                                 "(s0, P0) pairs")
+        super().__init__(params, policy, alpha, [p[0] for p in pairs], [p[1] for p in pairs],
+                         {"x_m": uav_xy[0], "y_m": uav_xy[1], "vx_mps": uav_vxy[0],
+                          "vy_mps": uav_vxy[1], "altitude_m": altitude_m,
+                          "served_object": served_object, "weights": weights,
+                          "objective": objective}, "objects")
+        self.n_objects = len(pairs)
+        self._y[:] = np.nan
+
+    @property
+    def estimate(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each object's current posterior (mean [x, y, v_x, v_y], 4 × 4 MSE matrix)."""
+        from uavisac.simulation.tracking import OT_EST
+        from uavisac.sym4 import Sym4, sym4_to_array
+
+        s = self._st
+        return [(s[OT_EST + 14 * i:OT_EST + 14 * i + 4].copy(),
+                 sym4_to_array(Sym4(*s[OT_EST + 14 * i + 4:OT_EST + 14 * i + 14])))
+                for i in range(self.n_objects)]
+
+    def _waypoint(self) -> ObjectsWaypoint:
+        from uavisac.simulation.tracking import OW_PCRB_POS, OW_PCRB_VEL, OW_SHARES
+
+        w = self._wp
+        m = self.n_objects
+
+        def objs(i0):
+            return tuple(float(v) for v in w[i0:i0 + m])
+
+        return ObjectsWaypoint(self.slot, float(w[0]), float(w[1]), float(w[4]), float(w[2]),
+                               float(w[3]), float(w[5]), float(w[6]), float(w[7]), int(w[8]),
+                               bool(w[9]), objs(OW_SHARES), objs(OW_PCRB_POS),
+                               objs(OW_PCRB_VEL))
+
+    def _objects_measurement(self, y) -> np.ndarray:
+        m = 4 * self.n_objects
+        try:
+            a = np.asarray(y, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.size != m:
+            raise ParameterError(f"measurement={y!r} must be {m} numbers (per object "
+                                 "elevation rad, azimuth rad, delay s, Doppler Hz)")
+        self._y[:m] = a
+        return self._y
+
+    def plan(self) -> ObjectsWaypoint:
+        """Plan the next slot (the objects closed loop's steps 1–3)."""
+        self.plan_raw()
+        return self._waypoint()
+
+    def update(self, measurement):
+        """The EKF updates with the 4 M measurements (per object elevation rad, azimuth
+        rad, delay s, Doppler Hz; NaN: missing; an object with a zero share only predicts);
+        returns :attr:`estimate`."""
+        self.update_raw(self._objects_measurement(measurement))
+        return self.estimate
+
+    def step(self, measurement):
+        """Update the planned slot and plan the next (one compiled call); returns
+        (estimate, next waypoint)."""
+        self._step(self._objects_measurement(measurement))
+        return self.estimate, self._waypoint()
+
+
+__all__ = ["Estimate", "ObjectsRealTimeTracker", "ObjectsWaypoint", "PlaneRealTimeTracker",
+           "PlaneWaypoint", "RealTimeTracker", "Tracker", "Waypoint", "tracker_functions"]

@@ -35,7 +35,12 @@ from uavisac.simulation import plane_loop as pl
 from uavisac.simulation import signal_loop as sig
 from uavisac.simulation.batch import LINE_BATCH, PLANE_BATCH, BatchKernels
 from uavisac.simulation.schema import LINE_TRACE, PLANE_TRACE, Schema
-from uavisac.simulation.tracking import LINE_TRACKER, PLANE_TRACKER, TrackerKernels
+from uavisac.simulation.tracking import (
+    LINE_TRACKER,
+    OBJECTS_TRACKER,
+    PLANE_TRACKER,
+    TrackerKernels,
+)
 
 #: Per-slot sums accumulated over trials (columns of the engine's partial sums).
 ACC_FIELDS = (
@@ -325,7 +330,7 @@ GEOMETRIES: dict[str, Geometry] = {
         sig.plane_signal_slot),
     "objects": Geometry(
         "objects", 4, ol.OBJECTS_TRACE, ol.NO_STATE, ol.NO_FIELDS, ol.objects_init,
-        ol.objects_slot, objects_accumulate, lambda p: p.constants(), tracker=None,
+        ol.objects_slot, objects_accumulate, lambda p: p.constants(), tracker=OBJECTS_TRACKER,
         stationary=None, start_keys=(), scenario_keys=ol.SCENARIO_KEYS,
         path_columns=(("x_m", "y_m"), ("vx_mps", "vy_mps")), velocity_index=(),
         roles=_PLANE_ROLES, acc_width=N_ACC_OBJECTS, setup=ol.objects_init_array,

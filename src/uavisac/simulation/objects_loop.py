@@ -157,6 +157,90 @@ def _load_est(S, b):
                               S[b + B_M + 8], S[b + B_M + 9]))
 
 
+@jitable(inline="always")
+def load_estimate(A, i0):
+    """The plane estimate stored as 14 consecutive floats of ``A`` from ``i0`` (x, y, v_x,
+    v_y, then the covariance's upper triangle): an object's posterior in the carried state
+    (at ``O_HEAD + i OB + B_X``) and in the real-time tracker's state."""
+    return PlaneEstimate(A[i0], A[i0 + 1], A[i0 + 2], A[i0 + 3],
+                         Sym4(A[i0 + 4], A[i0 + 5], A[i0 + 6], A[i0 + 7], A[i0 + 8],
+                              A[i0 + 9], A[i0 + 10], A[i0 + 11], A[i0 + 12], A[i0 + 13]))
+
+
+@jitable(inline="always")
+def objects_plan_design(n, m, served, objective, E, e0, stride, weights, uvx_old, uvy_old,
+                        h_old, prev_x, prev_y, policy, alpha, x_star, options, k, pstate, work,
+                        eta_x, eta_y, infos, shares):
+    """Steps 1 and 2 of an objects slot (module docstring): per object the prediction with
+    the UAV keeping its velocity (M_p,k^-1 into ``infos[k]``, η_k into ``eta_x``, ``eta_y``)
+    and the design by the policy (the shares into ``shares``).
+
+    Object k's posterior is :func:`load_estimate` ``(E, e0 + k stride)``; ``weights``,
+    ``uvx_old``, ``uvy_old`` (m/s), ``h_old`` (m) and the previous design ``prev_x``,
+    ``prev_y`` (m) as carried. Returns the projected ``Design``. Shared by
+    :func:`objects_slot` and the real-time tracker (``simulation.tracking``)."""
+    dt = k.slot_s
+    xhat = np.empty(m)
+    yhat = np.empty(m)
+    vxhat = np.empty(m)
+    vyhat = np.empty(m)
+    for i in range(m):
+        est = load_estimate(E, e0 + i * stride)
+        keep = plane_ekf_predict(est, 0.0, 0.0, 0.0, 0.0, k)
+        info = sym4_inverse(keep.cov)
+        pl._store_sym4(infos[i], 0, info)
+        eta_x[i] = keep.x_m + uvx_old * dt
+        eta_y[i] = keep.y_m + uvy_old * dt
+        xhat[i] = est.x_m
+        yhat[i] = est.y_m
+        vxhat[i] = est.vx_mps
+        vyhat[i] = est.vy_mps
+    ctx = objects_context(n, m, served, objective, weights, eta_x, eta_y, xhat, yhat, vxhat,
+                          vyhat, h_old, infos, prev_x, prev_y, alpha, x_star, shares, options,
+                          k)
+    return objects_design(policy, ctx, pstate, work)
+
+
+@jitable(inline="always")
+def objects_fly(eta_x_s, eta_y_s, d, uvx_old, uvy_old, h_old, dt):
+    """Step 3: the UAV's velocity (v_x, v_y, v_z) m/s for the slot from the served object's
+    η_s and design ``d`` and the change (Δv_x, Δv_y) from the carried velocity."""
+    uvx = (eta_x_s - d.x_m) / dt
+    uvy = (eta_y_s - d.y_m) / dt
+    uvz = (d.altitude_m - h_old) / dt
+    return uvx, uvy, uvz, uvx - uvx_old, uvy - uvy_old
+
+
+@jitable(inline="always")
+def objects_predict_object(est, dvx, dvy, k):
+    """Object k's prediction with the slot's control (the UAV's velocity change Δv, m/s)."""
+    dt = k.slot_s
+    return plane_ekf_predict(est, dvx * dt, dvx, dvy * dt, dvy, k)
+
+
+@jitable(inline="always")
+def objects_update_object(pred, prior_info, beta, y_e, y_a, y_d, y_m, h, vz, k):
+    """Step 6 for one object: the iterated EKF update at the prediction with the constants
+    of its beam (share ``beta``; NaN components: missing); ``beta`` = 0: no measurement,
+    the posterior is the prediction."""
+    if beta > 0.0:
+        return plane_iekf_update_info(pred, prior_info, y_e, y_a, y_d, y_m, h, vz,
+                                      PLANE_UPDATE_ITERATIONS, power_constants(k, beta))
+    return pred
+
+
+@jitable(inline="always")
+def objects_predicted_pcrb(pred, prior_info, beta, h, vz, k):
+    """Object k's predicted PCRBs (position, velocity traces) at its prediction with the
+    constants of its beam (step 7's ``pcrb_*_pred``; ``beta`` = 0: the prior alone)."""
+    if beta > 0.0:
+        blocks = plane_prior_blocks(h, prior_info, power_constants(k, beta))
+        return plane_pcrb_blocks(pred.x_m, pred.y_m, pred.vx_mps, pred.vy_mps, h * vz,
+                                 blocks)
+    z = Sym4(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return plane_pcrb_from_information(prior_info, z)
+
+
 @jitable
 def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq22, truth, k,
                  path, work):
@@ -172,38 +256,19 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
     h_old = S[O_UAV_H]
     eta_x = np.empty(m)
     eta_y = np.empty(m)
-    xhat = np.empty(m)
-    yhat = np.empty(m)
-    vxhat = np.empty(m)
-    vyhat = np.empty(m)
     weights = np.empty(m)
     shares = np.empty(m)
     infos = np.empty((m, 10))
-    # 1. prediction with the UAV keeping its velocity (M_p does not depend on the control)
     for i in range(m):
-        b = O_HEAD + i * OB
-        est = _load_est(S, b)
-        keep = plane_ekf_predict(est, 0.0, 0.0, 0.0, 0.0, k)
-        info = sym4_inverse(keep.cov)
-        pl._store_sym4(infos[i], 0, info)
-        eta_x[i] = keep.x_m + uvx_old * dt
-        eta_y[i] = keep.y_m + uvy_old * dt
-        xhat[i] = est.x_m
-        yhat[i] = est.y_m
-        vxhat[i] = est.vx_mps
-        vyhat[i] = est.vy_mps
-        weights[i] = S[b + B_W]
+        weights[i] = S[O_HEAD + i * OB + B_W]
+    # 1. prediction with the UAV keeping its velocity (M_p does not depend on the control)
     # 2. design
-    ctx = objects_context(n, m, served, objective, weights, eta_x, eta_y, xhat, yhat, vxhat,
-                          vyhat, h_old, infos, S[O_PREV_X], S[O_PREV_Y], alpha, x_star,
-                          shares, options, k)
-    d = objects_design(policy, ctx, S[NO_STATE:], work)
+    d = objects_plan_design(n, m, served, objective, S, O_HEAD + B_X, OB, weights, uvx_old,
+                            uvy_old, h_old, S[O_PREV_X], S[O_PREV_Y], policy, alpha, x_star,
+                            options, k, S[NO_STATE:], work, eta_x, eta_y, infos, shares)
     # 3. fly
-    uvx = (eta_x[served] - d.x_m) / dt
-    uvy = (eta_y[served] - d.y_m) / dt
-    uvz = (d.altitude_m - h_old) / dt
-    dvx = uvx - uvx_old
-    dvy = uvy - uvy_old
+    uvx, uvy, uvz, dvx, dvy = objects_fly(eta_x[served], eta_y[served], d, uvx_old, uvy_old,
+                                          h_old, dt)
     ux = S[O_UAV_X] + uvx * dt
     uy = S[O_UAV_Y] + uvy * dt
     h = d.altitude_m
@@ -213,7 +278,8 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
     for i in range(m):
         b = O_HEAD + i * OB
         est = _load_est(S, b)
-        pred = plane_ekf_predict(est, dvx * dt, dvx, dvy * dt, dvy, k)
+        pred = objects_predict_object(est, dvx, dvy, k)
+
         a = infos[i]
         prior_info = Sym4(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9])
         ikey = _object_key(tkey, i)
@@ -244,8 +310,8 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
             y_m = hm + np.sqrt(sm) * standard_normal(ikey, n, 4)
             y_a = wrap_angle_scalar(ha + np.sqrt(sa) * standard_normal(ikey, n, 7))
             # 6. EKF update at the prediction
-            post = plane_iekf_update_info(pred, prior_info, y_e, y_a, y_d, y_m, h, vz,
-                                          PLANE_UPDATE_ITERATIONS, kb)
+            post = objects_update_object(pred, prior_info, beta, y_e, y_a, y_d, y_m, h, vz,
+                                         k)
             # 7. bounds
             blocks = plane_prior_blocks(h, prior_info, kb)
             pp, pv = plane_pcrb_blocks(pred.x_m, pred.y_m, pred.vx_mps, pred.vy_mps, h * vz,

@@ -33,6 +33,7 @@ import numpy as np
 from uavisac._jit import jitable
 from uavisac.bounds.pcrb import predicted_pcrb
 from uavisac.bounds.plane import plane_predicted_pcrb
+from uavisac.design.objects import MAX_OBJECTS, OBJECTIVES
 from uavisac.estimation.ekf import UPDATE_ITERATIONS, iekf_update
 from uavisac.estimation.ekf_plane import (
     PLANE_UPDATE_ITERATIONS,
@@ -41,6 +42,14 @@ from uavisac.estimation.ekf_plane import (
 )
 from uavisac.params import ParameterError
 from uavisac.simulation.closed_loop import plan_slot
+from uavisac.simulation.objects_loop import (
+    load_estimate,
+    objects_fly,
+    objects_plan_design,
+    objects_predict_object,
+    objects_predicted_pcrb,
+    objects_update_object,
+)
 from uavisac.simulation.plane_loop import _store_sym4, plane_plan_slot
 from uavisac.sym4 import Sym4
 
@@ -289,10 +298,174 @@ PLANE_TRACKER = TrackerKernels(
     PLANE_TRACKER_FIELDS, ("elev_rad", "azimuth_rad", "delay_s", "doppler_hz"),
     PLANE_WAYPOINT, plane_tracker_plan, plane_tracker_update, _plane_start)
 
+# ---------------------------------------------------------------------------- the objects
+#: Objects of the objects tracker's state (its fields hold this many; M <= it).
+OT_MAX = MAX_OBJECTS
+# M, served, objective, weights; each posterior (4 + 10); the UAV (x, y, vx, vy, h, the
+# slot's vz); each prediction (4 + 10) and prior information M_p^-1 (10); the shares;
+# the served object's previous design; planned flag, slot
+OBJECTS_TRACKER_FIELDS = (
+    ("m", 1), ("served", 1), ("objective", 1), ("weights", OT_MAX), ("est", 14 * OT_MAX),
+    ("uav_x", 1), ("uav_y", 1), ("uav_vx", 1), ("uav_vy", 1), ("uav_h", 1), ("uav_vz", 1),
+    ("pred", 14 * OT_MAX), ("info", 10 * OT_MAX), ("shares", OT_MAX), ("prev_x", 1),
+    ("prev_y", 1), ("planned", 1), ("slot", 1))
+_OT, _N_OT = state_layout(*OBJECTS_TRACKER_FIELDS)
+(OT_M, OT_SERVED, OT_OBJECTIVE, OT_WEIGHTS, OT_EST, OT_UAV_X, OT_UAV_Y, OT_UAV_VX, OT_UAV_VY,
+ OT_UAV_H, OT_UAV_VZ, OT_PRED, OT_INFO, OT_SHARES, OT_PREV_X, OT_PREV_Y, OT_PLANNED,
+ OT_SLOT) = _OT.values()
+OT_POLICY = _N_OT
+#: Waypoint row: the UAV's waypoint, the served object's design, then per object (M_max
+#: each; NaN beyond M) its power share and predicted PCRBs.
+OBJECTS_WAYPOINT = (
+    "uav_x_m", "uav_y_m", "uav_vx_mps", "uav_vy_mps", "altitude_m", "uav_vz_mps",
+    "design_x_m", "design_y_m", "design_iters", "qos_ok",
+    *(f"power_share_{i}" for i in range(OT_MAX)),
+    *(f"pcrb_pos_pred_{i}" for i in range(OT_MAX)),
+    *(f"pcrb_vel_pred_{i}" for i in range(OT_MAX)))
+OW_SHARES = 10
+OW_PCRB_POS = OW_SHARES + OT_MAX
+OW_PCRB_VEL = OW_PCRB_POS + OT_MAX
+#: Measurement vector: object i's (elevation, azimuth, delay, Doppler) at 4 i .. 4 i + 3.
+OBJECTS_MEASUREMENT = tuple(f"{name}_{i}" for i in range(OT_MAX)
+                            for name in ("elev_rad", "azimuth_rad", "delay_s", "doppler_hz"))
+
+
+@jitable(inline="always")
+def objects_tracker_plan(st, wp, policy, alpha, x_star, options, k, work):
+    """Plan the next objects slot (steps 1–3 of ``objects_loop.objects_slot``: its
+    ``objects_plan_design``, ``objects_fly`` and ``objects_predict_object``) and write its
+    waypoint."""
+    m = int(st[OT_M])
+    served = int(st[OT_SERVED])
+    dt = k.slot_s
+    uvx_old = st[OT_UAV_VX]
+    uvy_old = st[OT_UAV_VY]
+    h_old = st[OT_UAV_H]
+    eta_x = np.empty(m)
+    eta_y = np.empty(m)
+    shares = np.empty(m)
+    infos = np.empty((m, 10))
+    d = objects_plan_design(int(st[OT_SLOT]) + 1, m, served, int(st[OT_OBJECTIVE]), st, OT_EST,
+                            14, st[OT_WEIGHTS:OT_WEIGHTS + m], uvx_old, uvy_old, h_old,
+                            st[OT_PREV_X], st[OT_PREV_Y], policy, alpha, x_star, options, k,
+                            st[OT_POLICY:], work, eta_x, eta_y, infos, shares)
+    uvx, uvy, uvz, dvx, dvy = objects_fly(eta_x[served], eta_y[served], d, uvx_old, uvy_old,
+                                          h_old, dt)
+    st[OT_UAV_X] += uvx * dt
+    st[OT_UAV_Y] += uvy * dt
+    st[OT_UAV_VX] = uvx
+    st[OT_UAV_VY] = uvy
+    st[OT_UAV_H] = d.altitude_m
+    st[OT_UAV_VZ] = uvz
+    st[OT_PREV_X] = d.x_m
+    st[OT_PREV_Y] = d.y_m
+    st[OT_PLANNED] = 1.0
+    st[OT_SLOT] += 1.0
+    for i in range(OT_MAX):
+        wp[OW_SHARES + i] = np.nan
+        wp[OW_PCRB_POS + i] = np.nan
+        wp[OW_PCRB_VEL + i] = np.nan
+    for i in range(m):
+        pred = objects_predict_object(load_estimate(st, OT_EST + 14 * i), dvx, dvy, k)
+        _store_est(st, OT_PRED + 14 * i, pred)
+        a = infos[i]
+        _store_sym4(st, OT_INFO + 10 * i, Sym4(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7],
+                                               a[8], a[9]))
+        st[OT_SHARES + i] = shares[i]
+        pp, pv = objects_predicted_pcrb(pred, _load_sym4(st, OT_INFO + 10 * i), shares[i],
+                                        d.altitude_m, uvz, k)
+        wp[OW_SHARES + i] = shares[i]
+        wp[OW_PCRB_POS + i] = pp
+        wp[OW_PCRB_VEL + i] = pv
+    wp[PW_UAV_X] = st[OT_UAV_X]
+    wp[PW_UAV_Y] = st[OT_UAV_Y]
+    wp[PW_UAV_VX] = uvx
+    wp[PW_UAV_VY] = uvy
+    wp[PW_UAV_H] = d.altitude_m
+    wp[PW_UAV_VZ] = uvz
+    wp[PW_DES_X] = d.x_m
+    wp[PW_DES_Y] = d.y_m
+    wp[PW_ITERS] = d.iterations
+    wp[PW_QOS_OK] = 1.0 if d.qos_ok else 0.0
+
+
+@jitable(inline="always")
+def objects_tracker_update(st, y, k):
+    """The objects filters' update of the planned slot with y: object i's (elevation,
+    azimuth, delay, Doppler) at 4 i .. 4 i + 3 (NaN: missing; a zero share: the object only
+    predicts), by ``objects_loop.objects_update_object``."""
+    m = int(st[OT_M])
+    h = st[OT_UAV_H]
+    vz = st[OT_UAV_VZ]
+    for i in range(m):
+        post = objects_update_object(_load_est(st, OT_PRED + 14 * i),
+                                     _load_sym4(st, OT_INFO + 10 * i), st[OT_SHARES + i],
+                                     y[4 * i], y[4 * i + 1], y[4 * i + 2], y[4 * i + 3], h, vz,
+                                     k)
+        _store_est(st, OT_EST + 14 * i, post)
+    st[OT_PLANNED] = 0.0
+
+
+def _objects_start(st, params, priors_s0, priors_P0, uav) -> None:
+    """Objects priors: ``priors_s0`` (M sequences [x, y, v_x, v_y], object − UAV) and
+    ``priors_P0`` (M 4 × 4 MSE matrices); ``uav`` = {x_m, y_m, vx_mps, vy_mps, altitude_m
+    (None: ``params.altitude_m``), served_object, weights (None: all 1), objective}."""
+    try:
+        m = len(priors_s0)
+    except TypeError:
+        m = None
+    if m is None or not 1 <= m <= OT_MAX or len(priors_P0) != m:
+        raise ParameterError(f"priors: {m!r} objects is not allowed; allowed: 1..{OT_MAX} "
+                             "(s0, P0) pairs")
+    checked = [_check_prior(s0, P0, 4, f"priors[{i}] s0")
+               for i, (s0, P0) in enumerate(zip(priors_s0, priors_P0, strict=True))]
+    h = params.altitude_m if uav.get("altitude_m") is None else float(uav["altitude_m"])
+    _check_finite(("uav_xy", uav["x_m"]), ("uav_xy", uav["y_m"]), ("uav_vxy", uav["vx_mps"]),
+                  ("uav_vxy", uav["vy_mps"]), ("altitude_m", h))
+    if h <= 0:
+        raise ParameterError(f"altitude_m={h!r} out of range; allowed: > 0")
+    served = uav.get("served_object", 0)
+    if isinstance(served, bool) or not isinstance(served, int | np.integer) or \
+            not 0 <= served < m:
+        raise ParameterError(f"served_object={served!r} out of range; allowed: 0..{m - 1}")
+    weights = uav.get("weights")
+    w = np.ones(m) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+    if (w.shape != (m,) or not np.all(np.isfinite(w)) or np.any(w < 0)
+            or not np.any(w > 0)):
+        raise ParameterError(f"weights={weights!r} is not allowed; allowed: {m} finite "
+                             "numbers >= 0, not all 0")
+    objective = uav.get("objective", "sum")
+    if objective not in OBJECTIVES:
+        raise ParameterError(f"objective={objective!r} is not allowed; allowed: "
+                             f"{', '.join(OBJECTIVES)}")
+    st[:OT_POLICY] = np.nan
+    st[OT_M] = m
+    st[OT_SERVED] = served
+    st[OT_OBJECTIVE] = OBJECTIVES.index(objective)
+    st[OT_WEIGHTS:OT_WEIGHTS + m] = w
+    for i, (s0, P0) in enumerate(checked):
+        e = OT_EST + 14 * i
+        st[e:e + 4] = s0
+        st[e + 4:e + 14] = [P0[a, b] for a in range(4) for b in range(a, 4)]
+    st[[OT_UAV_X, OT_UAV_Y]] = uav["x_m"], uav["y_m"]
+    st[[OT_UAV_VX, OT_UAV_VY]] = uav["vx_mps"], uav["vy_mps"]
+    st[OT_UAV_H] = h
+    st[OT_UAV_VZ] = 0.0
+    st[OT_PLANNED] = 0.0
+    st[OT_SLOT] = 0.0
+
+
+OBJECTS_TRACKER = TrackerKernels(
+    OBJECTS_TRACKER_FIELDS, OBJECTS_MEASUREMENT, OBJECTS_WAYPOINT, objects_tracker_plan,
+    objects_tracker_update, _objects_start)
+
 assert LINE_TRACKER.n_state == R_POLICY and PLANE_TRACKER.n_state == PR_POLICY
 assert LINE_TRACKER.offsets["slot"] == R_SLOT and PLANE_TRACKER.offsets["slot"] == PR_SLOT
 assert len(LINE_WAYPOINT) == 7 and len(PLANE_WAYPOINT) == 12
+assert OBJECTS_TRACKER.n_state == OT_POLICY and OBJECTS_TRACKER.offsets["slot"] == OT_SLOT
+assert len(OBJECTS_WAYPOINT) == OW_PCRB_VEL + OT_MAX
 
-__all__ = ["LINE_TRACKER", "PLANE_TRACKER", "TrackerKernels", "line_tracker_plan",
-           "line_tracker_update", "plane_tracker_plan", "plane_tracker_update",
+__all__ = ["LINE_TRACKER", "OBJECTS_TRACKER", "PLANE_TRACKER", "TrackerKernels",
+           "line_tracker_plan", "line_tracker_update", "objects_tracker_plan",
+           "objects_tracker_update", "plane_tracker_plan", "plane_tracker_update",
            "state_layout"]
