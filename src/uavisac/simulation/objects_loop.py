@@ -573,5 +573,7 @@ def long_trace(wide: np.ndarray) -> np.ndarray:
 
 
 __all__ = ["LONG_TRACE", "NO_FIELDS", "NO_STATE", "OBJECTS_TRACE", "OBJECT_KEYS", "SCENARIO_KEYS",
-           "check_objects_scenario", "default_layout", "long_trace", "normalise_objects",
-           "objects_init", "objects_init_array", "objects_slot", "summary_metrics"]
+           "check_objects_scenario", "default_layout", "load_estimate", "long_trace",
+           "normalise_objects", "objects_fly", "objects_init", "objects_init_array",
+           "objects_plan_design", "objects_predict_object", "objects_predicted_pcrb",
+           "objects_slot", "objects_update_object", "summary_metrics"]
