@@ -269,3 +269,11 @@ def test_a_batch_policy_with_the_signal_model_is_refused():
                                              r"measurement_model='gaussian' only"):
         simulate(SystemParams(n_tx=8, n_rx=8, rate_threshold_bps_hz=0.0), scen,
                  f"{BATCH}:fixed_angle_np_line", seed=0)
+
+
+def test_a_geometry_without_batch_kernels_is_refused():
+    """The objects geometry has no batch kernels yet: the stepped engine refuses it in one
+    line naming the geometries that have them."""
+    with pytest.raises(ParameterError, match=r"the objects geometry has no stepped engine "
+                                             r"\(no batch kernels\); allowed: line, plane"):
+        SteppedRun(None, Scenario(geometry="objects", slots=2), None, 0.5, 4, 0)

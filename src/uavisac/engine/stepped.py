@@ -57,7 +57,7 @@ from uavisac.simulation.batch import (
     context_struct,
     fill_designs,
 )
-from uavisac.simulation.geometry import get_geometry
+from uavisac.simulation.geometry import GEOMETRIES, get_geometry
 from uavisac.simulation.random import trial_key
 from uavisac.simulation.scenario import Scenario
 
@@ -193,6 +193,11 @@ class SteppedRun:
             raise ParameterError(f"policy {run.policy!r} is not a batch policy; allowed: a "
                                  "policy registered with batch=True (run a compiled policy "
                                  "with run_montecarlo)")
+        if run.geom.batch is None:
+            raise ParameterError(f"the {run.geometry} geometry has no stepped engine (no batch "
+                                 "kernels); allowed: "
+                                 + ", ".join(g for g, d in GEOMETRIES.items()
+                                             if d.batch is not None))
         self.setup = run
         self.spec = run.spec if policy is not None else None
         self.geometry = run.geometry
