@@ -171,6 +171,34 @@ class Tracker:
         raise ParameterError(
             f"measurement={y!r} must be {m.size} numbers ({', '.join(self._tk.measurement)})")
 
+    @property
+    def estimate(self):
+        """The current posterior: the tracker state by field (the subclasses: their
+        geometry's result type)."""
+        return self.state
+
+    def _waypoint(self):
+        return self.waypoint_row()
+
+    def plan(self):
+        """Plan the next slot (closed-loop steps 1–3): the waypoint (the subclasses: their
+        geometry's waypoint type)."""
+        self.plan_raw()
+        return self._waypoint()
+
+    def update(self, measurement):
+        """The filter's update of the planned slot with the measurement (the geometry's
+        ``TrackerKernels.measurement``; NaN components: missing, all NaN: prediction only);
+        returns :attr:`estimate`."""
+        self.update_raw(measurement)
+        return self.estimate
+
+    def step(self, measurement):
+        """Update the planned slot with its measurement and plan the next (one compiled
+        call); returns (estimate, next waypoint)."""
+        self._step(measurement)
+        return self.estimate, self._waypoint()
+
     def plan_raw(self) -> np.ndarray:
         """Plan the next slot (closed-loop steps 1–3); the waypoint row (a view)."""
         if self.planned:
@@ -315,26 +343,6 @@ class RealTimeTracker(Tracker):
         return Waypoint(self.slot, float(w[0]), float(w[1]), float(w[2]), int(w[3]),
                         bool(w[4]), float(w[5]), float(w[6]))
 
-    def plan(self) -> Waypoint:
-        """Plan the next slot: design and the UAV's waypoint (closed-loop steps 1–3)."""
-        self.plan_raw()
-        return self._waypoint()
-
-    def update(self, measurement) -> Estimate:
-        """EKF update of the planned slot with y = (elevation rad, delay s, Doppler Hz).
-
-        NaN components are missing measurements (all NaN: prediction only).
-        """
-        self.update_raw(measurement)
-        return self.estimate
-
-    def step(self, measurement) -> tuple[Estimate, Waypoint]:
-        """Update the planned slot with its measurement and plan the next (one compiled call).
-
-        Returns the new estimate and the next waypoint.
-        """
-        self._step(measurement)
-        return self.estimate, self._waypoint()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -418,22 +426,6 @@ class PlaneRealTimeTracker(Tracker):
                              float(w[3]), float(w[5]), float(w[6]), float(w[7]), int(w[8]),
                              bool(w[9]), float(w[10]), float(w[11]))
 
-    def plan(self) -> PlaneWaypoint:
-        """Plan the next slot (closed-loop steps 1–3)."""
-        self.plan_raw()
-        return self._waypoint()
-
-    def update(self, measurement):
-        """EKF update with y = (elevation rad, azimuth rad, delay s, Doppler Hz) (NaN:
-        missing)."""
-        self.update_raw(measurement)
-        return self.estimate
-
-    def step(self, measurement):
-        """Update the planned slot and plan the next (one compiled call); returns
-        (estimate, next waypoint)."""
-        self._step(measurement)
-        return self.estimate, self._waypoint()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -549,7 +541,7 @@ class ObjectsRealTimeTracker(Tracker):
                                bool(w[9]), objs(OW_SHARES), objs(OW_PCRB_POS),
                                objs(OW_PCRB_VEL))
 
-    def _objects_measurement(self, y) -> np.ndarray:
+    def _measurement(self, y) -> np.ndarray:
         m = 4 * self.n_objects
         try:
             a = np.asarray(y, dtype=float).reshape(-1)
@@ -561,23 +553,6 @@ class ObjectsRealTimeTracker(Tracker):
         self._y[:m] = a
         return self._y
 
-    def plan(self) -> ObjectsWaypoint:
-        """Plan the next slot (the objects closed loop's steps 1–3)."""
-        self.plan_raw()
-        return self._waypoint()
-
-    def update(self, measurement):
-        """The EKF updates with the 4 M measurements (per object elevation rad, azimuth
-        rad, delay s, Doppler Hz; NaN: missing; an object with a zero share only predicts);
-        returns :attr:`estimate`."""
-        self.update_raw(self._objects_measurement(measurement))
-        return self.estimate
-
-    def step(self, measurement):
-        """Update the planned slot and plan the next (one compiled call); returns
-        (estimate, next waypoint)."""
-        self._step(self._objects_measurement(measurement))
-        return self.estimate, self._waypoint()
 
 
 __all__ = ["Estimate", "ObjectsRealTimeTracker", "ObjectsWaypoint", "PlaneRealTimeTracker",
