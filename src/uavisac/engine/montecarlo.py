@@ -289,18 +289,19 @@ class MonteCarloResult:
                                      float(self.stats["nees_hi95"].values[0])],
             "final_elev_deg": float(np.degrees(st["mean_elev_rad"].values[-1])),
         }
-        if self.scenario.geometry == "objects":
-            os_ = objects_stats(self).isel(slot=slice(1, None))
-            metrics["objects"] = [{
-                "object": int(i),
-                "rmse_pos_m": float(np.sqrt(np.mean(os_["rmse_pos_m"].values[i] ** 2))),
-                "rmse_vel_mps": float(np.sqrt(np.mean(os_["rmse_vel_mps"].values[i] ** 2))),
+        units = get_geometry(self.scenario.geometry).units
+        if units is not None:
+            us = unit_stats(self).isel(slot=slice(1, None))
+            metrics[units.dim + "s"] = [{
+                units.dim: int(i),
+                "rmse_pos_m": float(np.sqrt(np.mean(us["rmse_pos_m"].values[i] ** 2))),
+                "rmse_vel_mps": float(np.sqrt(np.mean(us["rmse_vel_mps"].values[i] ** 2))),
                 "mean_pcrb_weighted_actual": float(
-                    np.mean(os_["mean_pcrb_weighted_actual"].values[i])),
-                "nees_mean": float(np.mean(os_["nees_mean"].values[i])),
-            } for i in range(os_.sizes["object"])]
-            metrics["mean_objective_pred"] = float(np.mean(os_["objective_pred"].values))
-            metrics["mean_objective_actual"] = float(np.mean(os_["objective_actual"].values))
+                    np.mean(us["mean_pcrb_weighted_actual"].values[i])),
+                "nees_mean": float(np.mean(us["nees_mean"].values[i])),
+            } for i in range(us.sizes[units.dim])]
+            for name, _ in units.aggregates:
+                metrics[f"mean_{name}"] = float(np.mean(us[name].values))
         return {
             "params": self.params.to_dict(),
             "geometry": self.scenario.geometry,
@@ -764,33 +765,44 @@ def _load_checkpoint(path, run_id: str, totals, traces) -> int:
     return next_trial
 
 
-def objects_stats(result: MonteCarloResult):
-    """The per-object statistics of an objects run (issue 18) as an :class:`xarray.Dataset`
-    with dimensions (object, slot): each object's :data:`STATS_UNITS` from its own sums, and
-    the objective's aggregate ``objective_pred`` / ``objective_actual`` (the trial mean of
-    Σ_k w_k or max_k w_k of the weighted predicted / actual PCRBs; dimension slot)."""
+def unit_stats(result: MonteCarloResult):
+    """The per-unit statistics of a run whose geometry has units (``Geometry.units``; the
+    objects geometry of issue 18: one unit per object) as an :class:`xarray.Dataset` with
+    dimensions (unit, slot) — each unit's :data:`STATS_UNITS` from its own sums — and the
+    trial means of the units' aggregates (the objects geometry: ``objective_pred`` /
+    ``objective_actual``, the trial mean of Σ_k w_k or max_k w_k of the weighted predicted /
+    actual PCRBs; dimension slot). None for a geometry without units."""
     import xarray as xr
 
-    from uavisac.simulation.geometry import A_OBJECTS_AGG
-
-    m = len(result.scenario.objects)
+    units = get_geometry(result.scenario.geometry).units
+    if units is None:
+        return None
+    m = units.count(result.scenario)
     per = [stats_from_sums(result.sums[:, i * N_ACC:(i + 1) * N_ACC], result.trials,
-                           result.params.slot_s, dof=4) for i in range(m)]
-    ds = xr.concat(per, dim="object").assign_coords(object=np.arange(m))
-    agg = result.sums[:, A_OBJECTS_AGG:A_OBJECTS_AGG + 2] / float(result.trials)
-    ds["objective_pred"] = ("slot", agg[:, 0], {"units": "mixed"})
-    ds["objective_actual"] = ("slot", agg[:, 1], {"units": "mixed"})
-    ds.attrs.update(result.stats.attrs, objective=result.scenario.objective,
-                    served_object=result.scenario.served_object)
+                           result.params.slot_s, dof=result.nees_dof) for i in range(m)]
+    ds = xr.concat(per, dim=units.dim).assign_coords({units.dim: np.arange(m)})
+    for name, col in units.aggregates:
+        ds[name] = ("slot", result.sums[:, col] / float(result.trials), {"units": "mixed"})
+    ds.attrs.update(result.stats.attrs, **units.attrs(result.scenario))
+    return ds
+
+
+def objects_stats(result: MonteCarloResult):
+    """The per-object statistics of an objects run (issue 18): :func:`unit_stats` with the
+    dimension ``object`` (ValueError for another geometry)."""
+    ds = unit_stats(result)
+    if ds is None or "object" not in ds.dims:
+        raise ValueError(f"geometry={result.scenario.geometry!r} has no objects")
     return ds
 
 
 def write_outputs(result: MonteCarloResult, out_dir) -> list:
     """Write ``stats.csv``, ``stats.nc``, ``summary.json`` (and ``traces.nc``) atomically.
 
-    Objects geometry: ``stats.csv`` in long form (one row per (object, slot), an ``object``
-    column, the aggregate ``objective_pred`` / ``objective_actual`` repeated on the rows of
-    its slot), ``stats.nc`` with an ``object`` dimension (:func:`objects_stats`).
+    A geometry with units (``Geometry.units``; the objects geometry): ``stats.csv`` in long
+    form (one row per (unit, slot), a unit column (``object``), the units' aggregates
+    (``objective_pred`` / ``objective_actual``) repeated on the rows of their slot),
+    ``stats.nc`` with the unit dimension (:func:`unit_stats`).
     """
     from pathlib import Path
 
@@ -798,16 +810,16 @@ def write_outputs(result: MonteCarloResult, out_dir) -> list:
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    stats = result.stats
-    if result.scenario.geometry == "objects":
-        stats = objects_stats(result)
-        m, n = stats.sizes["object"], stats.sizes["slot"]
-        cols = {"object": np.repeat(np.arange(m), n),
+    stats = unit_stats(result)
+    if stats is not None:
+        units = get_geometry(result.scenario.geometry).units
+        m, n = stats.sizes[units.dim], stats.sizes["slot"]
+        cols = {units.dim: np.repeat(np.arange(m), n),
                 "slot": np.tile(stats["slot"].values.astype(np.int64), m)}
         cols.update({name: stats[name].values.reshape(-1) for name in STATS_UNITS})
-        cols.update({name: np.tile(stats[name].values, m)
-                     for name in ("objective_pred", "objective_actual")})
+        cols.update({name: np.tile(stats[name].values, m) for name, _ in units.aggregates})
     else:
+        stats = result.stats
         cols = {"slot": result.stats["slot"].values.astype(np.int64)}
         cols.update({name: result.stats[name].values for name in STATS_UNITS})
     paths = [write_csv(out_dir / "stats.csv", cols)]
@@ -823,4 +835,4 @@ def write_outputs(result: MonteCarloResult, out_dir) -> list:
 
 
 __all__ = ["ACC_FIELDS", "BLOCK", "MonteCarloResult", "STATS_UNITS", "nees_band",
-           "objects_stats", "run_montecarlo", "stats_from_sums", "write_outputs"]
+           "objects_stats", "run_montecarlo", "stats_from_sums", "unit_stats", "write_outputs"]

@@ -222,6 +222,11 @@ class Geometry:
     summary_extra : callable or None
         ``summary_extra(col, se_pos, se_vel) -> dict``: metrics the summary adds (columns
         of the output rows of slots 1..N, squared position and velocity errors).
+    units : UnitSums or None
+        For a geometry whose per-slot sums hold the statistics of several units (the
+        objects geometry: one block of :data:`N_ACC` columns per object) and aggregates
+        over them: what the engine's per-unit statistics, ``stats.csv`` / ``stats.nc`` and
+        the summary read (``engine.montecarlo.unit_stats``); None: one unit.
     """
 
     name: str
@@ -247,12 +252,37 @@ class Geometry:
     output_trace: Schema | None = None
     to_output: Callable | None = None
     summary_extra: Callable | None = None
+    units: UnitSums | None = None
 
     def policies(self) -> tuple[str, ...]:
         """The names of the registered policies of this geometry (``uavisac policies``)."""
         from uavisac.design.registry import policy_names
 
         return tuple(policy_names(self.name))
+
+
+class UnitSums(NamedTuple):
+    """The units of a geometry's per-slot sums (:attr:`Geometry.units`).
+
+    Attributes
+    ----------
+    dim : str
+        Name of the units' dimension in ``stats.nc`` and of the column of ``stats.csv``
+        (``"object"``); the summary lists the units' metrics under ``dim + "s"``.
+    count : callable
+        ``count(scenario) -> int``: units of a run; unit i's statistics are the sums'
+        columns [i N_ACC, (i + 1) N_ACC).
+    aggregates : tuple of (str, int)
+        Per-slot sums over the units (name, column): their trial means are stored beside
+        the units' statistics, and their slot means in the summary as ``mean_<name>``.
+    attrs : callable
+        ``attrs(scenario) -> dict``: attributes of the per-unit dataset.
+    """
+
+    dim: str
+    count: Callable
+    aggregates: tuple[tuple[str, int], ...]
+    attrs: Callable
 
 
 class TraceRoles(NamedTuple):
@@ -335,7 +365,11 @@ GEOMETRIES: dict[str, Geometry] = {
         path_columns=(("x_m", "y_m"), ("vx_mps", "vy_mps")), velocity_index=(),
         roles=_PLANE_ROLES, acc_width=N_ACC_OBJECTS, setup=ol.objects_init_array,
         output_trace=ol.LONG_TRACE, to_output=ol.long_trace,
-        summary_extra=ol.summary_metrics),
+        summary_extra=ol.summary_metrics, units=UnitSums(
+            "object", lambda scenario: len(scenario.objects),
+            (("objective_pred", A_OBJECTS_AGG), ("objective_actual", A_OBJECTS_AGG + 1)),
+            lambda scenario: {"objective": scenario.objective,
+                              "served_object": scenario.served_object})),
 }
 assert all(g.n_fields == len(g.trace) for g in GEOMETRIES.values())
 # each geometry has its policies' module and its policy-kernel adapter in the design layer
@@ -354,5 +388,5 @@ def get_geometry(name: str) -> Geometry:
 
 
 __all__ = ["ACC_FIELDS", "A_OBJECTS_AGG", "GEOMETRIES", "N_ACC", "N_ACC_OBJECTS", "Geometry",
-           "TraceRoles", "get_geometry", "line_accumulate", "line_init", "line_slot",
+           "TraceRoles", "UnitSums", "get_geometry", "line_accumulate", "line_init", "line_slot",
            "objects_accumulate", "plane_accumulate", "plane_slot"]
