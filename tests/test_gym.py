@@ -159,3 +159,13 @@ def test_the_ppo_example_parses_its_arguments(monkeypatch, capsys):
     assert exc.value.code == 0
     text = capsys.readouterr().out
     assert "--timesteps" in text and "--num-envs" in text
+
+
+def test_a_geometry_without_an_environment_is_refused_in_one_line():
+    from uavisac.gym.envs import GYM_GEOMETRIES, TrackingCore
+
+    assert "objects" not in GYM_GEOMETRIES
+    with pytest.raises(ParameterError) as e:
+        TrackingCore("objects", 2)
+    msg = str(e.value)
+    assert "\n" not in msg and "geometry='objects'" in msg and "line, plane" in msg

@@ -37,6 +37,9 @@ Reward (``reward=``), normalised by the steady-state bound b(x_ss) (``uavisac st
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import NamedTuple
+
 import gymnasium
 import numpy as np
 from gymnasium import spaces
@@ -48,6 +51,7 @@ from uavisac.params import ParameterError, SystemParams
 from uavisac.simulation import closed_loop as cl
 from uavisac.simulation import plane_loop as pl
 from uavisac.simulation.batch import project_feasible_batch
+from uavisac.simulation.geometry import get_geometry
 from uavisac.simulation.scenario import Scenario
 
 ACTION_MODES = ("normalised", "position")
@@ -68,6 +72,76 @@ OBSERVATION_FIELDS = {
               ("alt_hi", "m"), ("slot_fraction", "1")),
 }
 assert all(len(OBSERVATION_FIELDS[g]) == OBS_DIM[g] for g in OBS_DIM)
+
+
+# ------------------------------------------------------------------ the geometries' parts
+def _line_observe(o, S, C, run):
+    o[:, 0:5] = S[:, cl.S_XHAT:cl.S_M22 + 1]
+    o[:, 5] = S[:, cl.S_UAV_VEL]
+    o[:, 6] = C[4]
+    o[:, 7] = C[5]
+
+
+def _plane_observe(o, S, C, run):
+    k = run.setup.k
+    o[:, 0:14] = S[:, pl.Q_X:pl.Q_M + 10]
+    o[:, 14:17] = S[:, pl.Q_UAV_VX:pl.Q_UAV_H + 1]
+    o[:, 17] = C[0]
+    o[:, 18] = C[1]
+    o[:, 19] = k.max_speed_mps * k.slot_s
+    o[:, 20] = C[6]
+    o[:, 21] = C[8]
+    o[:, 22] = C[9]
+
+
+def _line_design(a, C, run, action_dim):
+    return C[4] + 0.5 * (a[:, 0] + 1.0) * (C[5] - C[4])
+
+
+def _plane_design(a, C, run, action_dim):
+    k = run.setup.k
+    reach = k.max_speed_mps * k.slot_s
+    scale = reach / np.maximum(1.0, np.hypot(a[:, 0], a[:, 1]))
+    eta_x, eta_y = C[0], C[1]
+    px = eta_x + scale * a[:, 0]
+    py = eta_y + scale * a[:, 1]
+    rq = C[6]
+    if action_dim == 3:
+        h = C[8] + 0.5 * (a[:, 2] + 1.0) * (C[9] - C[8])
+        if k.qos_gain > 0.0:
+            with np.errstate(invalid="ignore"):
+                rq = np.sqrt(k.snr_const_m2 / k.qos_gain - h * h)
+    x, y = project_feasible_batch(px, py, eta_x, eta_y, reach, rq)
+    feasible = C[11] != 0.0
+    out = np.empty((a.shape[0], action_dim))
+    out[:, 0] = np.where(feasible & np.isfinite(x), x, eta_x)
+    out[:, 1] = np.where(feasible & np.isfinite(y), y, eta_y)
+    if action_dim == 3:
+        out[:, 2] = h
+    return out
+
+
+class GymGeometry(NamedTuple):
+    """What an environment needs of one geometry (module docstring): the observation's
+    entries (:data:`OBSERVATION_FIELDS`; the last, n/N, is written by the core), the
+    action's dimension, and the observation and normalised-action kernels
+    (``observe(o, state, context, run)`` writes o[:, :-1]; ``design(a, context, run,
+    action_dim)`` maps clipped actions onto the feasible set). The rewards read the trace
+    by the geometry descriptor's roles (``simulation.geometry.TraceRoles``)."""
+
+    action_dim: Callable
+    observe: Callable
+    design: Callable
+    position: Callable
+
+
+#: The geometries with environments (those with batch kernels; ``simulation.batch``).
+GYM_GEOMETRIES = {
+    "line": GymGeometry(lambda params: 1, _line_observe, _line_design, lambda a: a[:, 0]),
+    "plane": GymGeometry(lambda params: 3 if params.max_climb_mps > 0 else 2, _plane_observe,
+                         _plane_design, lambda a: a),
+}
+assert set(GYM_GEOMETRIES) == set(OBS_DIM) == set(OBSERVATION_FIELDS)
 
 
 class TrackingCore:
@@ -110,7 +184,11 @@ class TrackingCore:
         if scenario.geometry != geometry:
             raise ParameterError(f"scenario geometry={scenario.geometry!r} is not allowed "
                                  f"here; allowed: {geometry!r}")
+        if geometry not in GYM_GEOMETRIES:
+            raise ParameterError(f"geometry={geometry!r} has no environment; allowed: "
+                                 f"{', '.join(GYM_GEOMETRIES)}")
         self.geometry = geometry
+        self._gym = GYM_GEOMETRIES[geometry]
         self.run = SteppedRun(params, scenario, None, alpha, num_envs, seed, slots,
                               threads=threads)
         setup = self.run.setup
@@ -120,9 +198,16 @@ class TrackingCore:
         self.alpha = setup.alpha
         #: b(x_ss): the weighted steady-state bound the rewards are divided by.
         self.bound = float(steady_state(setup.params, setup.alpha, geometry).pcrb_weighted)
-        self.action_dim = 1 if geometry == "line" else (
-            3 if setup.params.max_climb_mps > 0 else 2)
+        self.action_dim = self._gym.action_dim(setup.params)
         self.obs_dim = OBS_DIM[geometry]
+        trace = get_geometry(geometry).trace
+        roles = get_geometry(geometry).roles
+        self._col = {"pcrb_actual": trace.index("pcrb_weighted_actual"),
+                     "pcrb_pred": trace.index("pcrb_weighted_pred")}
+        self._err_pos = [(trace.index(e), trace.index(r))
+                         for e, r in zip(roles.est_pos, roles.rel_pos, strict=True)]
+        self._err_vel = [(trace.index(e), trace.index(r))
+                         for e, r in zip(roles.est_vel, roles.rel_vel, strict=True)]
         self._obs = np.empty((self.num_envs, self.obs_dim))
         self._episode = -1
 
@@ -154,24 +239,8 @@ class TrackingCore:
         S = self.run.state
         C = self.run.context_buffer()
         o = self._obs
-        frac = self.run.slot / self.run.slots
-        if self.geometry == "line":
-            o[:, 0:5] = S[:, cl.S_XHAT:cl.S_M22 + 1]
-            o[:, 5] = S[:, cl.S_UAV_VEL]
-            o[:, 6] = C[4]
-            o[:, 7] = C[5]
-            o[:, 8] = frac
-        else:
-            k = self.run.setup.k
-            o[:, 0:14] = S[:, pl.Q_X:pl.Q_M + 10]
-            o[:, 14:17] = S[:, pl.Q_UAV_VX:pl.Q_UAV_H + 1]
-            o[:, 17] = C[0]
-            o[:, 18] = C[1]
-            o[:, 19] = k.max_speed_mps * k.slot_s
-            o[:, 20] = C[6]
-            o[:, 21] = C[8]
-            o[:, 22] = C[9]
-            o[:, 23] = frac
+        self._gym.observe(o, S, C, self.run)
+        o[:, -1] = self.run.slot / self.run.slots
         return o.copy()
 
     def designs(self, actions) -> np.ndarray:
@@ -189,31 +258,9 @@ class TrackingCore:
             raise ParameterError(f"action of environment {i} is {a[i].tolist()!r}; allowed: "
                                  "finite numbers")
         if self.action_mode == "position":
-            return a[:, 0] if self.geometry == "line" else a
-        C = self.run.context_buffer()
-        a = np.clip(a, -1.0, 1.0)
-        if self.geometry == "line":
-            return C[4] + 0.5 * (a[:, 0] + 1.0) * (C[5] - C[4])
-        k = self.run.setup.k
-        reach = k.max_speed_mps * k.slot_s
-        scale = reach / np.maximum(1.0, np.hypot(a[:, 0], a[:, 1]))
-        eta_x, eta_y = C[0], C[1]
-        px = eta_x + scale * a[:, 0]
-        py = eta_y + scale * a[:, 1]
-        rq = C[6]
-        if self.action_dim == 3:
-            h = C[8] + 0.5 * (a[:, 2] + 1.0) * (C[9] - C[8])
-            if k.qos_gain > 0.0:
-                with np.errstate(invalid="ignore"):
-                    rq = np.sqrt(k.snr_const_m2 / k.qos_gain - h * h)
-        x, y = project_feasible_batch(px, py, eta_x, eta_y, reach, rq)
-        feasible = C[11] != 0.0
-        out = np.empty((self.num_envs, self.action_dim))
-        out[:, 0] = np.where(feasible & np.isfinite(x), x, eta_x)
-        out[:, 1] = np.where(feasible & np.isfinite(y), y, eta_y)
-        if self.action_dim == 3:
-            out[:, 2] = h
-        return out
+            return self._gym.position(a)
+        return self._gym.design(np.clip(a, -1.0, 1.0), self.run.context_buffer(), self.run,
+                                self.action_dim)
 
     def step(self, actions) -> np.ndarray:
         """Run one slot with ``actions``; the rewards (N,)."""
@@ -222,26 +269,19 @@ class TrackingCore:
 
     def rewards(self, out: np.ndarray) -> np.ndarray:
         """Rewards of the output rows ``out`` of a slot (module docstring)."""
-        al = self.alpha
-        if self.geometry == "line":
-            if self.reward == "pcrb_actual":
-                r = out[:, cl.F_PCRB_W_ACT]
-            elif self.reward == "pcrb_pred":
-                r = out[:, cl.F_PCRB_W_PRED]
-            else:
-                ep = out[:, cl.F_EST_POS] - out[:, cl.F_REL_POS]
-                ev = out[:, cl.F_EST_VEL] - out[:, cl.F_REL_VEL]
-                r = al * ep * ep + (1.0 - al) * ev * ev
-        elif self.reward == "pcrb_actual":
-            r = out[:, pl.PF_PCRB_W_ACT]
-        elif self.reward == "pcrb_pred":
-            r = out[:, pl.PF_PCRB_W_PRED]
+        if self.reward in self._col:
+            r = out[:, self._col[self.reward]]
         else:
-            ex = out[:, pl.PF_EST_X] - out[:, pl.PF_REL_X]
-            ey = out[:, pl.PF_EST_Y] - out[:, pl.PF_REL_Y]
-            evx = out[:, pl.PF_EST_VX] - out[:, pl.PF_REL_VX]
-            evy = out[:, pl.PF_EST_VY] - out[:, pl.PF_REL_VY]
-            r = al * (ex * ex + ey * ey) + (1.0 - al) * (evx * evx + evy * evy)
+            al = self.alpha
+            sp = 0.0
+            for e, t in self._err_pos:
+                d = out[:, e] - out[:, t]
+                sp = sp + d * d
+            sv = 0.0
+            for e, t in self._err_vel:
+                d = out[:, e] - out[:, t]
+                sv = sv + d * d
+            r = al * sp + (1.0 - al) * sv
         return -r / self.bound
 
 
@@ -330,5 +370,6 @@ class PlaneTrackingVectorEnv(_TrackingVectorEnv):
     geometry = "plane"
 
 
-__all__ = ["ACTION_MODES", "LineTrackingEnv", "LineTrackingVectorEnv", "OBSERVATION_FIELDS",
-           "PlaneTrackingEnv", "PlaneTrackingVectorEnv", "REWARDS", "TrackingCore"]
+__all__ = ["ACTION_MODES", "GYM_GEOMETRIES", "GymGeometry", "LineTrackingEnv",
+           "LineTrackingVectorEnv", "OBSERVATION_FIELDS", "PlaneTrackingEnv",
+           "PlaneTrackingVectorEnv", "REWARDS", "TrackingCore"]
