@@ -10,7 +10,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(VENV)/.installed: $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e '.[test,stonesoup,gym]'
+	$(BIN)/python -m pip install --quiet -e '.[test,stonesoup,gym,fast]'
 	touch $@
 
 venv: $(VENV)/.installed

@@ -99,6 +99,13 @@ def plan_blocks(waveform: Waveform, n_rx: int, trials: int,
     return BlockPlan(1, block, math.ceil(n / block), slot_bytes(waveform, n_rx, block))
 
 
+def block_generator(seed: int, index: int) -> np.random.Generator:
+    """The generator of block ``index`` of the noise with seed ``seed``:
+    PCG64(SeedSequence([seed, index])) (its standard normals are the real parts, then the
+    imaginary parts, of the block's samples)."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, index])))
+
+
 @dataclasses.dataclass
 class EchoBatch:
     """The echoes of a batch of trials of one slot, synthesised block by block.
@@ -116,8 +123,12 @@ class EchoBatch:
         True φ (rad), τ (s), μ (Hz), shape (T,).
     noise_w : float
         σ², W (per resource element and antenna).
-    seed : int
-        Seed of the noise (each block: ``SeedSequence([seed, block])``).
+    seed : int or numpy.ndarray
+        Seed of the noise: an int, one stream for the batch (each block:
+        ``SeedSequence([seed, block])``, shape (T, N_r, L)); or T ints, one stream per trial
+        (trial t's block: ``SeedSequence([seed[t], block])``, shape (N_r, L)), so that a
+        trial's samples are those of a batch of that trial alone with the int ``seed[t]``,
+        whatever the batch it is in.
     azimuth_rad : numpy.ndarray or None
         True θ (rad) in the plane (the UPA); None in the line (the ULA).
     """
@@ -131,7 +142,7 @@ class EchoBatch:
     delay_s: np.ndarray
     doppler_hz: np.ndarray
     noise_w: float
-    seed: int
+    seed: int | np.ndarray
     azimuth_rad: np.ndarray | None = None
 
     def __post_init__(self):
@@ -140,6 +151,12 @@ class EchoBatch:
             raise ParameterError(f"parameter noise_w={self.noise_w!r} out of range; allowed: "
                                  "> 0 W")
         self._w = None
+        if np.ndim(self.seed) == 1:
+            seeds = np.asarray(self.seed)
+            if len(seeds) != self.trials or not np.issubdtype(seeds.dtype, np.integer):
+                raise ParameterError(f"parameter seed of shape {seeds.shape} and dtype "
+                                     f"{seeds.dtype} not allowed; allowed: an int or "
+                                     f"{self.trials} ints (one per trial)")
 
     @property
     def trials(self) -> int:
@@ -167,9 +184,16 @@ class EchoBatch:
         hi = min(self.waveform.resource_elements, lo + block_len)
         w = self.template()[:, lo:hi]
         c = self.array_response() * self.amplitude[:, None]
-        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([self.seed, index])))
         shape = (self.trials, self.n_rx, hi - lo)
-        out = rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
+        if np.ndim(self.seed) == 0:
+            rng = block_generator(int(self.seed), index)
+            out = rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
+        else:  # one stream per trial: (a, b) -> a + jb exactly as above, without temporaries
+            out = np.empty(shape, dtype=complex)
+            for t, seed in enumerate(self.seed):
+                rng = block_generator(int(seed), index)
+                out[t].real = rng.standard_normal(shape[1:])
+                out[t].imag = rng.standard_normal(shape[1:])
         out *= math.sqrt(self.noise_w / 2.0)
         out += c[:, :, None] * w[:, None, :]
         return out

@@ -33,6 +33,72 @@ from uavisac.sensing.waveforms import Ofdm, SingleCarrier, Waveform
 
 #: Newton steps of each refinement.
 NEWTON_STEPS = 12
+#: How :func:`estimate_slot` computes: ``"auto"`` (default: ``"numba"`` where it applies and
+#: ``rocket-fft`` is installed, else ``"matmul"``), ``"matmul"`` (the contractions — R Rᴴ,
+#: the grid search, the beamforming, the matched filter's sums — as batched matrix products,
+#: BLAS), ``"einsum"`` (the same chain with ``numpy.einsum``, the code before the speed-up,
+#: kept as the reference) or ``"numba"`` (:mod:`uavisac.sensing.jit`, one compiled chain per
+#: trial: the line, OFDM, one block, one seed per trial).
+METHODS = ("auto", "matmul", "einsum", "numba")
+
+
+class _Einsum:
+    """The chain's contractions with ``numpy.einsum`` (the reference)."""
+
+    @staticmethod
+    def gram(r):  # R Rᴴ per trial, (T, N, L) -> (T, N, N)
+        return np.einsum("tin,tjn->tij", r, np.conj(r))
+
+    @staticmethod
+    def grid_power(bg, cov):  # bᴴ C b per grid point, (G, N), (T, N, N) -> (T, G)
+        return np.einsum("gi,tij,gj->tg", np.conj(bg), cov, bg).real
+
+    @staticmethod
+    def matvec(a, x):  # (T, M, N), (T, N) -> (T, M)
+        return np.einsum("tij,tj->ti", a, x)
+
+    @staticmethod
+    def quad(v1, cov, v2):  # v1ᴴ C v2, -> (T,)
+        return np.einsum("ti,tij,tj->t", np.conj(v1), cov, v2)
+
+    @staticmethod
+    def beamform(beam, r):  # bᴴ R per trial, (T, N), (T, N, L) -> (T, L)
+        return np.einsum("ti,tin->tn", np.conj(beam), r)
+
+
+class _Matmul:
+    """The same contractions as batched matrix products (BLAS): each trial's numbers are
+    computed by the same calls whatever the batch it is in."""
+
+    @staticmethod
+    def gram(r):
+        return r @ np.conj(r).transpose(0, 2, 1)
+
+    @staticmethod
+    def grid_power(bg, cov):
+        return np.sum((np.conj(bg) @ cov) * bg, -1).real
+
+    @staticmethod
+    def matvec(a, x):
+        return (a @ x[:, :, None])[:, :, 0]
+
+    @staticmethod
+    def quad(v1, cov, v2):
+        return np.sum(np.conj(v1) * (cov @ v2[:, :, None])[:, :, 0], -1)
+
+    @staticmethod
+    def beamform(beam, r):
+        return (np.conj(beam)[:, None, :] @ r)[:, 0, :]
+
+
+_OPS = {"matmul": _Matmul, "einsum": _Einsum}
+
+
+def _ops(method: str):
+    if method not in _OPS:
+        raise ParameterError(f"parameter method={method!r} unknown here; allowed: "
+                             f"{', '.join(_OPS)}")
+    return _OPS[method]
 
 
 def _newton_1d(fun, x0, step_max):
@@ -68,11 +134,7 @@ def _newton_2d(fun, x0, step_max):
     return x
 
 
-def _quad(v1, cov, v2):
-    return np.einsum("ti,tij,tj->t", np.conj(v1), cov, v2)
-
-
-def angle_ml_line(cov: np.ndarray, n_rx: int) -> np.ndarray:
+def angle_ml_line(cov: np.ndarray, n_rx: int, method: str = "matmul") -> np.ndarray:
     """ML elevation from the sample covariance of the line's ULA.
 
     Parameters
@@ -81,41 +143,47 @@ def angle_ml_line(cov: np.ndarray, n_rx: int) -> np.ndarray:
         C = R Rᴴ per trial, shape (T, N_r, N_r).
     n_rx : int
         N_r.
+    method : str
+        ``"matmul"`` or ``"einsum"`` (:data:`METHODS`).
 
     Returns
     -------
     numpy.ndarray
         φ̂ in [0, π], rad, shape (T,).
     """
+    ops = _ops(method)
     p = ula_positions(n_rx)
     h = 0.5 / n_rx
     grid = np.arange(-1.0 + h / 2, 1.0, h)
     bg = np.exp(1j * np.pi * p[None, :] * grid[:, None])                # (G, N)
-    power = np.einsum("gi,tij,gj->tg", np.conj(bg), cov, bg).real
+    power = ops.grid_power(bg, cov)
     u0 = grid[np.argmax(power, axis=1)]
 
     def fun(u):
         b = np.exp(1j * np.pi * p[None, :] * u[:, None])
         db = 1j * np.pi * p * b
         d2b = (1j * np.pi * p) ** 2 * b
-        cb = np.einsum("tij,tj->ti", cov, b)
+        cb = ops.matvec(cov, b)
         j0 = np.sum(np.conj(b) * cb, -1).real
         j1 = 2.0 * np.sum(np.conj(db) * cb, -1).real
-        j2 = 2.0 * (np.sum(np.conj(d2b) * cb, -1).real + _quad(db, cov, db).real)
+        j2 = 2.0 * (np.sum(np.conj(d2b) * cb, -1).real + ops.quad(db, cov, db).real)
         return j0, j1, j2
 
     u = np.clip(_newton_1d(fun, u0, h), -1.0, 1.0)
     return np.arccos(u)
 
 
-def angle_ml_plane(cov: np.ndarray, n_rx: int) -> tuple[np.ndarray, np.ndarray]:
-    """ML elevation and azimuth from the sample covariance of the plane's UPA.
+def angle_ml_plane(cov: np.ndarray, n_rx: int,
+                   method: str = "matmul") -> tuple[np.ndarray, np.ndarray]:
+    """ML elevation and azimuth from the sample covariance of the plane's UPA (``cov``,
+    ``n_rx`` and ``method`` as in :func:`angle_ml_line`).
 
     Returns
     -------
     elevation_rad, azimuth_rad : numpy.ndarray
         φ̂ in [0, π/2] and θ̂ in (−π, π], rad, shape (T,).
     """
+    ops = _ops(method)
     mx, my = upa_layout(n_rx)
     px, py = upa_positions(n_rx)
     hx, hy = 0.5 / mx, 0.5 / my
@@ -125,7 +193,7 @@ def angle_ml_plane(cov: np.ndarray, n_rx: int) -> tuple[np.ndarray, np.ndarray]:
     keep = ux**2 + uy**2 < 1.0
     ux, uy = ux[keep], uy[keep]
     bg = np.exp(1j * np.pi * (px[None, :] * ux[:, None] + py[None, :] * uy[:, None]))
-    power = np.einsum("gi,tij,gj->tg", np.conj(bg), cov, bg).real
+    power = ops.grid_power(bg, cov)
     best = np.argmax(power, axis=1)
     x0 = np.stack([ux[best], uy[best]], -1)
     scale = np.array([hx, hy])
@@ -135,13 +203,13 @@ def angle_ml_plane(cov: np.ndarray, n_rx: int) -> tuple[np.ndarray, np.ndarray]:
         b = np.exp(1j * np.pi * (px * u[:, :1] + py * u[:, 1:]))
         dx = 1j * np.pi * px * hx
         dy = 1j * np.pi * py * hy
-        cb = np.einsum("tij,tj->ti", cov, b)
+        cb = ops.matvec(cov, b)
         j0 = np.sum(np.conj(b) * cb, -1).real
         g = np.stack([2 * np.sum(np.conj(dx * b) * cb, -1).real,
                       2 * np.sum(np.conj(dy * b) * cb, -1).real], -1)
-        hxx = 2 * (np.sum(np.conj(dx * dx * b) * cb, -1).real + _quad(dx * b, cov, dx * b).real)
-        hyy = 2 * (np.sum(np.conj(dy * dy * b) * cb, -1).real + _quad(dy * b, cov, dy * b).real)
-        hxy = 2 * (np.sum(np.conj(dx * dy * b) * cb, -1).real + _quad(dx * b, cov, dy * b).real)
+        hxx = 2 * (np.sum(np.conj(dx * dx * b) * cb, -1).real + ops.quad(dx * b, cov, dx * b).real)
+        hyy = 2 * (np.sum(np.conj(dy * dy * b) * cb, -1).real + ops.quad(dy * b, cov, dy * b).real)
+        hxy = 2 * (np.sum(np.conj(dx * dy * b) * cb, -1).real + ops.quad(dx * b, cov, dy * b).real)
         return j0, g, np.stack([np.stack([hxx, hxy], -1), np.stack([hxy, hyy], -1)], -2)
 
     z = _newton_2d(fun, x0 / scale, 0.5) * scale
@@ -149,7 +217,7 @@ def angle_ml_plane(cov: np.ndarray, n_rx: int) -> tuple[np.ndarray, np.ndarray]:
     return np.arccos(rho), np.arctan2(z[:, 1], z[:, 0])
 
 
-def _ofdm_terms(y, wf: Ofdm, tau, mu):
+def _ofdm_terms(y, wf: Ofdm, tau, mu, ops=_Einsum):
     """A_pq = Σ y (j2πf)^p (−j2πt)^q e^{j2π f τ} e^{−j2π t μ} for p + q ≤ 2."""
     f = wf.frequencies_hz()
     t = wf.times_s()
@@ -157,7 +225,7 @@ def _ofdm_terms(y, wf: Ofdm, tau, mu):
     et = np.exp(-2j * np.pi * t * mu[:, None])
     kf = 2j * np.pi * f
     kt = -2j * np.pi * t
-    z = [np.einsum("tmk,tk->tm", y, ef * kf**p) for p in range(3)]
+    z = [ops.matvec(y, ef * kf**p) for p in range(3)]
     return {(p, q): np.sum(z[p] * et * kt**q, -1) for p in range(3) for q in range(3 - p)}
 
 
@@ -192,7 +260,7 @@ def _refine(terms, tau0, mu0, h_tau, h_mu):
 
 
 def delay_doppler_ml(y: np.ndarray, waveform: Waveform, max_doppler_hz: float | None = None,
-                     memory_bytes: int = DEFAULT_MEMORY_BYTES):
+                     memory_bytes: int = DEFAULT_MEMORY_BYTES, method: str = "matmul"):
     """ML delay and Doppler from the beamformed record y (the 2-D matched filter).
 
     Parameters
@@ -205,6 +273,8 @@ def delay_doppler_ml(y: np.ndarray, waveform: Waveform, max_doppler_hz: float | 
         range). OFDM searches its whole unambiguous range.
     memory_bytes : int
         Budget of the single-carrier search's work arrays, bytes.
+    method : str
+        ``"matmul"`` or ``"einsum"`` (:data:`METHODS`).
 
     Returns
     -------
@@ -212,6 +282,7 @@ def delay_doppler_ml(y: np.ndarray, waveform: Waveform, max_doppler_hz: float | 
         Shape (T,); the delay in [0, unambiguous delay) up to the refinement's last step.
     """
     trials = y.shape[0]
+    ops = _ops(method)
     if isinstance(waveform, Ofdm):
         k, m = waveform.subcarriers, waveform.symbols
         pk, pm = 2 * k, 2 * m
@@ -223,7 +294,7 @@ def delay_doppler_ml(y: np.ndarray, waveform: Waveform, max_doppler_hz: float | 
         mu0 = np.fft.fftfreq(pm, waveform.symbol_s)[jm]
         h_tau = 1.0 / (pk * waveform.subcarrier_spacing_hz)
         h_mu = waveform.subcarrier_spacing_hz / pm
-        return _refine(lambda a, b: _ofdm_terms(grid, waveform, a, b), tau0, mu0, h_tau, h_mu)
+        return _refine(lambda a, b: _ofdm_terms(grid, waveform, a, b, ops), tau0, mu0, h_tau, h_mu)
     if not isinstance(waveform, SingleCarrier):
         raise ParameterError(f"parameter waveform={waveform!r} unknown; allowed: Ofdm, "
                              "SingleCarrier")
@@ -264,7 +335,7 @@ def delay_doppler_ml(y: np.ndarray, waveform: Waveform, max_doppler_hz: float | 
 
 
 def estimate_slot(batch: EchoBatch, max_doppler_hz: float | None = None,
-                  memory_bytes: int = DEFAULT_MEMORY_BYTES) -> dict:
+                  memory_bytes: int = DEFAULT_MEMORY_BYTES, method: str = "auto") -> dict:
     """Synthesise and estimate the echoes of ``batch``: angle(s), delay and Doppler.
 
     Pass 1 accumulates the sample covariance block by block; its ML angle gives the receive
@@ -272,6 +343,21 @@ def estimate_slot(batch: EchoBatch, max_doppler_hz: float | None = None,
     estimates delay and Doppler; pass 3 correlates each antenna with w(τ̂, μ̂) and the ML
     angle of that spatial signature is the estimate. One block (synthesised once) when the
     echo fits in ``memory_bytes``.
+
+    Parameters
+    ----------
+    batch : EchoBatch
+        The trials of the slot; with one seed per trial (``batch.seed`` an array) every
+        trial's estimates are those of the trial alone, bit for bit, whatever the batch.
+    max_doppler_hz : float, optional
+        Single-carrier Doppler search range, Hz (:func:`delay_doppler_ml`).
+    memory_bytes : int
+        Memory budget of the slot's processing, bytes.
+    method : str
+        :data:`METHODS`: ``"auto"`` (default: ``"numba"`` where
+        :func:`uavisac.sensing.jit.applies`, else ``"matmul"``), ``"matmul"`` (the NumPy
+        path), ``"einsum"`` (the reference; the others equal it to rounding) or ``"numba"``
+        (:func:`uavisac.sensing.jit.estimate_slot_numba`).
 
     Returns
     -------
@@ -282,8 +368,19 @@ def estimate_slot(batch: EchoBatch, max_doppler_hz: float | None = None,
     Raises
     ------
     ParameterError
-        If the echo does not fit (:func:`~uavisac.sensing.echo.plan_blocks`).
+        If the echo does not fit (:func:`~uavisac.sensing.echo.plan_blocks`), or for an
+        unknown ``method``.
     """
+    if method in ("auto", "numba"):
+        from uavisac.sensing import jit
+
+        if method == "numba" or jit.applies(batch, memory_bytes):
+            return jit.estimate_slot_numba(batch, memory_bytes)
+        method = "matmul"
+    if method not in _OPS:
+        raise ParameterError(f"parameter method={method!r} unknown; allowed: "
+                             f"{', '.join(METHODS)}")
+    ops = _OPS[method]
     wf = batch.waveform
     plan = plan_blocks(wf, batch.n_rx, batch.trials, memory_bytes)
     if plan.trials_per_batch < batch.trials:
@@ -295,14 +392,15 @@ def estimate_slot(batch: EchoBatch, max_doppler_hz: float | None = None,
         if plan.n_blocks == 1 else None
     for i in range(plan.n_blocks):
         r = blocks[i] if blocks is not None else batch.block(i, plan.block_len)
-        cov += np.einsum("tin,tjn->tij", r, np.conj(r))
-    out = _angles(cov, batch)
+        cov += ops.gram(r)
+    out = _angles(cov, batch, method)
     y = np.empty((batch.trials, wf.resource_elements), dtype=complex)
     for i in range(plan.n_blocks):
         r = blocks[i] if blocks is not None else batch.block(i, plan.block_len)
         lo = i * plan.block_len
-        y[:, lo:lo + r.shape[2]] = np.einsum("ti,tin->tn", np.conj(out["beam"]), r) / batch.n_rx
-    out["delay"], out["doppler"] = delay_doppler_ml(y, wf, max_doppler_hz, memory_bytes)
+        y[:, lo:lo + r.shape[2]] = ops.beamform(out["beam"], r) / batch.n_rx
+    out["delay"], out["doppler"] = delay_doppler_ml(y, wf, max_doppler_hz, memory_bytes,
+                                                    method)
     # pass 3: the spatial signature v = R w(τ̂, μ̂)* / N_sym, then the angle(s) again by ML
     # on |b(u)ᴴ v|² (the known-waveform ML, efficient whatever the per-element SNR)
     w = wf.template(out["delay"], out["doppler"])
@@ -310,20 +408,20 @@ def estimate_slot(batch: EchoBatch, max_doppler_hz: float | None = None,
     for i in range(plan.n_blocks):
         r = blocks[i] if blocks is not None else batch.block(i, plan.block_len)
         lo = i * plan.block_len
-        v += np.einsum("tin,tn->ti", r, np.conj(w[:, lo:lo + r.shape[2]]))
-    out.update(_angles(v[:, :, None] * np.conj(v[:, None, :]), batch))
+        v += ops.matvec(r, np.conj(w[:, lo:lo + r.shape[2]]))
+    out.update(_angles(v[:, :, None] * np.conj(v[:, None, :]), batch, method))
     del out["beam"]
     return out
 
 
-def _angles(cov, batch: EchoBatch) -> dict:
+def _angles(cov, batch: EchoBatch, method: str) -> dict:
     out = {}
     if batch.azimuth_rad is None:
-        out["elevation"] = angle_ml_line(cov, batch.n_rx)
+        out["elevation"] = angle_ml_line(cov, batch.n_rx, method)
         out["beam"] = np.exp(1j * np.pi * ula_positions(batch.n_rx)
                              * np.cos(out["elevation"])[:, None])
     else:
-        out["elevation"], out["azimuth"] = angle_ml_plane(cov, batch.n_rx)
+        out["elevation"], out["azimuth"] = angle_ml_plane(cov, batch.n_rx, method)
         px, py = upa_positions(batch.n_rx)
         u = np.cos(out["elevation"])[:, None]
         out["beam"] = np.exp(1j * np.pi * u * (px * np.cos(out["azimuth"])[:, None]
