@@ -495,7 +495,7 @@ def run_montecarlo(
 
         return run_batch_montecarlo(run, trials, ids, progress, threads, checkpoint, t_start)
     if scenario.measurement_model == "signal":  # synthesised echoes: trial by trial
-        return run_signal_montecarlo(run, trials, ids, progress, checkpoint, t_start)
+        return run_signal_montecarlo(run, trials, ids, progress, checkpoint, t_start, threads)
     n_threads = numba.get_num_threads()
     if threads is not None:
         threads = _check_int("threads", threads, 1)
@@ -576,13 +576,17 @@ def run_montecarlo(
 
 
 def run_signal_montecarlo(run, trials: int, ids, progress=None, checkpoint=None,
-                          t_start=None) -> MonteCarloResult:
+                          t_start=None, threads=None) -> MonteCarloResult:
     """``run_montecarlo`` with signal-level measurements (``measurement_model = "signal"``):
-    the trials run one after another in Python (``simulator.run_trial``, the echo synthesis
-    and estimators of ``uavisac.sensing`` in NumPy; trial i is ``simulate``'s trial i), and
-    their rows are added to the per-slot sums by the geometry's accumulator in the engine's
-    block order, so the statistics are those the compiled engine would give for the same
-    trials. The checkpoint is saved after every block of :data:`BLOCK` trials."""
+    each trial runs in Python (``simulator.run_trial``, the echo synthesis and estimators of
+    ``uavisac.sensing``; trial i is ``simulate``'s trial i), ``threads`` trials at a time
+    (default numba's thread count; the compiled echo chain and NumPy's FFTs and generators
+    release the GIL), and their rows are added to the per-slot sums by the geometry's
+    accumulator in trial order within the engine's blocks, so the sums are the same for any
+    thread count and those the compiled engine would give for the same trials. The
+    checkpoint is saved after every block of :data:`BLOCK` trials."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from uavisac.simulation.simulator import run_trial
 
     t_start = time.perf_counter() if t_start is None else t_start
@@ -597,23 +601,31 @@ def run_signal_montecarlo(run, trials: int, ids, progress=None, checkpoint=None,
         run_id = _run_identity(params, run.scenario, run.spec, run.alpha, trials, run.seed,
                                ids, run.path)
         start = _load_checkpoint(checkpoint, run_id, totals, traces)
+    if threads is not None:
+        threads = _check_int("threads", threads, 1)
+        if threads > numba.config.NUMBA_NUM_THREADS:
+            raise ParameterError(f"threads={threads} out of range; allowed: 1.."
+                                 f"{numba.config.NUMBA_NUM_THREADS}")
+    use_threads = numba.get_num_threads() if threads is None else threads
     t0 = time.perf_counter()
     first = start
-    while first < trials:
-        acc = np.zeros((n_slots + 1, geom.acc_width))
-        last = min(first + BLOCK, trials)
-        for i in range(first, last):
-            trace = run_trial(run, i)
-            for n in range(n_slots + 1):
-                geom.accumulate(acc[n], trace[n], gamma, vmax)
-            if i in ids:
-                traces[ids.index(i)] = trace
-        totals += acc
-        first = last
-        if checkpoint is not None:
-            _save_checkpoint(checkpoint, run_id, first, totals, traces)
-        if progress is not None:
-            progress(first * n_slots, trials * n_slots)
+    with ThreadPoolExecutor(use_threads) as pool:
+        while first < trials:
+            acc = np.zeros((n_slots + 1, geom.acc_width))
+            last = min(first + BLOCK, trials)
+            for i, trace in zip(range(first, last),
+                                pool.map(lambda i: run_trial(run, i), range(first, last)),
+                                strict=True):
+                for n in range(n_slots + 1):
+                    geom.accumulate(acc[n], trace[n], gamma, vmax)
+                if i in ids:
+                    traces[ids.index(i)] = trace
+            totals += acc
+            first = last
+            if checkpoint is not None:
+                _save_checkpoint(checkpoint, run_id, first, totals, traces)
+            if progress is not None:
+                progress(first * n_slots, trials * n_slots)
     loop_s = time.perf_counter() - t0
     stats = stats_from_sums(totals[:, :N_ACC], trials, params.slot_s,
                             dof=nees_dof(run.geometry))
@@ -624,7 +636,7 @@ def run_signal_montecarlo(run, trials: int, ids, progress=None, checkpoint=None,
     return MonteCarloResult(
         stats=stats, sums=totals, traces=traces, trace_trials=tuple(ids), params=params,
         scenario=run.scenario, policy=run.policy, alpha=float(run.alpha), seed=int(run.seed),
-        trials=trials, slots=n_slots, threads=1,
+        trials=trials, slots=n_slots, threads=use_threads,
         trial_steps_per_s=steps / loop_s if loop_s > 0 else math.inf, compile_s=0.0,
         wall_s=time.perf_counter() - t_start)
 

@@ -125,7 +125,7 @@ def synthesize_numba(batch: EchoBatch, trial: int) -> np.ndarray:
     return re + 1j * im
 
 
-_JIT = dict(cache=True, error_model="numpy")
+_JIT = dict(cache=True, error_model="numpy", nogil=True)
 
 
 @numba.njit(**_JIT)
