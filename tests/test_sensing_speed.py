@@ -127,7 +127,7 @@ def test_auto_takes_the_numba_path_only_where_it_applies(jit):
     for b in (shared, plane, sc):
         assert not jit.applies(b)
         auto = estimate_slot(b)
-        ref = estimate_slot(b, method="matmul")
+        ref = estimate_slot(b, method="einsum")
         assert all(np.array_equal(auto[k], ref[k]) for k in auto)
     with pytest.raises(ParameterError, match="method='numba' not available"):
         estimate_slot(plane, method="numba")

@@ -34,11 +34,13 @@ from uavisac.sensing.waveforms import Ofdm, SingleCarrier, Waveform
 #: Newton steps of each refinement.
 NEWTON_STEPS = 12
 #: How :func:`estimate_slot` computes: ``"auto"`` (default: ``"numba"`` where it applies and
-#: ``rocket-fft`` is installed, else ``"matmul"``), ``"matmul"`` (the contractions — R Rᴴ,
-#: the grid search, the beamforming, the matched filter's sums — as batched matrix products,
-#: BLAS), ``"einsum"`` (the same chain with ``numpy.einsum``, the code before the speed-up,
-#: kept as the reference) or ``"numba"`` (:mod:`uavisac.sensing.jit`, one compiled chain per
-#: trial: the line, OFDM, one block, one seed per trial).
+#: ``rocket-fft`` is installed, else ``"einsum"``; docs/sensing.md "Speed" has the
+#: measurements), ``"einsum"`` (the chain with ``numpy.einsum``, the code before the
+#: speed-up), ``"matmul"`` (the same chain with the contractions — R Rᴴ, the grid search, the
+#: beamforming, the matched filter's sums — as batched matrix products, BLAS: faster with
+#: one BLAS thread, slower when OpenBLAS's threads compete for a loaded machine's cores) or
+#: ``"numba"`` (:mod:`uavisac.sensing.jit`, one compiled chain per trial: the line, OFDM, one
+#: block, one seed per trial).
 METHODS = ("auto", "matmul", "einsum", "numba")
 
 
@@ -134,7 +136,7 @@ def _newton_2d(fun, x0, step_max):
     return x
 
 
-def angle_ml_line(cov: np.ndarray, n_rx: int, method: str = "matmul") -> np.ndarray:
+def angle_ml_line(cov: np.ndarray, n_rx: int, method: str = "einsum") -> np.ndarray:
     """ML elevation from the sample covariance of the line's ULA.
 
     Parameters
@@ -144,7 +146,7 @@ def angle_ml_line(cov: np.ndarray, n_rx: int, method: str = "matmul") -> np.ndar
     n_rx : int
         N_r.
     method : str
-        ``"matmul"`` or ``"einsum"`` (:data:`METHODS`).
+        ``"einsum"`` (default) or ``"matmul"`` (:data:`METHODS`).
 
     Returns
     -------
@@ -174,7 +176,7 @@ def angle_ml_line(cov: np.ndarray, n_rx: int, method: str = "matmul") -> np.ndar
 
 
 def angle_ml_plane(cov: np.ndarray, n_rx: int,
-                   method: str = "matmul") -> tuple[np.ndarray, np.ndarray]:
+                   method: str = "einsum") -> tuple[np.ndarray, np.ndarray]:
     """ML elevation and azimuth from the sample covariance of the plane's UPA (``cov``,
     ``n_rx`` and ``method`` as in :func:`angle_ml_line`).
 
@@ -260,7 +262,7 @@ def _refine(terms, tau0, mu0, h_tau, h_mu):
 
 
 def delay_doppler_ml(y: np.ndarray, waveform: Waveform, max_doppler_hz: float | None = None,
-                     memory_bytes: int = DEFAULT_MEMORY_BYTES, method: str = "matmul"):
+                     memory_bytes: int = DEFAULT_MEMORY_BYTES, method: str = "einsum"):
     """ML delay and Doppler from the beamformed record y (the 2-D matched filter).
 
     Parameters
@@ -274,7 +276,7 @@ def delay_doppler_ml(y: np.ndarray, waveform: Waveform, max_doppler_hz: float | 
     memory_bytes : int
         Budget of the single-carrier search's work arrays, bytes.
     method : str
-        ``"matmul"`` or ``"einsum"`` (:data:`METHODS`).
+        ``"einsum"`` (default) or ``"matmul"`` (:data:`METHODS`).
 
     Returns
     -------
@@ -355,9 +357,9 @@ def estimate_slot(batch: EchoBatch, max_doppler_hz: float | None = None,
         Memory budget of the slot's processing, bytes.
     method : str
         :data:`METHODS`: ``"auto"`` (default: ``"numba"`` where
-        :func:`uavisac.sensing.jit.applies`, else ``"matmul"``), ``"matmul"`` (the NumPy
-        path), ``"einsum"`` (the reference; the others equal it to rounding) or ``"numba"``
-        (:func:`uavisac.sensing.jit.estimate_slot_numba`).
+        :func:`uavisac.sensing.jit.applies`, else ``"einsum"``), ``"einsum"`` (the code
+        before; the others equal it to rounding), ``"matmul"`` (BLAS contractions) or
+        ``"numba"`` (:func:`uavisac.sensing.jit.estimate_slot_numba`).
 
     Returns
     -------
@@ -376,7 +378,7 @@ def estimate_slot(batch: EchoBatch, max_doppler_hz: float | None = None,
 
         if method == "numba" or jit.applies(batch, memory_bytes):
             return jit.estimate_slot_numba(batch, memory_bytes)
-        method = "matmul"
+        method = "einsum"
     if method not in _OPS:
         raise ParameterError(f"parameter method={method!r} unknown; allowed: "
                              f"{', '.join(METHODS)}")
