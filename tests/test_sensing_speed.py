@@ -92,13 +92,14 @@ def jit():
     return jit
 
 
-def test_numba_chain_equals_the_numpy_chain(jit):
+@pytest.mark.parametrize("plane", [False, True], ids=["line", "plane"])
+def test_numba_chain_equals_the_numpy_chain(jit, plane):
     """The compiled chain's echo equals EchoBatch.block to rounding (the same normals), and
     its estimates equal the einsum path's to rounding, at high SNR and near the threshold,
     each trial the same alone or in a batch."""
     wf = Ofdm(16, 120e3, 12)
     for snr_db in (45.0, 12.0):
-        args = _args(wf, 16, 6, snr_db, seed=int(snr_db))
+        args = _args(wf, 12 if plane else 16, 6, snr_db, plane, seed=int(snr_db))
         seeds = np.arange(100, 106) * 7919
         batch = EchoBatch(**args, seed=seeds)
         r = batch.block(0, wf.resource_elements)
@@ -117,20 +118,23 @@ def test_numba_chain_equals_the_numpy_chain(jit):
 
 def test_auto_takes_the_numba_path_only_where_it_applies(jit):
     line = EchoBatch(**_args(Ofdm(16, 120e3, 12), 8, 3, 40.0), seed=np.array([1, 2, 3]))
-    assert jit.applies(line)
-    auto = estimate_slot(line)
-    fast = estimate_slot(line, method="numba")
-    assert all(np.array_equal(auto[k], fast[k]) for k in auto)
-    shared = EchoBatch(**_args(Ofdm(16, 120e3, 12), 8, 3, 40.0), seed=5)  # one stream
     plane = EchoBatch(**_args(Ofdm(12, 120e3, 8), 9, 1, 40.0, plane=True), seed=5)
-    sc = EchoBatch(**_args(SingleCarrier(1e6, 128), 8, 1, 40.0), seed=5)
-    for b in (shared, plane, sc):
-        assert not jit.applies(b)
+    for b in (line, plane):
+        assert jit.applies(b)
         auto = estimate_slot(b)
-        ref = estimate_slot(b, method="einsum")
+        fast = estimate_slot(b, method="numba")
+        assert all(np.array_equal(auto[k], fast[k]) for k in auto)
+    shared = EchoBatch(**_args(Ofdm(16, 120e3, 12), 8, 3, 40.0), seed=5)  # one stream
+    sc = EchoBatch(**_args(SingleCarrier(1e6, 128), 8, 1, 40.0), seed=5)
+    blocks = EchoBatch(**_args(Ofdm(16, 120e3, 40), 8, 1, 40.0), seed=5)
+    for b, mem in ((shared, None), (sc, None), (blocks, 150_000)):
+        kw = {} if mem is None else {"memory_bytes": mem}
+        assert not jit.applies(b, **kw)
+        auto = estimate_slot(b, **kw)
+        ref = estimate_slot(b, method="einsum", **kw)
         assert all(np.array_equal(auto[k], ref[k]) for k in auto)
     with pytest.raises(ParameterError, match="method='numba' not available"):
-        estimate_slot(plane, method="numba")
+        estimate_slot(sc, method="numba")
     with pytest.raises(ParameterError, match="one seed per trial"):
         estimate_slot(shared, method="numba")
 

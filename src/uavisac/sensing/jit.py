@@ -1,8 +1,9 @@
 """One slot's echo processing compiled by numba, trial by trial (the ``"numba"`` method).
 
-The chain of :func:`uavisac.sensing.estimators.estimate_slot` for the line's ULA and an
-OFDM waveform whose echo is one block (:func:`uavisac.sensing.echo.plan_blocks`), written
-as loops and compiled once (``cache=True``):
+The chain of :func:`uavisac.sensing.estimators.estimate_slot` for an OFDM waveform whose
+echo is one block (:func:`uavisac.sensing.echo.plan_blocks`), on the line's ULA or the
+plane's UPA, written as loops and compiled once (``cache=True``, ``nogil=True``: trials on
+several threads run in parallel):
 
 1. the echo R = α c ⊗ w + Z of each trial, its noise drawn inside the compiled code from
    the trial's own generator (PCG64(SeedSequence([seed, 0])), numba's ``Generator``, the
@@ -10,10 +11,11 @@ as loops and compiled once (``cache=True``):
    rounding (NumPy's complex products round differently), stored as real and imaginary
    planes of shape (N_r, N_sym);
 2. C = R Rᴴ (outer products over the resource elements, vectorised over antennas; no
-   BLAS, so no threads), the ML elevation on the quarter-beamwidth grid and 12 Newton steps;
+   BLAS, so no threads), the ML direction on the quarter-beamwidth grid (elevation; in the
+   plane (u_x, u_y)) and 12 Newton steps;
 3. the receive beam, the beamformed record y, the 2-D periodogram by rocket-fft's numba
    FFTs (``numpy.fft`` inside compiled code), the Newton refinement of (τ, μ);
-4. the spatial signature v = R w(τ̂, μ̂)* and the ML elevation again.
+4. the spatial signature v = R w(τ̂, μ̂)* and the ML direction again.
 
 The arithmetic is that of the NumPy chain, the sums in another order: the estimates equal
 the ``"matmul"`` and ``"einsum"`` methods' to rounding (a few 1e-16 relative; tested). A
@@ -30,7 +32,7 @@ import numba
 import numpy as np
 
 from uavisac.params import ParameterError
-from uavisac.sensing.arrays import ula_positions
+from uavisac.sensing.arrays import ula_positions, upa_layout, upa_positions
 from uavisac.sensing.echo import DEFAULT_MEMORY_BYTES, EchoBatch, block_generator, plan_blocks
 from uavisac.sensing.waveforms import Ofdm
 
@@ -49,9 +51,9 @@ def available() -> bool:
 
 
 def supports(batch: EchoBatch, memory_bytes: int = DEFAULT_MEMORY_BYTES) -> bool:
-    """Whether :func:`estimate_slot_numba` handles ``batch``: the line (no azimuth), an OFDM
-    waveform, each trial's echo one block within ``memory_bytes``."""
-    if batch.azimuth_rad is not None or not isinstance(batch.waveform, Ofdm):
+    """Whether :func:`estimate_slot_numba` handles ``batch``: an OFDM waveform (line or
+    plane), each trial's echo one block within ``memory_bytes``."""
+    if not isinstance(batch.waveform, Ofdm):
         return False
     return plan_blocks(batch.waveform, batch.n_rx, 1, memory_bytes).n_blocks == 1
 
@@ -69,15 +71,16 @@ def estimate_slot_numba(batch: EchoBatch, memory_bytes: int = DEFAULT_MEMORY_BYT
     Parameters
     ----------
     batch : EchoBatch
-        Line geometry, OFDM waveform; ``batch.seed`` an int (a batch of one trial) or one
-        int per trial.
+        OFDM waveform, line (ULA) or plane (UPA, ``batch.azimuth_rad`` given);
+        ``batch.seed`` an int (a batch of one trial) or one int per trial.
     memory_bytes : int
         Memory budget of one trial's echo, bytes.
 
     Returns
     -------
     dict
-        ``elevation`` (rad), ``delay`` (s), ``doppler`` (Hz), each shape (T,).
+        ``elevation`` (rad), ``delay`` (s), ``doppler`` (Hz) and, in the plane,
+        ``azimuth`` (rad), each shape (T,).
 
     Raises
     ------
@@ -87,8 +90,8 @@ def estimate_slot_numba(batch: EchoBatch, memory_bytes: int = DEFAULT_MEMORY_BYT
     """
     if not supports(batch, memory_bytes):
         raise ParameterError("parameter method='numba' not available for this echo; allowed: "
-                             "the line geometry, an OFDM waveform, an echo of one block "
-                             "(else method='matmul')")
+                             "an OFDM waveform, an echo of one block (else method='einsum' or "
+                             "'matmul')")
     seeds = np.atleast_1d(np.asarray(batch.seed))
     if len(seeds) != batch.trials:
         raise ParameterError(f"parameter seed={batch.seed!r} is one stream for "
@@ -100,19 +103,40 @@ def estimate_slot_numba(batch: EchoBatch, memory_bytes: int = DEFAULT_MEMORY_BYT
     wf = batch.waveform
     c_all = batch.array_response() * batch.amplitude[:, None]
     w_all = batch.template()
-    p = ula_positions(batch.n_rx)
-    h = 0.5 / batch.n_rx
-    grid = np.arange(-1.0 + h / 2, 1.0, h)  # as estimators.angle_ml_line
     scale = math.sqrt(batch.noise_w / 2.0)
-    out = {"elevation": np.empty(batch.trials), "delay": np.empty(batch.trials),
-           "doppler": np.empty(batch.trials)}
-    kernel = _kernel()
+    plane = batch.azimuth_rad is not None
+    keys = ("elevation", "azimuth", "delay", "doppler") if plane else \
+        ("elevation", "delay", "doppler")
+    out = {key: np.empty(batch.trials) for key in keys}
+    geometry = _plane_grid(batch.n_rx) if plane else _line_grid(batch.n_rx)
+    kernel = _kernel(plane)
     for t in range(batch.trials):
-        el, tau, mu = kernel(block_generator(int(seeds[t]), 0), c_all[t], w_all[t], scale, p, grid,
-                             wf.subcarriers, wf.symbols, wf.subcarrier_spacing_hz,
-                             wf.frequencies_hz(), wf.times_s())
-        out["elevation"][t], out["delay"][t], out["doppler"][t] = el, tau, mu
+        res = kernel(block_generator(int(seeds[t]), 0), c_all[t], w_all[t], scale, *geometry,
+                     wf.subcarriers, wf.symbols, wf.subcarrier_spacing_hz, wf.frequencies_hz(),
+                     wf.times_s())
+        for key, val in zip(keys, res, strict=True):
+            out[key][t] = val
     return out
+
+
+def _line_grid(n_rx):
+    """The ULA's positions and coarse grid of direction cosines (as
+    ``estimators.angle_ml_line``)."""
+    h = 0.5 / n_rx
+    return ula_positions(n_rx), np.arange(-1.0 + h / 2, 1.0, h)
+
+
+def _plane_grid(n_rx):
+    """The UPA's positions, its coarse grid in (u_x, u_y) and the grid steps (as
+    ``estimators.angle_ml_plane``)."""
+    mx, my = upa_layout(n_rx)
+    px, py = upa_positions(n_rx)
+    hx, hy = 0.5 / mx, 0.5 / my
+    gx = np.arange(-1.0 + hx / 2, 1.0, hx)
+    gy = np.arange(-1.0 + hy / 2, 1.0, hy)
+    ux, uy = np.meshgrid(gx, gy, indexing="ij")
+    keep = ux**2 + uy**2 < 1.0
+    return px, py, ux[keep], uy[keep], hx, hy
 
 
 def synthesize_numba(batch: EchoBatch, trial: int) -> np.ndarray:
@@ -315,39 +339,103 @@ def _delay_doppler_ofdm(y, k, m, spacing_hz, f, t):
     return z0 * h_tau, z1 * h_mu
 
 
-def _kernel():
-    """The compiled chain (defined on first use: rocket-fft registers numba's FFTs on
-    import)."""
-    global _CHAIN
-    if _CHAIN is None:
+def _kernel(plane: bool):
+    """The compiled chain of the line or the plane (defined on first use: rocket-fft
+    registers numba's FFTs on import)."""
+    if not _CHAINS:
         import rocket_fft  # noqa: F401  (numba overloads of numpy.fft)
 
-        _CHAIN = numba.njit(**_JIT)(_chain)
-    return _CHAIN
+        _CHAINS[False] = numba.njit(**_JIT)(_chain_line)
+        _CHAINS[True] = numba.njit(**_JIT)(_chain_plane)
+    return _CHAINS[plane]
 
 
-_CHAIN = None
+_CHAINS = {}
 
 
-def _chain(rng, c, w, scale, p, grid, k, m, spacing_hz, f, t):
-    n = c.shape[0]
-    ln = w.shape[0]
-    re, im = _synth(rng, c, w, scale)
-    el1 = _angle_line(_gram(re, im), p, grid)
-    u = math.cos(el1)
+@numba.njit(**_JIT)
+def _angle_plane(cov, px, py, gux, guy, hx, hy):
+    """ML elevation and azimuth from C (the UPA's grid, then 2-D Newton steps in grid
+    units), as ``estimators.angle_ml_plane``."""
+    n = px.shape[0]
+    b = np.empty(n, dtype=np.complex128)
+    best = -np.inf
+    x0 = 0.0
+    x1 = 0.0
+    for g in range(gux.shape[0]):
+        for i in range(n):
+            b[i] = np.exp(1j * np.pi * (px[i] * gux[g] + py[i] * guy[g]))
+        val = 0.0
+        for i in range(n):
+            s = 0j
+            for j in range(n):
+                s += cov[i, j] * b[j]
+            val += (np.conj(b[i]) * s).real
+        if val > best:
+            best = val
+            x0 = gux[g]
+            x1 = guy[g]
+    z0 = x0 / hx
+    z1 = x1 / hy
+    dxb = np.empty(n, dtype=np.complex128)
+    dyb = np.empty(n, dtype=np.complex128)
+    for _ in range(NEWTON_STEPS):
+        u0 = z0 * hx
+        u1 = z1 * hy
+        for i in range(n):
+            b[i] = np.exp(1j * np.pi * (px[i] * u0 + py[i] * u1))
+            dxb[i] = 1j * np.pi * px[i] * hx * b[i]
+            dyb[i] = 1j * np.pi * py[i] * hy * b[i]
+        g0 = 0.0
+        g1 = 0.0
+        hxx = 0.0
+        hyy = 0.0
+        hxy = 0.0
+        for i in range(n):
+            cb = 0j
+            cdx = 0j
+            cdy = 0j
+            for j in range(n):
+                cb += cov[i, j] * b[j]
+                cdx += cov[i, j] * dxb[j]
+                cdy += cov[i, j] * dyb[j]
+            dx = 1j * np.pi * px[i] * hx
+            dy = 1j * np.pi * py[i] * hy
+            g0 += (np.conj(dxb[i]) * cb).real
+            g1 += (np.conj(dyb[i]) * cb).real
+            hxx += (np.conj(dx * dxb[i]) * cb).real + (np.conj(dxb[i]) * cdx).real
+            hyy += (np.conj(dy * dyb[i]) * cb).real + (np.conj(dyb[i]) * cdy).real
+            hxy += (np.conj(dy * dxb[i]) * cb).real + (np.conj(dxb[i]) * cdy).real
+        s0, s1 = _newton_2d_step(2 * g0, 2 * g1, 2 * hxx, 2 * hxy, 2 * hyy)
+        z0 += s0
+        z1 += s1
+    u0 = z0 * hx
+    u1 = z1 * hy
+    rho = min(max(math.hypot(u0, u1), 0.0), 1.0)
+    return math.acos(rho), math.atan2(u1, u0)
+
+
+@numba.njit(**_JIT)
+def _beamform(re, im, beam):
+    """y = bᴴ R / N of the planes (N, L) and the receive beam b (N,)."""
+    n, ln = re.shape
     yr = np.zeros(ln)
     yi = np.zeros(ln)
-    for i in range(n):  # y = b(φ̂)ᴴ R / N
-        beam = np.exp(1j * np.pi * p[i] * u)
-        br, bi = beam.real, -beam.imag  # conj(beam)
+    for i in range(n):
+        br, bi = beam[i].real, -beam[i].imag  # conj(beam)
         for q in range(ln):
             yr[q] += br * re[i, q] - bi * im[i, q]
             yi[q] += br * im[i, q] + bi * re[i, q]
     y = np.empty(ln, dtype=np.complex128)
     for q in range(ln):
         y[q] = complex(yr[q], yi[q]) / n
-    tau, mu = _delay_doppler_ofdm(y, k, m, spacing_hz, f, t)
-    # the spatial signature v = R w(τ̂, μ̂)*, then the elevation again on v vᴴ
+    return y
+
+
+@numba.njit(**_JIT)
+def _signature(re, im, k, m, f, t, tau, mu):
+    """v vᴴ of the spatial signature v = R w(τ̂, μ̂)* (OFDM template)."""
+    n, ln = re.shape
     wr = np.empty(ln)
     wi = np.empty(ln)
     for mm in range(m):
@@ -368,4 +456,21 @@ def _chain(rng, c, w, scale, p, grid, k, m, spacing_hz, f, t):
     for i in range(n):
         for j in range(n):
             cov[i, j] = v[i] * np.conj(v[j])
-    return _angle_line(cov, p, grid), tau, mu
+    return cov
+
+
+def _chain_line(rng, c, w, scale, p, grid, k, m, spacing_hz, f, t):
+    re, im = _synth(rng, c, w, scale)
+    u = math.cos(_angle_line(_gram(re, im), p, grid))
+    beam = np.exp(1j * np.pi * p * u)
+    tau, mu = _delay_doppler_ofdm(_beamform(re, im, beam), k, m, spacing_hz, f, t)
+    return _angle_line(_signature(re, im, k, m, f, t, tau, mu), p, grid), tau, mu
+
+
+def _chain_plane(rng, c, w, scale, px, py, gux, guy, hx, hy, k, m, spacing_hz, f, t):
+    re, im = _synth(rng, c, w, scale)
+    el, az = _angle_plane(_gram(re, im), px, py, gux, guy, hx, hy)
+    beam = np.exp(1j * np.pi * math.cos(el) * (px * math.cos(az) + py * math.sin(az)))
+    tau, mu = _delay_doppler_ofdm(_beamform(re, im, beam), k, m, spacing_hz, f, t)
+    el, az = _angle_plane(_signature(re, im, k, m, f, t, tau, mu), px, py, gux, guy, hx, hy)
+    return el, az, tau, mu
