@@ -12,6 +12,8 @@ simulates what lies under it:
   memory estimated first, long echoes in blocks;
 * :mod:`~uavisac.sensing.estimators` — ML angle(s) and the delay–Doppler matched filter,
   each a coarse grid then Newton refinement (no grid floor);
+* :mod:`~uavisac.sensing.jit` — the same chain compiled by numba (rocket-fft's FFTs), the
+  default for OFDM echoes;
 * :mod:`~uavisac.sensing.crb` — the closed-form CRBs, hence the waveform's a_1..a_4;
 * :mod:`~uavisac.sensing.calibration` — Monte Carlo of the estimators over SNR (the
   ``uavisac calibrate`` command and the ``calibration`` figure).
