@@ -607,25 +607,35 @@ def run_signal_montecarlo(run, trials: int, ids, progress=None, checkpoint=None,
             raise ParameterError(f"threads={threads} out of range; allowed: 1.."
                                  f"{numba.config.NUMBA_NUM_THREADS}")
     use_threads = numba.get_num_threads() if threads is None else threads
+    pool = ThreadPoolExecutor(use_threads) if use_threads > 1 else None
+
+    def trial_traces(lo, hi):  # at most use_threads trials in flight (prompt interrupts)
+        if pool is None:
+            return [run_trial(run, i) for i in range(lo, hi)]
+        return list(pool.map(lambda i: run_trial(run, i), range(lo, hi)))
+
     t0 = time.perf_counter()
     first = start
-    with ThreadPoolExecutor(use_threads) as pool:
+    try:
         while first < trials:
             acc = np.zeros((n_slots + 1, geom.acc_width))
             last = min(first + BLOCK, trials)
-            for i, trace in zip(range(first, last),
-                                pool.map(lambda i: run_trial(run, i), range(first, last)),
-                                strict=True):
-                for n in range(n_slots + 1):
-                    geom.accumulate(acc[n], trace[n], gamma, vmax)
-                if i in ids:
-                    traces[ids.index(i)] = trace
+            for lo in range(first, last, use_threads):
+                hi = min(lo + use_threads, last)
+                for i, trace in zip(range(lo, hi), trial_traces(lo, hi), strict=True):
+                    for n in range(n_slots + 1):
+                        geom.accumulate(acc[n], trace[n], gamma, vmax)
+                    if i in ids:
+                        traces[ids.index(i)] = trace
             totals += acc
             first = last
             if checkpoint is not None:
                 _save_checkpoint(checkpoint, run_id, first, totals, traces)
             if progress is not None:
                 progress(first * n_slots, trials * n_slots)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     loop_s = time.perf_counter() - t0
     stats = stats_from_sums(totals[:, :N_ACC], trials, params.slot_s,
                             dof=nees_dof(run.geometry))
