@@ -166,7 +166,10 @@ def _run(out_dir: Path, steps: int, seed: int, keep_figure: bool, params, plt) -
         truths = [p[-1] for p in sorted(paths, key=lambda p: index[id(p)])]
         if step > 0:
             # uavisac: design (P1) and fly; Stone Soup: act on the platform
-            (config,) = manager.choose_actions(set(tracks), time)
+            # the design for the served track alone (the radar measures both at full
+            # power); passing every track would make it the joint design of several objects
+            # (docs/objects.md), which splits the power over beams
+            (config,) = manager.choose_actions({served}, time)
             for actionable, actions in config.items():
                 actionable.add_actions(actions)
                 actionable.act(time)

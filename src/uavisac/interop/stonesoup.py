@@ -76,7 +76,7 @@ import copy
 import datetime
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -104,7 +104,19 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
         "uavisac.interop.stonesoup needs Stone Soup: pip install 'uavisac[stonesoup]'"
     ) from exc
 
-from uavisac.bounds.plane import plane_predicted_pcrb
+from uavisac.bounds.plane import plane_fisher_information, plane_predicted_pcrb
+from uavisac.design.objects import (
+    MAX_OBJECTS,
+    OBJ_MAX,
+    OBJ_SUM,
+    OBJECTIVES,
+    allocate,
+    object_terms,
+    objects_slot_arrays,
+    power_constants,
+    qos_share,
+    solve_objects,
+)
 from uavisac.design.plane_policies import plane_design_step
 from uavisac.estimation.ekf_plane import PLANE_UPDATE_ITERATIONS
 from uavisac.model.plane import (
@@ -211,10 +223,14 @@ class UavisacRadarModel(NonLinearGaussianMeasurement):
         default=None, doc="Object state at which the noise variances are evaluated.")
     noise_covar: CovarianceMatrix = Property(
         default=None, doc="Noise covariance (default: uavisac's at ``noise_state``).")
+    power_share: float = Property(
+        default=1.0, doc="The beam's power share β in (0, 1] (several objects): the noise "
+                         "variances are divided by β (share 0: no measurement).")
 
     def __init__(self, *args, **kwargs):
         # NonLinearGaussianMeasurement's own __init__ only converts noise_covar; done below
         super(NonLinearGaussianMeasurement, self).__init__(*args, **kwargs)
+        self.power_share = _check_share(self.power_share)
         pos_map, vel_map = state_order(self.ndim_state)
         if self.mapping is None:
             self.mapping = tuple(pos_map)
@@ -227,7 +243,8 @@ class UavisacRadarModel(NonLinearGaussianMeasurement):
                 f"{len(pos_map)} indices each")
         if self.params is None:
             self.params = SystemParams()
-        self._k = self.params.constants()
+        k = self.params.constants()
+        self._k = k if self.power_share == 1.0 else power_constants(k, self.power_share)
         self._scale = measurement_scale(self.params, self.units)
         self._p = _vector3("sensor_position", self.sensor_position, None)
         self._v = _vector3("sensor_velocity", self.sensor_velocity, 0.0)
@@ -271,7 +288,7 @@ class UavisacRadarModel(NonLinearGaussianMeasurement):
                           sensor_velocity=self._v.copy(),
                           velocity_mapping=self.velocity_mapping, units=self.units,
                           noise_state=StateVector(np.asarray(sv, dtype=float)[:, :1]),
-                          rotation_offset=self.rotation_offset)
+                          rotation_offset=self.rotation_offset, power_share=self.power_share)
 
     # -- Stone Soup interface
     @property
@@ -337,6 +354,18 @@ class UavisacRadarModel(NonLinearGaussianMeasurement):
         out[2] *= self._scale[2]
         out[3] *= self._scale[3]
         return out
+
+
+def _check_share(value) -> float:
+    """A power share in (0, 1] as a float (ParameterError otherwise)."""
+    try:
+        b = float(value)
+    except (TypeError, ValueError):
+        b = math.nan
+    if isinstance(value, bool) or not 0.0 < b <= 1.0:
+        raise ParameterError(f"parameter power_share={value!r} out of range; allowed: 0 < "
+                             "power_share <= 1 (share 0: no measurement, do not measure)")
+    return b
 
 
 def _vector3(name, value, default):
@@ -436,7 +465,12 @@ class UavisacIteratedKalmanUpdater(_PredictedNoise, IteratedKalmanUpdater):
 
 # ------------------------------------------------------------------------- the UAV
 class FlyToAction(Action):
-    """Fly to ``target_value`` (x, y, z), m, by the end of the slot (``end_time``)."""
+    """Fly to ``target_value`` (x, y, z), m, by the end of the slot (``end_time``), and
+    split the power as ``power_shares`` (several objects: track id -> β, summing to 1; None:
+    not given, see :class:`WeightedPCRBReward`)."""
+
+    power_shares: dict = Property(
+        default=None, doc="Power share β per track id (several objects); None: not given.")
 
     def act(self, current_time, timestamp, init_value, **kwargs):
         return self.target_value
@@ -618,7 +652,12 @@ class UavisacRadar(Sensor):
     """uavisac's radar on a UAV: measures every ground truth with :class:`UavisacRadarModel`
     at the platform's position and real velocity, the noise drawn at the true state (as
     uavisac's closed loop does). Each detection carries the model at its true state; rebuild
-    it at the prediction before a Kalman update (module docstring)."""
+    it at the prediction before a Kalman update (module docstring).
+
+    Several objects (ideal orthogonal beams, :mod:`uavisac.design.objects`): ``measure``'s
+    ``shares`` gives each truth its beam's power share β (its noise variances divided by β,
+    carried by the detection's model so that the updaters use it too); a truth with β = 0
+    is not measured (its track only predicts)."""
 
     params: SystemParams = Property(default=None, doc="uavisac system parameters.")
     ndim_state: int = Property(default=4, doc="Object state dimension: 4 or 6.")
@@ -639,16 +678,16 @@ class UavisacRadar(Sensor):
         measurement_scale(self.params, self.units)  # validates units
         self.random_state = np.random.RandomState(self.seed) if self.seed is not None else None
 
-    def model(self, noise_state=None) -> UavisacRadarModel:
+    def model(self, noise_state=None, power_share: float = 1.0) -> UavisacRadarModel:
         """The measurement model at the platform's current position and velocity, with the
-        noise at ``noise_state`` (None: no noise yet)."""
+        noise at ``noise_state`` (None: no noise yet) for the beam's ``power_share``."""
         vel = self.velocity
         return UavisacRadarModel(
             ndim_state=self.ndim_state, mapping=self.position_mapping,
             velocity_mapping=self.velocity_mapping, params=self.params,
             sensor_position=np.asarray(self.position, dtype=float).reshape(-1),
             sensor_velocity=(None if vel is None else np.asarray(vel, dtype=float).reshape(-1)),
-            units=self.units,
+            units=self.units, power_share=power_share,
             noise_state=(None if noise_state is None else getattr(noise_state, "state_vector",
                                                                   noise_state)))
 
@@ -657,9 +696,14 @@ class UavisacRadar(Sensor):
         """The model at the current platform state, without noise (:meth:`model`)."""
         return self.model()
 
-    def measure(self, ground_truths, noise=True, random_state=None, **kwargs):
+    def measure(self, ground_truths, noise=True, random_state=None, shares=None, **kwargs):
         """One detection per ground truth (``noise``: True, False or a (4,) array added in the
-        model's units, for replaying given noise)."""
+        model's units, for replaying given noise; a mapping truth -> such an array for
+        several truths).
+
+        ``shares``: None (every beam at full power), a mapping truth -> power share β in
+        [0, 1] or a callable truth -> β; β = 0: no detection of that truth.
+        """
         rs = random_state if random_state is not None else self.random_state
         detections = set()
         # a stable order (by state), so that a seed gives the same draws to the same objects
@@ -667,12 +711,19 @@ class UavisacRadar(Sensor):
         ordered = sorted(ground_truths, key=lambda t: tuple(
             np.asarray(t.state_vector, dtype=float).ravel()))
         for truth in ordered:
-            mm = self.model(truth)
+            if shares is None:
+                beta = 1.0
+            else:
+                beta = shares(truth) if callable(shares) else shares[truth]
+                if beta == 0:
+                    continue
+            mm = self.model(truth, beta)
             z = mm.function(truth, noise=False)
-            if noise is True:
+            nz = noise.get(truth) if isinstance(noise, Mapping) else noise
+            if nz is True:
                 z = z + mm.rvs(random_state=rs)
-            elif noise is not False and noise is not None:
-                z = z + StateVector(np.asarray(noise, dtype=float).reshape(-1))
+            elif nz is not False and nz is not None:
+                z = z + StateVector(np.asarray(nz, dtype=float).reshape(-1))
             detections.add(TrueDetection(z, measurement_model=mm, timestamp=truth.timestamp,
                                          groundtruth_path=truth))
         return detections
@@ -693,11 +744,74 @@ def _split(state, ndim_state):
     return sv[pos_map], sv[vel_map], pos_map, vel_map
 
 
+def _objective_code(objective) -> int:
+    """:data:`~uavisac.design.objects.OBJ_SUM` or ``OBJ_MAX`` of ``objective`` (ParameterError
+    otherwise)."""
+    if objective not in OBJECTIVES:
+        raise ParameterError(f"parameter objective={objective!r} is not allowed; allowed: "
+                             f"{', '.join(OBJECTIVES)}")
+    return OBJ_SUM if objective == "sum" else OBJ_MAX
+
+
+def ordered_tracks(tracks) -> list:
+    """The tracks in the order of a design with several tracks: a list or tuple as given,
+    any other collection (a set) by ``str(track.id)`` (reproducible for given ids)."""
+    if isinstance(tracks, list | tuple):
+        return list(tracks)
+    return sorted(tracks, key=lambda t: str(t.id))
+
+
+def _weights_of(weights, tracks) -> np.ndarray:
+    """The weights w_k of ``tracks`` (``weights``: None or a mapping track id -> w >= 0,
+    default 1; not all 0)."""
+    try:
+        w = np.array([1.0 if weights is None else float(weights.get(t.id, 1.0))
+                      for t in tracks])
+    except (AttributeError, TypeError, ValueError):
+        w = np.array([np.nan])
+    if not (np.all(np.isfinite(w)) and np.all(w >= 0.0) and np.any(w > 0.0)):
+        raise ParameterError(f"parameter weights={weights!r} is not allowed; allowed: None or "
+                             "a mapping track id -> weight >= 0 (default 1), not all 0")
+    return w
+
+
+def _served_index(selector, tracks) -> int:
+    """Index in ``tracks`` of the served track ``(selector or longest_track)(tracks)``."""
+    served = (selector or longest_track)(tracks)
+    for i, t in enumerate(tracks):
+        if t is served:
+            return i
+    raise ParameterError(f"parameter track_selector={selector!r} returned {served!r}, not one "
+                         "of the tracks; allowed: a callable tracks -> one of them")
+
+
+def _share_of(shares, track) -> float:
+    try:
+        b = float(shares[track.id])
+    except (KeyError, TypeError, ValueError):
+        b = math.nan
+    if not 0.0 <= b <= 1.0:
+        raise ParameterError(f"parameter power_shares={shares!r} is not allowed for track "
+                             f"{track.id!r}; allowed: a mapping track id -> share in [0, 1] "
+                             "for every track")
+    return b
+
+
 class WeightedPCRBReward(RewardFunction):
-    """The (P1) objective as a Stone Soup reward: −Σ_tracks [α PCRB_r + (1 − α) PCRB_v]
-    (m², m²/s²) of the slot ending at ``metric_time`` when the UAV flies to the action's
-    target, from :func:`uavisac.bounds.plane.plane_predicted_pcrb` (eq. ``formu::PCRB`` in
-    the plane, noise at the prediction; Stone Soup maximises rewards).
+    """The (P1) objective as a Stone Soup reward (m², m²/s²; Stone Soup maximises rewards).
+
+    One track: −w [α PCRB_r + (1 − α) PCRB_v] of the slot ending at ``metric_time`` when the
+    UAV flies to the action's target, from :func:`uavisac.bounds.plane.plane_predicted_pcrb`
+    (eq. ``formu::PCRB`` in the plane, noise at the prediction; w = 1 by default).
+
+    Several tracks (issue 18, :mod:`uavisac.design.objects`): −Σ_k w_k f_k (``objective =
+    "sum"``) or −max_k w_k f_k (``"max"``), f_k = α PCRB_r,k + (1 − α) PCRB_v,k with track
+    k's noise variances divided by its power share β_k (β_k = 0: the prior alone, f_k = the
+    weighted trace of M_p,k). The shares are the action's ``power_shares``
+    (:class:`FlyToAction`; the design manager's actions carry them); an action without
+    them (a grid action) gets the exact allocation at its target (the best shares there,
+    under the served track's QoS bound β_s >= :func:`~uavisac.design.objects.qos_share`;
+    reward −inf where the QoS cannot be met).
 
     For each track: the prediction (M_p, x̆) by ``predictor``, the prior information
     M_p⁻¹, the designed relative state r̆ = x̆_object − p_target, v̆ = v̆_object − (p_target −
@@ -707,67 +821,152 @@ class WeightedPCRBReward(RewardFunction):
     predictor: Predictor = Property(doc="Stone Soup predictor of the tracks.")
     params: SystemParams = Property(default=None, doc="uavisac system parameters.")
     alpha: float = Property(default=None, doc="Weight α of (P1); default params.alpha.")
+    objective: str = Property(default="sum", doc="Several tracks: 'sum' or 'max'.")
+    weights: Mapping = Property(default=None, doc="Track id -> weight w_k >= 0 (default 1).")
+    track_selector: Callable = Property(
+        default=None, doc="tracks -> the served track (QoS); default longest_track.")
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         if self.params is None:
             self.params = SystemParams()
         self.alpha = resolve_alpha(self.params, self.alpha)
+        self._code = _objective_code(self.objective)
+        self._k = self.params.constants()
 
-    def weighted_pcrb(self, track, uav: UavMovable, target, metric_time) -> float:
-        """α PCRB_r + (1 − α) PCRB_v of ``track`` when the UAV flies to ``target``."""
-        k = self.params.constants()
+    def _designed(self, track, uav: UavMovable, target, metric_time):
+        """(x, y, v_x, v_y, H, v_z) of ``track`` relative to the UAV at ``target``, M_p⁻¹ and
+        the prior's weighted trace α tr_r M_p + (1 − α) tr_v M_p."""
         pred = self.predictor.predict(track.state, timestamp=metric_time)
         ndim = pred.state_vector.shape[0]
         xp, vp, pos_map, vel_map = _split(pred, ndim)
-        info = sym4_inverse(_sym4_from_stonesoup(pred.covar, pos_map, vel_map))
+        mp = _sym4_from_stonesoup(pred.covar, pos_map, vel_map)
+        info = sym4_inverse(mp)
         p = np.asarray(uav.position, dtype=float).reshape(-1)
         t = np.asarray(target, dtype=float).reshape(-1)
         dt = (metric_time - uav.state.timestamp).total_seconds()
         u = (t - p) / dt
         zo, vzo = (xp[2], vp[2]) if ndim == 6 else (0.0, 0.0)
-        pp, pv = plane_predicted_pcrb(xp[0] - t[0], xp[1] - t[1], vp[0] - u[0], vp[1] - u[1],
-                                      t[2] - zo, u[2] - vzo, info, k)
+        prior = self.alpha * (mp.m00 + mp.m11) + (1.0 - self.alpha) * (mp.m22 + mp.m33)
+        return ((xp[0] - t[0], xp[1] - t[1], vp[0] - u[0], vp[1] - u[1], t[2] - zo,
+                 u[2] - vzo), info, prior)
+
+    def weighted_pcrb(self, track, uav: UavMovable, target, metric_time,
+                      power_share: float = 1.0) -> float:
+        """α PCRB_r + (1 − α) PCRB_v of ``track`` when the UAV flies to ``target`` and gives
+        it the power share ``power_share`` (noise variances divided by it; 0: the prior)."""
+        rel, info, prior = self._designed(track, uav, target, metric_time)
+        if power_share == 0.0:
+            return prior
+        k = self._k if power_share == 1.0 else power_constants(self._k, power_share)
+        pp, pv = plane_predicted_pcrb(*rel, info, k)
         return self.alpha * pp + (1.0 - self.alpha) * pv
+
+    def best_shares(self, tracks, uav: UavMovable, target, metric_time):
+        """The exact allocation (:func:`uavisac.design.objects.allocate`) of the ``tracks``
+        (in this order) at ``target``: the shares, array (M,); None when the served track's
+        QoS cannot be met there (its least share > 1)."""
+        m = len(tracks)
+        w = _weights_of(self.weights, tracks)
+        s = _served_index(self.track_selector, tracks)
+        c = np.zeros((m, 4))
+        lam = np.zeros((m, 4))
+        lo = np.zeros(m)
+        for i, track in enumerate(tracks):
+            (x, y, vx, vy, h, vz), info, _ = self._designed(track, uav, target, metric_time)
+            j = plane_fisher_information(x, y, vx, vy, h, vz, self._k)
+            object_terms(info, j, self.alpha, c, lam, i)
+            if i == s:
+                lo[i] = qos_share(x, y, h, self._k)
+        if lo[s] > 1.0:
+            return None
+        beta = np.zeros(m)
+        allocate(self._code, c, lam, w, lo, m, beta, np.zeros(m))
+        return beta
+
+    def objective_value(self, tracks, uav: UavMovable, target, metric_time,
+                        power_shares=None) -> float:
+        """Σ_k w_k f_k or max_k w_k f_k (one track: w f) when the UAV flies to ``target``
+        with the shares ``power_shares`` (track id -> β; None: one track at full power,
+        several at :meth:`best_shares`; +inf where the QoS cannot be met)."""
+        tracks = ordered_tracks(tracks)
+        if not tracks:
+            return 0.0
+        w = _weights_of(self.weights, tracks)
+        if power_shares is not None:
+            beta = [_share_of(power_shares, t) for t in tracks]
+        elif len(tracks) == 1:
+            beta = [1.0]
+        else:
+            beta = self.best_shares(tracks, uav, target, metric_time)
+            if beta is None:
+                return math.inf
+        vals = [w[i] * self.weighted_pcrb(t, uav, target, metric_time, float(beta[i]))
+                for i, t in enumerate(tracks)]
+        return sum(vals) if self._code == OBJ_SUM else max(vals)
 
     def __call__(self, config, tracks, metric_time, *args, **kwargs) -> float:
         total = 0.0
         for actionable, actions in config.items():
             uav = _uav_of(actionable)
             for action in actions:
-                for track in tracks:
-                    total += self.weighted_pcrb(track, uav, action.target_value, metric_time)
+                total += self.objective_value(tracks, uav, action.target_value, metric_time,
+                                              getattr(action, "power_shares", None))
         return -total
 
 
 def longest_track(tracks):
-    """The default track of :class:`UavisacDesignManager`: the one with the most states
-    (ties: the smallest id), i.e. the object the UAV has served longest."""
+    """The default track of :class:`UavisacDesignManager` (and its served track with several
+    tracks): the one with the most states (ties: the smallest id), i.e. the object the UAV
+    has served longest."""
     return min(tracks, key=lambda t: (-len(t), str(t.id)))
+
+
+#: Policies of :class:`UavisacDesignManager` with several tracks (shares fixed or not).
+JOINT_POLICIES = {"proposed": False, "uniform": True}
 
 
 class UavisacDesignManager(SensorManager):
     """A Stone Soup sensor manager whose ``choose_actions`` solves uavisac's design step
-    (the slot's design by any registered plane policy, ``uavisac policies``; for
-    ``proposed`` the global (P1) solver over the speed disc ∩ QoS disc [∩ climb interval])
-    for one track, rather than searching a grid of actions.
+    rather than searching a grid of actions.
 
-    Each slot, for the track ``track_selector(tracks)`` (default :func:`longest_track`):
-    the prediction by ``predictor`` to ``timestamp`` gives M_p and η = x̆_object − p_UAV (the
-    relative position if the UAV hovers); r̂ = x̂_object − p_UAV; the design r̆, H̆ gives the
-    target p_UAV + η − r̆ at altitude z_object + H̆, returned as one :class:`FlyToAction` per
-    platform (one UAV: ``platforms`` holds one :class:`UavPlatform`). The previous design
-    warm-starts the next, as in uavisac's closed loop, and a policy's own state (the
-    receding-horizon plan) is carried per track. ``last_design`` holds the
-    :class:`~uavisac.design.p1_plane.PlaneDesign` of the last call.
+    **One track**: the slot's design by any registered plane policy (``uavisac policies``;
+    for ``proposed`` the global (P1) solver over the speed disc ∩ QoS disc [∩ climb
+    interval]). The prediction by ``predictor`` to ``timestamp`` gives M_p and η = x̆_object −
+    p_UAV (the relative position if the UAV hovers); r̂ = x̂_object − p_UAV; the design r̆, H̆
+    gives the target p_UAV + η − r̆ at altitude z_object + H̆, returned as one
+    :class:`FlyToAction` per platform (one UAV: ``platforms`` holds one
+    :class:`UavPlatform`). The previous design warm-starts the next, as in uavisac's closed
+    loop, and a policy's own state (the receding-horizon plan) is carried per track.
+    ``last_design`` holds the :class:`~uavisac.design.p1_plane.PlaneDesign` of the last call.
+    (``uniform`` with one track: the plane's ``proposed``, the only share being 1.)
+
+    **Several tracks** (issue 18, at most 16): the joint design of the objects geometry
+    (:func:`uavisac.design.objects.solve_objects`, as its ``proposed`` and ``uniform``
+    policies call it): the UAV displacement D (every r̆_k = η_k − D), the altitude and the
+    power shares β (``uniform``: β = 1/M, the displacement designed), minimising Σ_k w_k f_k
+    (``objective = "sum"``) or max_k w_k f_k (``"max"``) with the weights ``weights`` (track
+    id -> w_k, default 1), the served track ``track_selector(tracks)`` (default
+    :func:`longest_track`) getting its QoS from its own share. The tracks are taken in the
+    order of :func:`ordered_tracks`; with 6-D states the altitude is measured from the served
+    track's z. ``last_design`` is the :class:`~uavisac.design.objects.ObjectsDesign` (its
+    ``value`` is the objective, the reward's negative at the design), the action carries the
+    shares (:class:`FlyToAction` ``power_shares``) and ``last_shares`` maps each track id to
+    its share (one track: 1.0): pass them to :meth:`UavisacRadar.measure` (``shares``) so
+    that each object is measured with its beam's noise.
     """
 
     predictor: Predictor = Property(default=None, doc="Stone Soup predictor of the tracks.")
     params: SystemParams = Property(default=None, doc="uavisac system parameters.")
     policy: str = Property(default="proposed", doc="A plane policy of uavisac (a name, "
-                           "PATH.py:NAME or MODULE:NAME).")
+                           "PATH.py:NAME or MODULE:NAME); several tracks: proposed or "
+                           "uniform.")
     alpha: float = Property(default=None, doc="Weight α of (P1); default params.alpha.")
-    track_selector: Callable = Property(default=None, doc="tracks -> the track to design for.")
+    track_selector: Callable = Property(
+        default=None, doc="tracks -> the track to design for (one track) or the served track "
+                          "(several); default longest_track.")
+    objective: str = Property(default="sum", doc="Several tracks: 'sum' or 'max'.")
+    weights: Mapping = Property(default=None, doc="Track id -> weight w_k >= 0 (default 1).")
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -776,7 +975,9 @@ class UavisacDesignManager(SensorManager):
         from uavisac.design.registry import get_policy
         from uavisac.design.step import work_factory
 
-        self._spec = get_policy(self.policy, "plane")
+        self._code = _objective_code(self.objective)
+        plane_policy = "proposed" if self.policy == "uniform" else self.policy
+        self._spec = get_policy(plane_policy, "plane")
         self._options = self._spec.options_for(self.params)
         self._work = work_factory(self._spec)()
         self.alpha = resolve_alpha(self.params, self.alpha)
@@ -786,12 +987,16 @@ class UavisacDesignManager(SensorManager):
                                  "Soup predictor (e.g. ExtendedKalmanPredictor("
                                  "transition_model(params)))")
         if self.reward_function is None:
-            self.reward_function = WeightedPCRBReward(predictor=self.predictor,
-                                                      params=self.params, alpha=self.alpha)
+            self.reward_function = WeightedPCRBReward(
+                predictor=self.predictor, params=self.params, alpha=self.alpha,
+                objective=self.objective, weights=self.weights,
+                track_selector=self.track_selector)
         self._prev = {}
         self._state = {}
         self._slot = {}
+        self._prev_joint = {}
         self.last_design = None
+        self.last_shares = None
 
     def design(self, track, uav: UavMovable, timestamp: datetime.datetime):
         """(target (x, y, z) m, PlaneDesign) of the slot ending at ``timestamp``."""
@@ -815,27 +1020,75 @@ class UavisacDesignManager(SensorManager):
         target = np.array([p[0] + (eta_x - d.x_m), p[1] + (eta_y - d.y_m), zo + d.altitude_m])
         return target, d
 
+    def design_objects(self, tracks, uav: UavMovable, timestamp: datetime.datetime):
+        """(target (x, y, z) m, ObjectsDesign, shares (M,)) of the slot ending at
+        ``timestamp`` for the ``tracks`` (a list, in this order; 2..16)."""
+        fixed = JOINT_POLICIES.get(self.policy)
+        m = len(tracks)
+        if fixed is None:
+            raise ParameterError(f"parameter policy={self.policy!r} is not allowed with {m} "
+                                 f"tracks; allowed: {', '.join(JOINT_POLICIES)}")
+        if m > MAX_OBJECTS:
+            raise ParameterError(f"{m} tracks is not allowed; allowed: 1..{MAX_OBJECTS} "
+                                 "(design.objects.MAX_OBJECTS)")
+        k = self.params.constants()
+        w = _weights_of(self.weights, tracks)
+        s = _served_index(self.track_selector, tracks)
+        p = np.asarray(uav.position, dtype=float).reshape(-1)
+        eta_x, eta_y, xhat, yhat = (np.empty(m) for _ in range(4))
+        infos = np.empty((m, 10))
+        zo = 0.0
+        for i, track in enumerate(tracks):
+            pred = self.predictor.predict(track.state, timestamp=timestamp)
+            ndim = pred.state_vector.shape[0]
+            xp, _, pos_map, vel_map = _split(pred, ndim)
+            xh, _, _, _ = _split(track.state, ndim)
+            infos[i] = sym4_inverse(_sym4_from_stonesoup(pred.covar, pos_map, vel_map))
+            eta_x[i], eta_y[i] = xp[0] - p[0], xp[1] - p[1]
+            xhat[i], yhat[i] = xh[0] - p[0], xh[1] - p[1]
+            if i == s and ndim == 6:
+                zo = xp[2]
+        sid = tracks[s].id
+        prev_x, prev_y = self._prev_joint.get(sid, (np.nan, np.nan))
+        sl = objects_slot_arrays(m, eta_x, eta_y, xhat, yhat, w)
+        kk = power_constants(k, 1.0 / m) if fixed else k
+        d = solve_objects(p[2] - zo, infos, self.alpha, s, self._code, m, sl,
+                          eta_x[s] - prev_x, eta_y[s] - prev_y, kk, fixed)
+        shares = np.full(m, 1.0 / m) if fixed else np.array(sl.beta, dtype=float)
+        self._prev_joint[sid] = (eta_x[s] - d.dx_m, eta_y[s] - d.dy_m)
+        target = np.array([p[0] + d.dx_m, p[1] + d.dy_m, zo + d.altitude_m])
+        return target, d, shares
+
     def choose_actions(self, tracks, timestamp, nchoose=1, **kwargs):
         """``[{platform: [FlyToAction]}]``: the design of the slot ending at ``timestamp``
         (hover when there is no track)."""
         config = {}
-        tracks = list(tracks)
+        tracks = ordered_tracks(tracks)
         for platform in self.platforms:
             uav = _uav_of(platform)
             (gen,) = uav.actions(timestamp)
             if not tracks:
                 config[platform] = [gen.default_action]
+                self.last_shares = {}
                 continue
-            track = (self.track_selector or longest_track)(tracks)
-            target, d = self.design(track, uav, timestamp)
+            if len(tracks) == 1:
+                track = (self.track_selector or longest_track)(tracks)
+                target, d = self.design(track, uav, timestamp)
+                shares = {track.id: 1.0}
+            else:
+                target, d, beta = self.design_objects(tracks, uav, timestamp)
+                shares = {t.id: float(b) for t, b in zip(tracks, beta, strict=True)}
             self.last_design = d
+            self.last_shares = shares
             config[platform] = [FlyToAction(generator=gen, end_time=timestamp,
-                                            target_value=StateVector(target))]
+                                            target_value=StateVector(target),
+                                            power_shares=dict(shares))]
         return [config] * nchoose
 
 
-__all__ = ["UNITS", "FlyToAction", "FlyToActionGenerator", "UavMovable", "UavPlatform",
-           "UavisacDesignManager", "UavisacIteratedKalmanUpdater", "UavisacKalmanUpdater",
-           "UavisacRadar", "UavisacRadarModel", "WeightedPCRBReward", "detection_at_prediction",
-           "from_model_units", "longest_track", "measurement_scale", "state_order",
-           "to_model_units", "transition_model", "uav_platform"]
+__all__ = ["JOINT_POLICIES", "UNITS", "FlyToAction", "FlyToActionGenerator", "UavMovable",
+           "UavPlatform", "UavisacDesignManager", "UavisacIteratedKalmanUpdater",
+           "UavisacKalmanUpdater", "UavisacRadar", "UavisacRadarModel", "WeightedPCRBReward",
+           "detection_at_prediction", "from_model_units", "longest_track", "measurement_scale",
+           "ordered_tracks", "state_order", "to_model_units", "transition_model",
+           "uav_platform"]
