@@ -938,7 +938,7 @@ class UavisacDesignManager(SensorManager):
     :class:`FlyToAction` per platform (one UAV: ``platforms`` holds one
     :class:`UavPlatform`). The previous design warm-starts the next, as in uavisac's closed
     loop, and a policy's own state (the receding-horizon plan) is carried per track.
-    ``last_design`` holds the :class:`~uavisac.design.p1_plane.PlaneDesign` of the last call.
+    ``last_design`` holds the ``design.step.Design`` of the last call.
     (``uniform`` with one track: the plane's ``proposed``, the only share being 1.)
 
     **Several tracks** (issue 18, at most 16): the joint design of the objects geometry
@@ -999,7 +999,7 @@ class UavisacDesignManager(SensorManager):
         self.last_shares = None
 
     def design(self, track, uav: UavMovable, timestamp: datetime.datetime):
-        """(target (x, y, z) m, PlaneDesign) of the slot ending at ``timestamp``."""
+        """(target (x, y, z) m, ``design.step.Design``) of the slot ending at ``timestamp``."""
         k = self.params.constants()
         pred = self.predictor.predict(track.state, timestamp=timestamp)
         ndim = pred.state_vector.shape[0]
