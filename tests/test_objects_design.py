@@ -9,6 +9,7 @@ objective values), brute-force grids over the simplex and over the UAV displacem
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -75,24 +76,76 @@ def _rational_scipy(p, j, alpha):
     return np.clip(c, 0, None), np.clip(lam, 0, None)
 
 
-def _cvxpy(ps, js, alpha, w, lo, objective):
+def _rational_value(rat, w, beta):
+    """w_k f_k(β_k) per object from the rational forms ``rat`` (list of (c, λ))."""
+    return np.array([w[i] * np.sum(c / (1.0 + lam * beta[i])) for i, (c, lam) in
+                     enumerate(rat)])
+
+
+def _cvxpy_solve(rat, w, lo, objective, scale, kappa, tol):
+    """One Clarabel solve of the allocation: each object's w_k f_k divided by ``scale``
+    (the objective at uniform shares, so that it is ~1) and each term c/(1 + λβ) written
+    (c/κ) / ((1 + λβ)/κ), κ = ``kappa[k, q]`` (so that the argument of inv_pos is ~1 at the
+    optimum); the epigraph (t) for "max". Returns (value, shares, status)."""
     cp = pytest.importorskip("cvxpy")
-    m = len(ps)
+    m = len(rat)
     b = cp.Variable(m)
-    fs = []
-    for i in range(m):
-        c, lam = _rational_scipy(ps[i], js[i], alpha)
-        scale = max(lam.max(), 1.0)  # β λ in units of the largest eigenvalue
-        fs.append(sum(c[q] * cp.inv_pos(1.0 + (lam[q] / scale) * (scale * b[i]))
-                      for q in range(4)))
     cons = [cp.sum(b) == 1, b >= lo]
+    fs = []
+    for i, (c, lam) in enumerate(rat):
+        terms = [w[i] * c[lam <= 0].sum() / scale]  # directions without information
+        for q in range(4):
+            if lam[q] > 0 and c[q] > 0:
+                k = kappa[i, q]
+                terms.append(w[i] * c[q] / (scale * k) * cp.inv_pos((1.0 + lam[q] * b[i]) / k))
+        fs.append(sum(terms))
     if objective == "sum":
-        prob = cp.Problem(cp.Minimize(sum(w[i] * fs[i] for i in range(m))), cons)
+        prob = cp.Problem(cp.Minimize(sum(fs)), cons)
     else:
         t = cp.Variable()
-        prob = cp.Problem(cp.Minimize(t), cons + [w[i] * fs[i] <= t for i in range(m)])
-    prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
-    return float(prob.value), np.array(b.value)
+        prob = cp.Problem(cp.Minimize(t), cons + [f <= t for f in fs])
+    with warnings.catch_warnings():
+        # "optimal_inaccurate" at the tight tolerances: the result is checked by the test
+        warnings.filterwarnings("ignore", "Solution may be inaccurate")
+        prob.solve(solver=cp.CLARABEL, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol,
+                   max_iter=400)
+    return float(prob.value) * scale, np.clip(np.array(b.value), 0.0, 1.0), prob.status
+
+
+def _cvxpy(ps, js, alpha, w, lo, objective):
+    """cvxpy's optimum of the allocation (value, shares), on the rational form built by
+    scipy (independent of design.objects).
+
+    Conditioning. The eigenvalues λ reach ~1e5 (closed-loop-like priors against the
+    full-power Fisher information), so the terms c/(1 + λβ) span [1e-5 c, c] and, for
+    "max", objects with tiny optimal shares (1e-6..1e-4, f_k steep there: |f_k'| ~ cλ)
+    have epigraph multipliers ~1e-5 of the others: Clarabel on the plain formulation
+    reports "inaccurate" and its optimum is off by up to 1e-4 relative (4 of 12 "max" cases
+    beyond 1e-6 with seed 12, tightening its tolerances makes it worse; SCS is off by
+    10-70 %). Each term rescaled by κ = 1 + λ β̂ at cvxpy's own previous solution β̂ (so
+    that every inv_pos argument is ~1 at the optimum), solved three times (β̂ = 0, then
+    twice the previous shares; tolerance 1e-10, the last 1e-12), agrees with the exact
+    allocation to 6e-11 relative ("max") and 1.2e-12 ("sum") in all 12 cases of each test;
+    over 60 cases (three seeds for "max", two for "sum") to 3.4e-10 at most."""
+    m = len(ps)
+    rat = [_rational_scipy(ps[i], js[i], alpha) for i in range(m)]
+    fu = _rational_value(rat, w, np.full(m, 1.0 / m))
+    scale = fu.sum() if objective == "sum" else fu.max()
+    beta = np.zeros(m)
+    for tol in (1e-10, 1e-10, 1e-12):
+        kappa = np.array([1.0 + lam * beta[i] for i, (_, lam) in enumerate(rat)])
+        value, beta, status = _cvxpy_solve(rat, w, lo, objective, scale, kappa, tol)
+        assert status in ("optimal", "optimal_inaccurate"), status
+    return value, beta
+
+
+def _sum_curvature(ps, js, alpha, w, beta):
+    """w_k f_k''(β_k) per object (the scipy rational form), for the sum's share bound."""
+    out = []
+    for i in range(len(ps)):
+        c, lam = _rational_scipy(ps[i], js[i], alpha)
+        out.append(w[i] * np.sum(2.0 * c * lam ** 2 / (1.0 + lam * beta[i]) ** 3))
+    return np.array(out)
 
 
 def _alloc(objective, ps, js, alpha, w, lo):
@@ -123,8 +176,16 @@ def test_rational_form_matches_direct_inverse():
 
 @pytest.mark.parametrize("objective", ["sum", "max"])
 def test_allocation_against_cvxpy(objective):
+    """All 12 cases agree with cvxpy's optimum to 1e-6 relative (the oracle's conditioning:
+    :func:`_cvxpy`). The shares: "max" to 1e-6 (unique: every object's w_k f_k is strictly
+    decreasing, so the optimal level fixes each binding object's least share and the others
+    sit at their bounds; measured 1e-10); "sum" (unique: each f_k strictly convex) within
+    what cvxpy's own suboptimality allows — its value is flat near the optimum (f_k'' ~
+    2c/(λβ³) for large shares), so a gap ε leaves the shares free by sqrt(2ε/h_k),
+    h_k = w_k f_k''(β_k): |Δβ_k| <= 2 sqrt(2 ε/h_k) with ε the gap of cvxpy's shares (direct
+    inverses; at least 1e-12 of the value, the rounding of the inverses), measured
+    |Δβ| <= 1e-6."""
     rng = np.random.default_rng(11 if objective == "sum" else 12)
-    n_close = 0
     for trial in range(12):
         m = 2 + trial % 4
         ps, js, alpha, w = _case(rng, m)
@@ -137,16 +198,18 @@ def test_allocation_against_cvxpy(objective):
         # the value is the objective at these shares (direct inverses)
         assert v == pytest.approx(_value(objective, ps, js, alpha, w, beta), rel=1e-9)
         ref, b = _cvxpy(ps, js, alpha, w, lo, objective)
-        # cvxpy's shares, evaluated by direct inverses: ours no worse to 1e-6 relative
-        # (where the interior-point solution is inaccurate — tiny shares of objects with
-        # eigenvalues ~1e6 — it is worse than ours by more), and cvxpy's reported optimum
-        # no more than 1e-4 below ours
-        achieved = _value(objective, ps, js, alpha, w, np.clip(b, lo, 1.0))
-        assert v <= achieved * (1 + 1e-6), (trial, v, achieved)
-        assert v >= ref * (1 - 1e-4), (trial, v, ref)
-        close = abs(v - ref) <= 1e-6 * abs(ref)
-        n_close += close
-    assert n_close >= 8  # most cases agree with cvxpy's reported optimum to 1e-6
+        assert abs(v - ref) <= 1e-6 * ref, (trial, v, ref)
+        # cvxpy's shares (projected on the bounds), by direct inverses: none better than ours
+        b = np.maximum(b, lo)
+        b = b / b.sum()
+        achieved = _value(objective, ps, js, alpha, w, b)
+        assert v <= achieved * (1 + 1e-9), (trial, v, achieved)
+        if objective == "max":
+            np.testing.assert_allclose(beta, b, rtol=0, atol=1e-6)
+        else:
+            h = _sum_curvature(ps, js, alpha, w, beta)
+            gap = max(achieved - v, 1e-12 * v)  # below 1e-12 v: rounding of the inverses
+            assert np.all(np.abs(beta - b) <= 2 * np.sqrt(2 * gap / h)), (trial, beta, b)
 
 
 def test_identical_objects_get_uniform_shares():
