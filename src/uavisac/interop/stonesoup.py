@@ -15,10 +15,12 @@ module is the bridge, one component per piece of uavisac:
 - :class:`UavMovable`, :class:`UavPlatform`: the UAV, which flies to a designed point in one
   slot and reports its real velocity, under the speed limit and the climb limits;
 - :class:`WeightedPCRBReward` (a ``RewardFunction``): the (P1) objective
-  α PCRB_r + (1 − α) PCRB_v (:func:`~uavisac.bounds.plane.plane_predicted_pcrb`);
+  α PCRB_r + (1 − α) PCRB_v (:func:`~uavisac.bounds.plane.plane_predicted_pcrb`); several
+  tracks: its weighted sum or maximum at each track's power share;
 - :class:`UavisacDesignManager` (a ``SensorManager``): the design step, the global (P1)
   solver over the QoS disc and the speed disc
-  (:func:`~uavisac.design.plane_policies.plane_design_step`);
+  (:func:`~uavisac.design.plane_policies.plane_design_step`); several tracks: the joint
+  design of the objects geometry (:func:`~uavisac.design.objects.solve_objects`);
 - :class:`UavisacIteratedKalmanUpdater`, :class:`UavisacKalmanUpdater`: Stone Soup's
   iterated and extended Kalman updaters with the noise at the prediction and uavisac's
   number of linearisations;
@@ -59,6 +61,17 @@ Soup iterates to a tolerance; :class:`UavisacIteratedKalmanUpdater` with ``linea
 n`` runs exactly n (tolerance −∞ and ``max_iterations = n − 2``), which is what makes its
 posterior equal to uavisac's (``tests/test_stonesoup.py``); ``linearisations = None`` keeps
 Stone Soup's tolerance.
+
+**Several objects** (issue 18, :mod:`uavisac.design.objects`). Given several tracks,
+:class:`UavisacDesignManager` runs the objects geometry's joint design
+(:func:`~uavisac.design.objects.solve_objects`: the UAV's displacement, its altitude and the
+power shares β over ideal orthogonal beams, ``objective`` "sum" or "max", ``weights`` per
+track id, the served track by ``track_selector``); its actions carry the shares
+(:class:`FlyToAction` ``power_shares``, ``last_shares``). A detection of a beam with share β
+has the noise variances divided by β (:class:`UavisacRadarModel` ``power_share``, kept by
+``at_state`` and so by the updaters); :meth:`UavisacRadar.measure` takes the shares per truth
+and skips a truth with β = 0 (its track only predicts). :class:`WeightedPCRBReward` scores
+several tracks by −Σ_k w_k f_k or −max_k w_k f_k at the action's shares.
 
 **Limits.**
 
