@@ -300,6 +300,10 @@ def test_radar_skips_truths_at_share_zero():
     (det,) = dets
     assert det.groundtruth_path is b and det.measurement_model.power_share == 0.5
     assert len(radar.measure([a, b], shares=lambda t: 1.0)) == 2
+    with pytest.raises(ParameterError, match="parameter shares has no share"):
+        radar.measure([a, b], shares={a: 1.0})
+    with pytest.raises(ParameterError, match="power_share=-0.5"):
+        radar.measure([a, b], shares={a: 1.0, b: -0.5})
 
 
 def test_bad_input_names_the_parameter():

@@ -727,7 +727,12 @@ class UavisacRadar(Sensor):
             if shares is None:
                 beta = 1.0
             else:
-                beta = shares(truth) if callable(shares) else shares[truth]
+                try:
+                    beta = shares(truth) if callable(shares) else shares[truth]
+                except (KeyError, TypeError):
+                    raise ParameterError(f"parameter shares has no share for the truth {truth!r}"
+                                         "; allowed: a mapping truth -> share in [0, 1] for "
+                                         "every truth, or a callable") from None
                 if beta == 0:
                     continue
             mm = self.model(truth, beta)
