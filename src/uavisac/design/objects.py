@@ -36,11 +36,36 @@ The joint design (:func:`solve_objects`) chooses the UAV's horizontal displaceme
 slot (every designed relative position shifts with it: r̆_k = η_k − D, η_k the relative
 position of object k if the UAV hovers; |D| <= v_max ΔT) and β. Its feasible set in the served
 object's coordinates r̆_s is the plane's (:mod:`uavisac.design.p1_plane`): the speed disc
-|r̆_s − η_s| <= v_max ΔT and the QoS disc |r̆_s| <= x_c(H) (β_s <= 1). The objective F(D) =
-min_β (allocation at D) is minimised globally like the plane's (P1): a star grid over the
-feasible set plus special points, then a projected pattern search from the best two. The
-altitude is the hold altitude (H_{n−1} clamped to the feasible range), or with climbing the
-best of the plane's outer altitude grid.
+|r̆_s − η_s| <= v_max ΔT and the QoS disc |r̆_s| <= x_c(H) (β_s <= 1). It is solved like the
+plane's (P1), with the plane's grid and Newton code (``p1_plane.star_grid``,
+``grid_refine``, ``refine_with``, ``altitude_search``) on the objects' objective:
+
+- At fixed shares β the objective F_β(r̆_s) = Σ_k w_k f_k(r̆_s + η_k − η_s; β_k) is a sum of
+  plane objectives, object k's with its Fisher information times β_k (the measurement
+  constants K1..K4 of ``bounds.plane.PlanePriorBlocks`` times β_k): its cheap value
+  (:func:`objects_fast_values`, the plane's block algebra per object, vectorised over the
+  grid's points) and its exact jet (:func:`objects_fast_jet`, Σ_k w_k
+  ``p1_plane.plane_fast_jet``).
+- The joint objective F(r̆_s) = min_β (allocation at D) has, by the envelope theorem, the
+  gradient Σ_k μ_k w_k ∇f_k(·; β*_k) + ν ∇q (μ_k = 1 for ``sum``; for ``max`` the KKT
+  multipliers of the level constraints, μ_k ∝ 1/(w_k g_k) over the objects at the level;
+  ν the multiplier of the served object's QoS share q when that bound is active;
+  :func:`joint_multipliers`); :func:`joint_jet` returns F (one exact allocation), this
+  gradient and the Hessian of the multiplier-weighted objective at fixed β* (an upper bound
+  of F's: F <= F_β* with equality at the point, so Newton's steps are conservative).
+- ``proposed`` (joint): the star grid (8 directions × 2 rings) and special points (D = 0,
+  the warm start, each object right below the UAV, each object's v̆ = 0) by the fast values
+  at the start shares (the previous slot's shares, else 1/M), then the plane's safeguarded
+  projected Newton on :func:`joint_jet` from the best two points (each trial one
+  allocation; step tolerance 1 mm): it alternates an exact allocation and a Newton step at
+  fixed β* until the step is below the tolerance.
+- ``uniform`` (``fixed``): ``sum`` — the grid and Newton on F_β (smooth); ``max`` —
+  max_k w_k f_k at fixed shares is not differentiable where the objects' levels cross
+  (where its minimum usually is), so the grid and a projected pattern search (8 directions,
+  step halving to 1 mm) on the cheap fast values (no allocations).
+- With climbing, the plane's outer treatment (``p1_plane.altitude_search``): the grid and
+  refinement on three altitudes of the feasible range plus H_{n−1}, then a golden-section
+  search over H̆ around the best, each step a refinement from the best design.
 
 All functions are kernels (``uavisac._jit.jitable``).
 """
@@ -53,16 +78,23 @@ import numpy as np
 
 from uavisac._jit import jitable
 from uavisac.bounds.plane import (
+    PlanePriorBlocks,
     plane_fisher_information,
     plane_pcrb_blocks,
     plane_prior_blocks,
 )
 from uavisac.design.p1_plane import (
-    DEFAULT_N_ALT,
+    PlaneObjectiveJet,
+    altitude_search,
     empty_set_fallback,
     feasible_altitudes,
+    grid_refine,
+    plane_fast_jet,
+    plane_fast_value,
     plane_qos_radius,
     project_feasible,
+    refine_with,
+    star_grid,
 )
 from uavisac.params import ModelConstants
 from uavisac.sym4 import Sym4, sym4_inverse_factor
@@ -79,9 +111,14 @@ _MAX_OUTER = 200
 #: Star grid of :func:`solve_objects` (directions per ring, rings).
 OBJ_N_DIR = 8
 OBJ_N_RING = 2
-#: Step tolerance of the pattern search, m, and its evaluation limit.
+#: Step tolerance of the refinement and of the pattern search, m, the pattern search's
+#: evaluation limit and the refinement's jet limit per start.
 OBJ_TOL_M = 1e-3
 OBJ_MAX_EVAL = 400
+OBJ_MAX_JETS = 60
+#: Length of the grid's work arrays: the star grid, its centre, D = 0, the warm start and
+#: two special points per object, rounded up to a multiple of 8 (the batch of the values).
+OBJ_GRID_LEN = ((OBJ_N_DIR * OBJ_N_RING + 3 + 2 * MAX_OBJECTS + 7) // 8) * 8
 
 
 class ObjectsDesign(NamedTuple):
@@ -607,133 +644,260 @@ def row_sym4(a, i):
                 a[i, 8], a[i, 9])
 
 
-@jitable
-def _project(px, py, es_x, es_y, w, rq):
-    """Nearest feasible r̆_s to (px, py) (the plane's lens)."""
-    return project_feasible(px, py, es_x, es_y, w, rq)
+# ------------------------------------------------------- fixed shares: cheap value and jet
+#: Floats of one object's row of prior blocks (``bounds.plane.PlanePriorBlocks``).
+NB = 15
+
+
+class ObjectsDesignData(NamedTuple):
+    """The slot's data of the fast joint design at one altitude (:func:`design_data`).
+
+    Coordinates are the served object's r̆_s = (x, y); object k sits at
+    (x + ox_k, y + oy_k) (ox_k = η_k − η_s). ``blocks`` (M, :data:`NB`): the plane's prior
+    blocks of every object at full power (``bounds.plane.plane_prior_blocks``); ``sblocks``:
+    the same with the measurement constants K1..K4 times the object's share in ``shares``
+    (the Fisher information is linear in the beam's power: K_i ∝ 1/c_i ∝ β). ``sl``: the
+    slot's arrays and the allocation's scratch; ``k``: the constants (full power for the
+    joint design, the uniform share's for ``uniform``)."""
+
+    blocks: np.ndarray
+    sblocks: np.ndarray
+    shares: np.ndarray
+    ox: np.ndarray
+    oy: np.ndarray
+    hvz: float
+    idt: float
+    alpha: float
+    h: float
+    h_prev: float
+    m: int
+    served: int
+    objective: int
+    infos: np.ndarray
+    sl: ObjectsSlot
+    k: ModelConstants
+
+
+@jitable(inline="always")
+def _row_blocks(a, i):
+    """Row i of an (M, :data:`NB`) array as a ``PlanePriorBlocks``."""
+    return PlanePriorBlocks(a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5], a[i, 6],
+                            a[i, 7], a[i, 8], a[i, 9], a[i, 10], a[i, 11], a[i, 12], a[i, 13],
+                            a[i, 14])
 
 
 @jitable
-def _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k, fixed):
-    """Global minimisation of F over the feasible set at altitude h (non-empty).
-    Returns (dx, dy, value, evaluations)."""
-    w = k.max_speed_mps * k.slot_s
-    rq = plane_qos_radius(h, k)
-    ex = sl.eta_x[served]
-    ey = sl.eta_y[served]
-    en = np.sqrt(ex * ex + ey * ey)
-    if en > 0.0:
-        ux = ex / en
-        uy = ey / en
-    else:
-        ux = 1.0
-        uy = 0.0
-    t0 = en - w
-    if -rq > t0:
-        t0 = -rq
-    t1 = en + w
-    if rq < t1:
-        t1 = rq
-    tc = 0.5 * (t0 + t1)
-    cx = tc * ux
-    cy = tc * uy
-    # candidates in the served object's coordinates r̆_s (D = η_s − r̆_s)
-    nd = OBJ_N_DIR
-    best = np.inf
-    bx = cx
-    by = cy
-    best2 = np.inf
-    b2x = cx
-    b2y = cy
-    evals = 0
-    reach = 0.0
-    n_special = 2 + 2 * m + 1
-    n_cand = 1 + OBJ_N_RING * nd + n_special
-    for q in range(n_cand):
-        if q == 0:
-            px = cx
-            py = cy
-        elif q <= OBJ_N_RING * nd:
-            j = (q - 1) // nd
-            i = (q - 1) % nd
-            ang = 2.0 * np.pi * i / nd + j * np.pi / nd
-            dxr = np.cos(ang) * ux - np.sin(ang) * uy
-            dyr = np.sin(ang) * ux + np.cos(ang) * uy
-            # distance to the boundary of the lens along the ray, by bisection-free bounds
-            tm = _exit(cx, cy, dxr, dyr, ex, ey, w)
-            t2 = _exit(cx, cy, dxr, dyr, 0.0, 0.0, rq)
-            if t2 < tm:
-                tm = t2
-            if tm > reach:
-                reach = tm
-            fr = (j + 1.0) / OBJ_N_RING
-            px = cx + fr * tm * dxr
-            py = cy + fr * tm * dyr
+def scale_blocks(blocks, shares, out, m):
+    """``out`` = ``blocks`` with K1..K4 (columns 1..4) times each object's share."""
+    for i in range(m):
+        b = shares[i]
+        for q in range(NB):
+            out[i, q] = blocks[i, q]
+        for q in range(1, 5):
+            out[i, q] = blocks[i, q] * b
+
+
+@jitable
+def design_data(h, h_prev, infos, alpha, served, objective, m, sl, shares, k, blocks, sblocks):
+    """The :class:`ObjectsDesignData` at altitude h (``blocks``, ``sblocks``: (>= M,
+    :data:`NB`) arrays, written; ``shares``: the fixed shares of the values and jets)."""
+    for i in range(m):
+        b = plane_prior_blocks(h, row_sym4(infos, i), k)
+        for q in range(NB):
+            blocks[i, q] = b[q]
+    scale_blocks(blocks, shares, sblocks, m)
+    es_x = sl.eta_x[served]
+    es_y = sl.eta_y[served]
+    ox = np.empty(m)
+    oy = np.empty(m)
+    for i in range(m):
+        ox[i] = sl.eta_x[i] - es_x
+        oy[i] = sl.eta_y[i] - es_y
+    idt = 1.0 / k.slot_s
+    return ObjectsDesignData(blocks, sblocks, shares, ox, oy, h * (h - h_prev) * idt, idt,
+                             alpha, h, h_prev, m, served, objective, infos, sl, k)
+
+
+@jitable(inline="always")
+def _consts(d, blocks, i):
+    """Object i's slot constants of ``p1_plane.plane_fast_value`` / ``plane_fast_jet``."""
+    return (_row_blocks(blocks, i), d.hvz, d.sl.xhat[i], d.sl.yhat[i], d.idt, d.alpha)
+
+
+@jitable
+def objects_fast_value(x, y, d):
+    """F_β(r̆_s) at the fixed shares of ``d``: Σ_k w_k f_k (objective sum) or max_k w_k f_k,
+    f_k the plane's (P1) objective of object k at (x + ox_k, y + oy_k) with its beam's
+    constants (``p1_plane.plane_fast_value``)."""
+    tot = 0.0
+    for i in range(d.m):
+        v = d.sl.w[i] * plane_fast_value(x + d.ox[i], y + d.oy[i], _consts(d, d.sblocks, i))
+        if d.objective == OBJ_MAX:
+            if not v <= tot:
+                tot = v
         else:
-            s = q - 1 - OBJ_N_RING * nd
-            if s == 0:  # keep the velocity (D = 0)
-                px, py = ex, ey
-            elif s == 1:  # the warm start
-                if not (prev_dx == prev_dx and prev_dy == prev_dy):
-                    continue
-                px, py = ex - prev_dx, ey - prev_dy
-            elif s == 2 * m + 2:
-                continue
-            else:
-                o = (s - 2) // 2
-                if (s - 2) % 2 == 0:  # object o right below the UAV
-                    dd_x = sl.eta_x[o]
-                    dd_y = sl.eta_y[o]
-                else:  # object o's v̆ = 0 (r̆_o = r̂_o)
-                    dd_x = sl.eta_x[o] - sl.xhat[o]
-                    dd_y = sl.eta_y[o] - sl.yhat[o]
-                px = ex - dd_x
-                py = ey - dd_y
-            px, py = _project(px, py, ex, ey, w, rq)
-        f = objects_value(ex - px, ey - py, h, h_prev, infos, alpha, served, objective, m, sl,
-                          k, fixed)
-        evals += 1
-        if f < best:
-            best2, b2x, b2y = best, bx, by
-            best, bx, by = f, px, py
-        elif f < best2:
-            best2, b2x, b2y = f, px, py
-    step = 0.5 * reach / OBJ_N_RING
-    if not step > OBJ_TOL_M:
-        step = 2.0 * OBJ_TOL_M
-    xa, ya, fa, ea = _pattern(bx, by, best, step, h, h_prev, infos, alpha, served, objective,
-                              m, sl, ex, ey, w, rq, k, fixed)
-    evals += ea
-    if best2 < np.inf and (b2x - xa) ** 2 + (b2y - ya) ** 2 > step * step:
-        xb, yb, fb, eb = _pattern(b2x, b2y, best2, step, h, h_prev, infos, alpha, served,
-                                  objective, m, sl, ex, ey, w, rq, k, fixed)
-        evals += eb
-        if fb < fa:
-            xa, ya, fa = xb, yb, fb
-    return ex - xa, ey - ya, fa, evals
+            tot += v
+    return tot
 
 
 @jitable
-def _exit(cx, cy, dx, dy, qx, qy, r):
-    """Distance t >= 0 from (cx, cy) along the unit (dx, dy) to the circle |p − q| = r."""
-    if not r < np.inf:
-        return np.inf
-    ox = cx - qx
-    oy = cy - qy
-    b = ox * dx + oy * dy
-    cc = ox * ox + oy * oy - r * r
-    disc = b * b - cc
-    if disc < 0.0:
+def objects_fast_values(xs, ys, out, lo, n, d):
+    """out[i] = :func:`objects_fast_value` (xs[i], ys[i], d) for i in [lo, lo + n): per
+    object one loop over the points (vectorised by LLVM, as ``p1_plane.plane_fast_values``)."""
+    mx = d.objective == OBJ_MAX
+    for o in range(d.m):
+        c = _consts(d, d.sblocks, o)
+        w = d.sl.w[o]
+        ox = d.ox[o]
+        oy = d.oy[o]
+        if o == 0:
+            for i in range(lo, lo + n):
+                out[i] = w * plane_fast_value(xs[i] + ox, ys[i] + oy, c)
+        elif mx:
+            for i in range(lo, lo + n):
+                v = w * plane_fast_value(xs[i] + ox, ys[i] + oy, c)
+                out[i] = v if v > out[i] else out[i]
+        else:
+            for i in range(lo, lo + n):
+                out[i] += w * plane_fast_value(xs[i] + ox, ys[i] + oy, c)
+
+
+@jitable
+def objects_fast_jet(x, y, d):
+    """Σ_k w_k f_k at the fixed shares of ``d`` with its exact gradient and Hessian in r̆_s
+    (the sum of the objects' ``p1_plane.plane_fast_jet``; the objective ``sum``)."""
+    f = 0.0
+    gx = 0.0
+    gy = 0.0
+    hxx = 0.0
+    hxy = 0.0
+    hyy = 0.0
+    for i in range(d.m):
+        w = d.sl.w[i]
+        if not w > 0.0:
+            continue
+        j = plane_fast_jet(x + d.ox[i], y + d.oy[i], _consts(d, d.sblocks, i))
+        f += w * j.value
+        gx += w * j.grad_x
+        gy += w * j.grad_y
+        hxx += w * j.hess_xx
+        hxy += w * j.hess_xy
+        hyy += w * j.hess_yy
+    return PlaneObjectiveJet(f, gx, gy, hxx, hxy, hyy)
+
+
+# ------------------------------------------------------------ the joint objective's jet
+@jitable
+def joint_multipliers(sl, m, served, objective, value, mu):
+    """The weights μ_k (into ``mu``) and ν of the envelope gradient of F(D) = min_β (…) at
+    the allocation in ``sl`` (its rational forms, bounds and shares; ``value``: F):
+
+    ∇F = Σ_k μ_k w_k ∇f_k(·; β*_k) + ν ∇q(r̆_s), q the served object's QoS share.
+
+    ``sum``: μ_k = 1; ν = λ − w_s g_s(β_s) >= 0 when the QoS bound is active (λ = w_j g_j(β_j)
+    of the free object j with the largest share above its bound, g = −f'), else 0.
+    ``max``: the objects at the level (β_k above its bound, w_k f_k = F) share
+    μ_k ∝ 1/(w_k g_k(β_k)) with Σ μ_k = 1 (the KKT multipliers of the level constraints);
+    ν = 1/Σ_active 1/(w_k g_k) (dF/dq) when the QoS bound is active. Returns ν."""
+    if objective != OBJ_MAX:
+        for i in range(m):
+            mu[i] = 1.0
+        if not sl.lo[served] > 0.0 or sl.beta[served] > sl.lo[served] * (1.0 + 1e-12):
+            return 0.0
+        best = -1
+        gap = 0.0
+        for i in range(m):
+            if i != served and sl.beta[i] - sl.lo[i] > gap:
+                gap = sl.beta[i] - sl.lo[i]
+                best = i
+        if best < 0:
+            return 0.0
+        g_j, _ = _slope(sl.c, sl.lam, best, sl.beta[best])
+        g_s, _ = _slope(sl.c, sl.lam, served, sl.beta[served])
+        nu = sl.w[best] * g_j - sl.w[served] * g_s
+        return nu if nu > 0.0 else 0.0
+    tot = 0.0
+    top = -1
+    topv = -1.0
+    flat = -1
+    for i in range(m):
+        mu[i] = 0.0
+        v = sl.w[i] * share_value(sl.c, sl.lam, i, sl.beta[i])
+        if v > topv:
+            topv = v
+            top = i
+        if not (sl.beta[i] > sl.lo[i] and v >= value * (1.0 - 1e-9)):
+            continue
+        g, _ = _slope(sl.c, sl.lam, i, sl.beta[i])
+        wg = sl.w[i] * g
+        if not wg > 0.0:
+            flat = i  # at the level and not improved by power: the bottleneck
+            break
+        mu[i] = 1.0 / wg
+        tot += mu[i]
+    if flat >= 0 or not tot > 0.0:
+        for i in range(m):
+            mu[i] = 0.0
+        mu[flat if flat >= 0 else top] = 1.0
         return 0.0
-    t = -b + np.sqrt(disc)
-    return t if t > 0.0 else 0.0
+    for i in range(m):
+        mu[i] /= tot
+    active_bound = (sl.lo[served] > 0.0 and sl.beta[served] <= sl.lo[served] * (1.0 + 1e-12)
+                    and mu[served] == 0.0)
+    return 1.0 / tot if active_bound else 0.0
 
 
 @jitable
-def _pattern(x, y, f, step, h, h_prev, infos, alpha, served, objective, m, sl, ex, ey, w, rq,
-             k, fixed):
-    """Projected pattern search (8 directions, step halving) from the feasible (x, y) in
-    r̆_s coordinates. Returns (x, y, value, evaluations)."""
+def joint_jet(x, y, d):
+    """F(r̆_s) = min_β (the exact allocation at D = η_s − r̆_s) with the envelope gradient
+    (:func:`joint_multipliers`) and the Hessian of the multiplier-weighted objective at the
+    fixed optimal shares (an upper bound of F's: F <= F_β* with equality at the point, so
+    Newton's steps on it are conservative). One allocation per call; the shares are left
+    in ``d.sl.beta`` and ``d.shares``, the scaled blocks in ``d.sblocks``."""
+    sl = d.sl
+    m = d.m
+    es_x = sl.eta_x[d.served]
+    es_y = sl.eta_y[d.served]
+    f = objects_value(es_x - x, es_y - y, d.h, d.h_prev, d.infos, d.alpha, d.served,
+                      d.objective, m, sl, d.k, False)
+    if not f < np.inf:
+        return PlaneObjectiveJet(np.inf, 0.0, 0.0, 0.0, 0.0, 0.0)
+    mu = sl.tmp
+    nu = joint_multipliers(sl, m, d.served, d.objective, f, mu)
+    gx = 0.0
+    gy = 0.0
+    hxx = 0.0
+    hxy = 0.0
+    hyy = 0.0
+    for i in range(m):
+        d.shares[i] = sl.beta[i]
+        for q in range(1, 5):
+            d.sblocks[i, q] = d.blocks[i, q] * sl.beta[i]
+        wm = mu[i] * sl.w[i]
+        if not (wm > 0.0 and sl.beta[i] > 0.0):
+            continue
+        j = plane_fast_jet(x + d.ox[i], y + d.oy[i], _consts(d, d.sblocks, i))
+        gx += wm * j.grad_x
+        gy += wm * j.grad_y
+        hxx += wm * j.hess_xx
+        hxy += wm * j.hess_xy
+        hyy += wm * j.hess_yy
+    if nu > 0.0:
+        # q = qos_gain (x² + y² + H²) / snr_const_m2
+        a = 2.0 * nu * d.k.qos_gain / d.k.snr_const_m2
+        gx += a * x
+        gy += a * y
+        hxx += a
+        hyy += a
+    return PlaneObjectiveJet(f, gx, gy, hxx, hxy, hyy)
+
+
+# ------------------------------------------------------------------------- joint design
+@jitable
+def _pattern_fast(x, y, f, step, d, ex, ey, w, rq):
+    """Projected pattern search (8 directions, step halving to :data:`OBJ_TOL_M`) on
+    :func:`objects_fast_value` (``uniform`` with ``max``: non-smooth at fixed shares).
+    Returns (x, y, value, evaluations)."""
     evals = 0
     c8 = np.sqrt(0.5)
     while step > OBJ_TOL_M and evals < OBJ_MAX_EVAL:
@@ -741,28 +905,13 @@ def _pattern(x, y, f, step, h, h_prev, infos, alpha, served, objective, m, sl, e
         bx = x
         by = y
         bf = f
-        for d in range(8):
-            if d == 0:
-                ddx, ddy = 1.0, 0.0
-            elif d == 1:
-                ddx, ddy = c8, c8
-            elif d == 2:
-                ddx, ddy = 0.0, 1.0
-            elif d == 3:
-                ddx, ddy = -c8, c8
-            elif d == 4:
-                ddx, ddy = -1.0, 0.0
-            elif d == 5:
-                ddx, ddy = -c8, -c8
-            elif d == 6:
-                ddx, ddy = 0.0, -1.0
-            else:
-                ddx, ddy = c8, -c8
-            px, py = _project(x + step * ddx, y + step * ddy, ex, ey, w, rq)
+        for q in range(8):
+            ddx = (1.0, c8, 0.0, -c8, -1.0, -c8, 0.0, c8)[q]
+            ddy = (0.0, c8, 1.0, c8, 0.0, -c8, -1.0, -c8)[q]
+            px, py = project_feasible(x + step * ddx, y + step * ddy, ex, ey, w, rq)
             if (px - x) ** 2 + (py - y) ** 2 < 1e-24:
                 continue
-            v = objects_value(ex - px, ey - py, h, h_prev, infos, alpha, served, objective, m,
-                              sl, k, fixed)
+            v = objects_fast_value(px, py, d)
             evals += 1
             if v < bf:
                 bx, by, bf = px, py, v
@@ -772,6 +921,106 @@ def _pattern(x, y, f, step, h, h_prev, infos, alpha, served, objective, m, sl, e
         else:
             step *= 0.5
     return x, y, f, evals
+
+
+@jitable
+def _data_at(h, p):
+    """:func:`design_data` at altitude h from the solve's tuple ``p`` (the shares of the grid
+    reset to the start shares ``p[9]``)."""
+    m = p[5]
+    shares = p[7]
+    for i in range(m):
+        shares[i] = p[9][i]
+    return design_data(h, p[0], p[1], p[2], p[3], p[4], m, p[6], shares, p[8], p[10], p[11])
+
+
+@jitable
+def _solve_at(h, p):
+    """Global minimisation of F (joint) or F_β (``fixed``) over the feasible set at altitude
+    h (non-empty; module docstring). Returns (x, y, value, evaluations) in r̆_s
+    coordinates."""
+    d = _data_at(h, p)
+    sl = d.sl
+    k = d.k
+    fixed = p[12]
+    xs = p[13]
+    ys = p[14]
+    fs = p[15]
+    prev_dx = p[16]
+    prev_dy = p[17]
+    m = d.m
+    w = k.max_speed_mps * k.slot_s
+    rq = plane_qos_radius(h, k)
+    ex = sl.eta_x[d.served]
+    ey = sl.eta_y[d.served]
+    cx, cy, _, _, spacing = star_grid(ex, ey, w, rq, OBJ_N_DIR, OBJ_N_RING, xs, ys, fs)
+    ng = OBJ_N_DIR * OBJ_N_RING
+    # special points (r̆_s = η_s − D): D = 0, the warm start, each object right below the
+    # UAV (D = η_o), each object's v̆ = 0 (D = η_o − r̂_o)
+    n = ng + 1
+    xs[n], ys[n] = project_feasible(ex, ey, ex, ey, w, rq)
+    n += 1
+    if prev_dx == prev_dx and prev_dy == prev_dy:
+        xs[n], ys[n] = project_feasible(ex - prev_dx, ey - prev_dy, ex, ey, w, rq)
+        n += 1
+    for o in range(m):
+        xs[n], ys[n] = project_feasible(ex - sl.eta_x[o], ey - sl.eta_y[o], ex, ey, w, rq)
+        xs[n + 1], ys[n + 1] = project_feasible(ex - sl.eta_x[o] + sl.xhat[o],
+                                                ey - sl.eta_y[o] + sl.yhat[o], ex, ey, w, rq)
+        n += 2
+    if not fixed:
+        return grid_refine(objects_fast_values, joint_jet, d, n, OBJ_N_DIR, OBJ_N_RING, cx,
+                           cy, spacing, ex, ey, w, rq, OBJ_TOL_M, OBJ_MAX_JETS, xs, ys, fs)
+    if d.objective != OBJ_MAX:
+        return grid_refine(objects_fast_values, objects_fast_jet, d, n, OBJ_N_DIR,
+                           OBJ_N_RING, cx, cy, spacing, ex, ey, w, rq, OBJ_TOL_M,
+                           OBJ_MAX_JETS, xs, ys, fs)
+    # uniform with max: F_β is non-smooth (the objects' levels cross); the pattern search on
+    # the fast values from the best two grid points
+    objects_fast_values(xs, ys, fs, 0, n, d)
+    bx = cx
+    by = cy
+    bf = np.inf
+    b2x = cx
+    b2y = cy
+    b2f = np.inf
+    for q in range(n):
+        if fs[q] < bf:
+            b2x, b2y, b2f = bx, by, bf
+            bx, by, bf = xs[q], ys[q], fs[q]
+        elif fs[q] < b2f:
+            b2x, b2y, b2f = xs[q], ys[q], fs[q]
+    step = 0.5 * spacing
+    if not step > OBJ_TOL_M:
+        step = 2.0 * OBJ_TOL_M
+    xa, ya, fa, ea = _pattern_fast(bx, by, bf, step, d, ex, ey, w, rq)
+    if b2f < np.inf and (b2x - xa) ** 2 + (b2y - ya) ** 2 > step * step:
+        xb, yb, fb, eb = _pattern_fast(b2x, b2y, b2f, step, d, ex, ey, w, rq)
+        ea += eb
+        if fb < fa:
+            xa, ya, fa = xb, yb, fb
+    return xa, ya, fa, ea
+
+
+@jitable
+def _refine_at(h, x0, y0, radius, p):
+    """Local refinement at altitude h from (x0, y0) projected onto the feasible set there
+    (the golden-section steps of the altitude search). Returns (x, y, value, evaluations)."""
+    d = _data_at(h, p)
+    k = d.k
+    fixed = p[12]
+    w = k.max_speed_mps * k.slot_s
+    rq = plane_qos_radius(h, k)
+    ex = d.sl.eta_x[d.served]
+    ey = d.sl.eta_y[d.served]
+    x, y = project_feasible(x0, y0, ex, ey, w, rq)
+    if not fixed:
+        return refine_with(joint_jet, x, y, joint_jet(x, y, d), radius, d, ex, ey, w, rq,
+                           OBJ_TOL_M, OBJ_MAX_JETS, np.inf, 0.0, 0.0, -1.0)
+    if d.objective != OBJ_MAX:
+        return refine_with(objects_fast_jet, x, y, objects_fast_jet(x, y, d), radius, d, ex,
+                           ey, w, rq, OBJ_TOL_M, OBJ_MAX_JETS, np.inf, 0.0, 0.0, -1.0)
+    return _pattern_fast(x, y, objects_fast_value(x, y, d), radius, d, ex, ey, w, rq)
 
 
 @jitable
@@ -794,7 +1043,9 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
     m : int
         Objects M.
     sl : ObjectsSlot
-        η_k, r̂_k, weights and scratch; ``sl.beta`` receives the shares of the design.
+        η_k, r̂_k, weights and scratch; ``sl.beta`` receives the shares of the design. On
+        entry ``sl.beta`` may hold start shares for the joint design's grid (the previous
+        slot's; used when they are finite, >= 0 and sum to 1 within 1e-9, else 1/M).
     prev_dx, prev_dy : float
         Warm start (the previous displacement, m; NaN: none).
     k : ModelConstants
@@ -805,6 +1056,9 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
     Returns
     -------
     ObjectsDesign
+        ``evaluations``: the exact allocations (joint; the refinement's jets, each one
+        allocation, and the final one) or the jets / fast evaluations of the refinement
+        (``fixed``).
     """
     es_x = sl.eta_x[served]
     es_y = sl.eta_y[served]
@@ -824,32 +1078,34 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
             else:
                 f = allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
         return ObjectsDesign(dx, dy, hl, f, 1, False)
+    shares0 = np.empty(m)
+    tot = 0.0
+    good = True
+    for i in range(m):
+        b = sl.beta[i]
+        if not b >= 0.0:
+            good = False
+        tot += b
+    good = good and abs(tot - 1.0) <= 1e-9
+    for i in range(m):
+        shares0[i] = 1.0 if fixed else (sl.beta[i] if good else 1.0 / m)
+    xs = np.empty(OBJ_GRID_LEN)
+    ys = np.empty(OBJ_GRID_LEN)
+    fs = np.empty(OBJ_GRID_LEN)
+    p = (h_prev, infos, alpha, served, objective, m, sl, np.empty(m), k, shares0,
+         np.empty((m, NB)), np.empty((m, NB)), fixed, xs, ys, fs, prev_dx, prev_dy)
     if not hu > hl:
-        dx, dy, f, e = _solve_at(hl, h_prev, infos, alpha, served, objective, m, sl, prev_dx,
-                                 prev_dy, k, fixed)
-        objects_value(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k, fixed)
-        return ObjectsDesign(dx, dy, hl, f, e + 1, True)
-    best_f = np.inf
-    best_h = hl
-    best_x = 0.0
-    best_y = 0.0
-    evals = 0
-    step = (hu - hl) / (DEFAULT_N_ALT - 1)
-    for i in range(DEFAULT_N_ALT + 1):
-        if i < DEFAULT_N_ALT:
-            h = hl + i * step if i < DEFAULT_N_ALT - 1 else hu
-        else:
-            h = h_prev
-            if not (h > hl and h < hu):
-                continue
-        dx, dy, f, e = _solve_at(h, h_prev, infos, alpha, served, objective, m, sl, prev_dx,
-                                 prev_dy, k, fixed)
-        evals += e
-        if f < best_f:
-            best_f, best_h, best_x, best_y = f, h, dx, dy
-    objects_value(best_x, best_y, best_h, h_prev, infos, alpha, served, objective, m, sl, k,
-                  fixed)
-    return ObjectsDesign(best_x, best_y, best_h, best_f, evals + 1, True)
+        x, y, f, e = _solve_at(hl, p)
+        h = hl
+    else:
+        x, y, h, f, e = altitude_search(_solve_at, _refine_at, p, hl, hu, h_prev, OBJ_N_RING,
+                                        k)
+    dx = es_x - x
+    dy = es_y - y
+    v = objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, fixed)
+    if fixed:
+        return ObjectsDesign(dx, dy, h, v, e, True)
+    return ObjectsDesign(dx, dy, h, v, e + 1, True)
 
 
 def objects_slot_arrays(m: int, eta_x, eta_y, xhat, yhat, weights) -> ObjectsSlot:

@@ -20,7 +20,12 @@ from __future__ import annotations
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.design.objects import ObjectsSlot, power_constants, solve_objects
+from uavisac.design.objects import (
+    MAX_OBJECTS,
+    ObjectsSlot,
+    power_constants,
+    solve_objects,
+)
 from uavisac.design.plane_policies import (
     GRID_LEN,
     plane_fixed_angle,
@@ -48,12 +53,18 @@ def _served_plane_context(ctx, k):
 
 
 @jitable
-def _joint(ctx, fixed):
-    """solve_objects on the context; (x̆_s, y̆_s, H̆, evaluations), shares written."""
+def _joint(ctx, fixed, state):
+    """solve_objects on the context; (x̆_s, y̆_s, H̆, evaluations), shares written. The
+    joint design's grid starts from the previous slot's shares (``state[:M]``, NaN on the
+    first slot: uniform), which it stores there."""
     m = ctx.m
     s = ctx.served
+    beta = np.zeros(m)
+    if not fixed:
+        for i in range(m):
+            beta[i] = state[i]
     sl = ObjectsSlot(ctx.eta_x, ctx.eta_y, ctx.xhat, ctx.yhat, ctx.weights, np.zeros((m, 4)),
-                     np.zeros((m, 4)), np.zeros(m), np.zeros(m), np.zeros(m))
+                     np.zeros((m, 4)), np.zeros(m), beta, np.zeros(m))
     k = power_constants(ctx.k, 1.0 / m) if fixed else ctx.k
     pdx = ctx.eta_x[s] - ctx.prev_x
     pdy = ctx.eta_y[s] - ctx.prev_y
@@ -62,11 +73,12 @@ def _joint(ctx, fixed):
     if not fixed:
         for i in range(m):
             ctx.shares[i] = sl.beta[i]
+            state[i] = sl.beta[i]
     return ctx.eta_x[s] - d.dx_m, ctx.eta_y[s] - d.dy_m, d.altitude_m, d.evaluations
 
 
 @policy("proposed", geometry="objects", designs_altitude=True, reports_iterations=True,
-        work_length=(GRID_LEN, GRID_LEN, GRID_LEN),
+        state_length=MAX_OBJECTS, work_length=(GRID_LEN, GRID_LEN, GRID_LEN),
         doc="joint design of the UAV displacement and the power shares (exact allocation)")
 def objects_proposed(ctx, state, work):
     """The joint design (:func:`uavisac.design.objects.solve_objects`); M = 1: the plane's
@@ -80,14 +92,18 @@ def objects_proposed(ctx, state, work):
             if i != ctx.served:
                 ctx.shares[i] = 0.0
         return ctx.eta_x[ctx.served], ctx.eta_y[ctx.served], ctx.alt_lo_m, 0
-    return _joint(ctx, False)
+    return _joint(ctx, False, state)
 
 
 @policy("uniform", geometry="objects", designs_altitude=True, reports_iterations=True,
+        work_length=(GRID_LEN, GRID_LEN, GRID_LEN),
         doc="beta = 1/M; the UAV displacement designed for the objective at these shares")
 def objects_uniform(ctx, state, work):
-    """Uniform power, the displacement by the joint solver with the shares fixed."""
-    return _joint(ctx, True)
+    """Uniform power, the displacement by the joint solver with the shares fixed; M = 1:
+    the plane's ``proposed``."""
+    if ctx.m == 1:
+        return plane_proposed(_served_plane_context(ctx, ctx.k), state, work)
+    return _joint(ctx, True, state)
 
 
 @policy("fixed-angle", geometry="objects", designs_altitude=True, reports_iterations=True,

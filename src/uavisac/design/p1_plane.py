@@ -685,8 +685,18 @@ ON_BOUNDARY_REL = 1e-9
 @jitable
 def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter, cut_f=np.inf,
             cut_x=0.0, cut_y=0.0, cut_r=-1.0):
-    """Safeguarded projected Newton from (x, y) (``j``: its :func:`plane_fast_jet`) with
-    trust radius ``radius``, on the exact derivatives of :func:`plane_fast_jet`.
+    """:func:`refine_with` on the plane's objective (:func:`plane_fast_jet`)."""
+    return refine_with(plane_fast_jet, x, y, j, radius, c, eta_x, eta_y, w, rq, tol,
+                       max_iter, cut_f, cut_x, cut_y, cut_r)
+
+
+@jitable
+def refine_with(jet, x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter, cut_f, cut_x,
+                cut_y, cut_r):
+    """Safeguarded projected Newton from (x, y) (``j``: its jet) with trust radius
+    ``radius``, on the exact derivatives of ``jet`` (a kernel ``jet(x, y, c)`` returning a
+    :class:`PlaneObjectiveJet`: :func:`plane_fast_jet` for the plane; the objects geometry
+    passes its sums over the objects, :mod:`uavisac.design.objects`).
 
     Interior (or the descent direction −∇f points inwards): the Newton step when the
     Hessian is positive definite, else steepest descent, limited to the trust radius and
@@ -777,7 +787,7 @@ def _refine(x, y, j, radius, c, eta_x, eta_y, w, rq, tol, max_iter, cut_f=np.inf
                 x = tx
                 y = ty
             break
-        j = plane_fast_jet(tx, ty, c)
+        j = jet(tx, ty, c)
         it += 1
         if j.value < f or (newton and pred <= NEWTON_NOISE_REL * f
                            and j.value <= f * (1.0 + NEWTON_NOISE_REL)):
@@ -827,6 +837,30 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
     w = k.max_speed_mps * k.slot_s
     rq = plane_qos_radius(h, k)
     c = plane_value_consts(h, xhat, yhat, h_prev, prior_info, alpha, k)
+    cx, cy, ex, ey, spacing = star_grid(eta_x, eta_y, w, rq, n_dir, n_ring, xs, ys, fs)
+    # the special points: r̆ = r̂ (v̆ = 0), nearest to ρ = 0, x* along the bearing of η,
+    # the warm start (if given)
+    ng = n_ring * n_dir
+    xs[ng + 1], ys[ng + 1] = project_feasible(xhat, yhat, eta_x, eta_y, w, rq)
+    xs[ng + 2], ys[ng + 2] = project_feasible(0.0, 0.0, eta_x, eta_y, w, rq)
+    xs[ng + 3], ys[ng + 3] = project_feasible(x_star * ex, x_star * ey, eta_x, eta_y, w, rq)
+    n = ng + 4
+    if prev_x == prev_x and prev_y == prev_y:
+        xs[ng + 4], ys[ng + 4] = project_feasible(prev_x, prev_y, eta_x, eta_y, w, rq)
+        n = ng + 5
+    return grid_refine(plane_fast_values, plane_fast_jet, c, n, n_dir, n_ring, cx, cy,
+                       spacing, eta_x, eta_y, w, rq, tol, max_iter, xs, ys, fs)
+
+
+@jitable
+def star_grid(eta_x, eta_y, w, rq, n_dir, n_ring, xs, ys, fs):
+    """The star grid of :func:`solve_p1_plane` over the (non-empty) lens |r̆ − η| <= w,
+    |r̆| <= rq: ring j (fraction (j + 1)/n_ring of the distance to the boundary) on n_dir
+    rays from the centre (the midpoint of the feasible segment of the line through 0 along
+    e = η/|η|), the rays of ring j turned by j π/n_dir (staggered), the first ray along e,
+    into xs, ys[0 : n_ring n_dir]; the centre at index n_ring n_dir (``fs``: scratch).
+    Returns (cx, cy, ex, ey, spacing): the centre, e, and the largest ray length / n_ring,
+    m."""
     en = np.sqrt(eta_x * eta_x + eta_y * eta_y)
     ex, ey = _bearing(eta_x, eta_y, 0.0, 0.0)
     # centre: midpoint of the feasible segment of the line through 0 along e
@@ -839,10 +873,6 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
     tc = 0.5 * (t0 + t1)
     cx = tc * ex
     cy = tc * ey
-    # star grid: ring j (fraction (j + 1)/n_ring of the distance to the boundary) on n_dir
-    # rays, the rays of ring j turned by j π/n_dir (staggered), the first ray along e; then
-    # the centre and the special points: r̆ = r̂ (v̆ = 0), nearest to ρ = 0, x* along the
-    # bearing of η, the warm start (if given); all evaluated in one vectorised batch
     nd = n_dir
     ng = n_ring * nd
     ch = np.cos(np.pi / nd)  # the stagger; rotations by recurrence (two trig calls)
@@ -881,17 +911,24 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
     spacing = spacing / n_ring
     xs[ng] = cx
     ys[ng] = cy
-    xs[ng + 1], ys[ng + 1] = project_feasible(xhat, yhat, eta_x, eta_y, w, rq)
-    xs[ng + 2], ys[ng + 2] = project_feasible(0.0, 0.0, eta_x, eta_y, w, rq)
-    xs[ng + 3], ys[ng + 3] = project_feasible(x_star * ex, x_star * ey, eta_x, eta_y, w, rq)
-    n = ng + 4
-    if prev_x == prev_x and prev_y == prev_y:
-        xs[ng + 4], ys[ng + 4] = project_feasible(prev_x, prev_y, eta_x, eta_y, w, rq)
-        n = ng + 5
-    plane_fast_values(xs, ys, fs, 0, _pad_batch(xs, ys, n), c)
-    # candidates: the discrete local minima of the grid (neighbours: the same ring's adjacent
-    # rays, the inner ring's rays i, i + 1 or the centre, the outer ring's rays i − 1, i),
-    # the centre if no first-ring point is lower, and the special points
+    return cx, cy, ex, ey, spacing
+
+
+@jitable
+def grid_refine(values, jet, c, n, n_dir, n_ring, cx, cy, spacing, eta_x, eta_y, w, rq, tol,
+                max_iter, xs, ys, fs):
+    """The grid search and refinement of :func:`solve_p1_plane` at one altitude for any
+    smooth objective given by its batch values ``values(xs, ys, out, lo, n, c)`` (as
+    :func:`plane_fast_values`) and its jet ``jet(x, y, c)`` (as :func:`plane_fast_jet`):
+    the points xs, ys[0 : n] (the :func:`star_grid`, its centre, then special points, all
+    feasible) evaluated in one vectorised batch; candidates are the discrete local minima of
+    the grid (neighbours: the same ring's adjacent rays, the inner ring's rays i, i + 1 or
+    the centre, the outer ring's rays i − 1, i), the centre if no first-ring point is lower,
+    and the special points; the best two refined by :func:`refine_with` (the second one
+    abandoned early, :data:`SECOND_MARGIN` …). Returns (x, y, f, iterations)."""
+    nd = n_dir
+    ng = n_ring * nd
+    values(xs, ys, fs, 0, _pad_batch(xs, ys, n), c)
     f_c = fs[ng]
     bx = cx
     by = cy
@@ -926,16 +963,16 @@ def _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x
     radius = 0.5 * spacing
     if not radius > tol:
         radius = tol * 2.0
-    xa, ya, fa, ita = _refine(bx, by, plane_fast_jet(bx, by, c), radius, c, eta_x, eta_y, w,
-                              rq, tol, max_iter)
+    xa, ya, fa, ita = refine_with(jet, bx, by, jet(bx, by, c), radius, c, eta_x, eta_y, w,
+                                  rq, tol, max_iter, np.inf, 0.0, 0.0, -1.0)
     itb = 0
     near = SECOND_BASIN * radius
     if b2f < fa * (1.0 + SECOND_MARGIN) and (b2x - xa) ** 2 + (b2y - ya) ** 2 > near * near:
         # the second start, abandoned once its local quadratic model cannot come within
         # SECOND_CONTINUE of the first start's value or leads into its basin
-        xb, yb, fb, itb = _refine(b2x, b2y, plane_fast_jet(b2x, b2y, c), radius, c, eta_x,
-                                  eta_y, w, rq, tol, max_iter, fa * (1.0 + SECOND_CONTINUE),
-                                  xa, ya, near)
+        xb, yb, fb, itb = refine_with(jet, b2x, b2y, jet(b2x, b2y, c), radius, c, eta_x,
+                                      eta_y, w, rq, tol, max_iter, fa * (1.0 + SECOND_CONTINUE),
+                                      xa, ya, near)
         if fb < fa:
             xa, ya, fa = xb, yb, fb
     return xa, ya, fa, ita + itb
@@ -1032,6 +1069,36 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
                                          max_iter, k, xs, ys, fs)
         return PlaneP1Solution(x, y, hl, it, True, f)
     # outer search over the altitude
+    data = (eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, prev_x, prev_y,
+            n_dir, n_ring, tol, max_iter, k, xs, ys, fs)
+    best_x, best_y, best_h, best_f, its = altitude_search(_plane_at, _plane_refine_at, data,
+                                                          hl, hu, h_prev, n_ring, k)
+    return PlaneP1Solution(best_x, best_y, best_h, its, True, best_f)
+
+
+@jitable
+def _plane_at(h, d):
+    """:func:`_solve_at_altitude` on the data tuple of :func:`solve_p1_plane`."""
+    return _solve_at_altitude(h, d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7], d[8], d[9],
+                              d[10], d[11], d[12], d[13], d[14], d[15], d[16], d[17])
+
+
+@jitable
+def _plane_refine_at(h, x0, y0, radius, d):
+    """:func:`_refine_at_altitude` on the data tuple of :func:`solve_p1_plane`."""
+    return _refine_at_altitude(h, x0, y0, d[0], d[1], d[2], d[3], d[4], d[5], d[6], radius,
+                               d[12], d[13], d[14])
+
+
+@jitable
+def altitude_search(solve_at, refine_at, data, hl, hu, h_prev, n_ring, k):
+    """The outer search over the altitude of :func:`solve_p1_plane` (climbing) for any
+    design problem: ``solve_at(h, data)`` (the global solve at altitude h) on
+    :data:`DEFAULT_N_ALT` altitudes of [hl, hu] (end points included) plus H_{n−1} if it is
+    inside, then a golden-section search over H̆ in the cell around the best altitude, each
+    step ``refine_at(h, x0, y0, radius, data)`` (a local refinement at altitude h from the
+    best design so far, projected onto the feasible set there); both return
+    (x, y, f, iterations). Returns (x, y, h, f, iterations)."""
     its = 0
     best_h = hl
     best_x = 0.0
@@ -1046,9 +1113,7 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
             h = h_prev
             if not (h > hl and h < hu):
                 continue
-        x, y, f, it = _solve_at_altitude(h, eta_x, eta_y, xhat, yhat, h_prev, prior_info,
-                                         alpha, x_star, prev_x, prev_y, n_dir, n_ring, tol,
-                                         max_iter, k, xs, ys, fs)
+        x, y, f, it = solve_at(h, data)
         its += it
         if f < best_f:
             best_h, best_x, best_y, best_f = h, x, y, f
@@ -1068,8 +1133,7 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
             h = best_h - g * (best_h - a)
         else:
             h = best_h + g * (b - best_h)
-        x, y, f, it = _refine_at_altitude(h, best_x, best_y, eta_x, eta_y, xhat, yhat, h_prev,
-                                          prior_info, alpha, radius, tol, max_iter, k)
+        x, y, f, it = refine_at(h, best_x, best_y, radius, data)
         its += it
         if f < best_f:
             if h < best_h:
@@ -1081,7 +1145,7 @@ def solve_p1_plane(eta_x, eta_y, xhat, yhat, h_prev, prior_info, alpha, x_star, 
             a = h
         else:
             b = h
-    return PlaneP1Solution(best_x, best_y, best_h, its, True, best_f)
+    return best_x, best_y, best_h, best_f, its
 
 
 # ------------------------------------------------------------------------------- policies
@@ -1103,5 +1167,6 @@ def _closed_form_altitude(eta_x, eta_y, h_prev, k):
 __all__ = ["DEFAULT_MAX_ITER", "DEFAULT_N_ALT", "DEFAULT_N_DIR", "DEFAULT_N_RING",
            "DEFAULT_TOL_M", "PlaneDesign", "PlaneP1Solution", "altitude_range",
            "empty_set_fallback", "feasible_altitudes", "grid_scratch_length",
-           "plane_design_scratch", "plane_p1_value",
+           "plane_design_scratch", "plane_p1_value", "altitude_search", "grid_refine",
+           "refine_with", "star_grid",
            "plane_qos_radius", "project_feasible", "solve_p1_plane"]

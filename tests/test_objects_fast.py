@@ -1,0 +1,375 @@
+"""Tests of the fast joint design of several objects (issue 18; uavisac.design.objects):
+the fixed-share objective's cheap value and exact jet against an independent NumPy form,
+the joint objective's envelope gradient against finite differences of the exact
+allocation, the ``uniform`` design against a brute force, climbing against a scan of the
+altitudes, and M = 1 of ``uniform`` being the plane's ``proposed``.
+
+Expected values: the NumPy oracle ``f_numpy`` of tests/test_p1_plane.py (4 × 4 Jacobian
+rows, weights, np.linalg.inv) with the noise variances divided by the share written here;
+finite differences; brute-force grids over the UAV displacement."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from objects_reference import random_state
+from test_p1_plane import f_numpy
+from uavisac.design import objects as ob
+from uavisac.design.p1_plane import feasible_altitudes, plane_qos_radius, project_feasible
+from uavisac.params import SystemParams
+from uavisac.sym4 import sym4_from_array
+
+P0 = SystemParams()
+K = P0.constants()
+KC = P0.replace(max_climb_mps=5.0, min_altitude_m=20.0, max_altitude_m=90.0).constants()
+
+
+def _beam(k, share):
+    """The constants of a beam with power share ``share``, written from the model (every
+    measurement variance divided by the share; the SNR constant times it)."""
+    return k._replace(var_scale_1=k.var_scale_1 / share, var_scale_2=k.var_scale_2 / share,
+                      var_scale_3=k.var_scale_3 / share, var_scale_4=k.var_scale_4 / share,
+                      snr_const_m2=k.snr_const_m2 * share)
+
+
+def _full(row):
+    a = np.empty((4, 4))
+    iu = np.triu_indices(4)
+    a[iu] = row
+    a.T[iu] = row
+    return a
+
+
+def _numpy_sum(x, y, st, shares, h, hp, k):
+    """Σ_k w_k f_k(r̆_s + η_k − η_s) at fixed shares, by f_numpy (arrays x, y)."""
+    ex, ey, xh, yh, infos, w, alpha, served, _ = st
+    tot = 0.0
+    for i in range(ex.size):
+        tot = tot + w[i] * f_numpy(x + ex[i] - ex[served], y + ey[i] - ey[served], h, xh[i],
+                                   yh[i], hp, sym4_from_array(_full(infos[i])), alpha,
+                                   _beam(k, shares[i]))
+    return tot
+
+
+def _d1(fn, x, y, dx, dy, h):
+    s = np.array([-2.0, -1.0, 1.0, 2.0])
+    v = fn(x + s * h * dx, y + s * h * dy)
+    return (v[0] - 8.0 * v[1] + 8.0 * v[2] - v[3]) / (12.0 * h)
+
+
+def _data(st, shares, h, hp, k, objective=ob.OBJ_SUM):
+    ex, ey, xh, yh, infos, w, alpha, served, _ = st
+    m = ex.size
+    sl = ob.objects_slot_arrays(m, ex, ey, xh, yh, w)
+    return ob.design_data(h, hp, infos, alpha, served, objective, m, sl,
+                          np.asarray(shares, float), k, np.empty((m, ob.NB)),
+                          np.empty((m, ob.NB)))
+
+
+def test_fixed_share_value_and_jet_against_numpy():
+    """At random fixed shares (some 0) the fast value of the sum and the max equal the NumPy
+    oracle; the summed jet's gradient equals fourth-order differences of the oracle and its
+    Hessian central differences of that gradient (to 1e-4: the plane jet's Hessian has a
+    known 1.5e-5 error, tests/test_p1_plane.py)."""
+    rng = np.random.default_rng(31)
+    for trial in range(24):
+        m = 1 + trial % 4
+        st = random_state(rng, m, K)
+        shares = rng.dirichlet(np.ones(m))
+        if m > 1 and trial % 3 == 0:
+            shares[trial % m] = 0.0
+            shares /= shares.sum()
+        h = K.altitude_m
+        hp = h + (rng.uniform(-1, 1) if trial % 2 else 0.0)
+        d = _data(st, shares, h, hp, K)
+        ex, ey = st[0], st[1]
+        s = st[7]
+        x = ex[s] + rng.uniform(-5, 5)
+        y = ey[s] + rng.uniform(-5, 5)
+        ref = float(_numpy_sum(np.array(x), np.array(y), st, np.where(shares > 0, shares, 1e-300),
+                               h, hp, K))
+        assert ob.objects_fast_value(x, y, d) == pytest.approx(ref, rel=1e-9)
+        j = ob.objects_fast_jet(x, y, d)
+        assert j.value == pytest.approx(ref, rel=1e-9)
+        dm = _data(st, shares, h, hp, K, ob.OBJ_MAX)
+        per = [st[5][i] * float(_numpy_sum(np.array(x), np.array(y),
+                                           (*st[:5], np.eye(m)[i], *st[6:]),
+                                           np.where(shares > 0, shares, 1e-300), h, hp, K))
+               for i in range(m)]
+        assert ob.objects_fast_value(x, y, dm) == pytest.approx(max(per), rel=1e-9)
+        step = 1e-3 * max(1.0, math.hypot(x, y))
+
+        def f(u, v, st=st, sh=np.where(shares > 0, shares, 1e-300), h=h, hp=hp):
+            return _numpy_sum(u, v, st, sh, h, hp, K)
+
+        gx = _d1(f, x, y, 1.0, 0.0, step)
+        gy = _d1(f, x, y, 0.0, 1.0, step)
+        gs = math.hypot(gx, gy)
+        assert abs(j.grad_x - gx) <= 1e-6 * gs and abs(j.grad_y - gy) <= 1e-6 * gs
+
+        def grad(u, v, i, d=d):
+            return np.array([ob.objects_fast_jet(a, b, d)[i]
+                             for a, b in zip(u, v, strict=True)])
+
+        hxx = _d1(lambda u, v: grad(u, v, 1), x, y, 1.0, 0.0, step)
+        hxy = _d1(lambda u, v: grad(u, v, 1), x, y, 0.0, 1.0, step)
+        hyy = _d1(lambda u, v: grad(u, v, 2), x, y, 0.0, 1.0, step)
+        hs = max(abs(hxx), abs(hxy), abs(hyy))
+        for got, want in ((j.hess_xx, hxx), (j.hess_xy, hxy), (j.hess_yy, hyy)):
+            assert abs(got - want) <= 1e-4 * hs
+
+
+def _joint_F(st, x, y, h, hp, k):
+    """F(r̆_s): the exact allocation at D = η_s − r̆_s (objects_value; tested against cvxpy
+    in tests/test_objects_design.py)."""
+    ex, ey, xh, yh, infos, w, alpha, served, objective = st
+    m = ex.size
+    sl = ob.objects_slot_arrays(m, ex, ey, xh, yh, w)
+    return ob.objects_value(ex[served] - x, ey[served] - y, h, hp, infos, alpha, served,
+                            objective, m, sl, k, False), sl
+
+
+@pytest.mark.parametrize("objective", [ob.OBJ_SUM, ob.OBJ_MAX])
+def test_joint_gradient_is_the_envelope_gradient(objective):
+    """joint_jet's value is the exact allocation's F and its gradient (the multipliers of
+    the allocation) equals central differences of F, also where the served object's QoS
+    share is the active bound (points near the QoS circle)."""
+    rng = np.random.default_rng(41 + objective)
+    n_qos = 0
+    n = 0
+    for trial in range(60):
+        m = 2 + trial % 3
+        st = list(random_state(rng, m, K))
+        st[8] = objective
+        s = st[7]
+        ex, ey = st[0], st[1]
+        if trial % 3 == 0:  # the served object near the QoS circle: its bound active
+            a = rng.uniform(0, 2 * np.pi)
+            r = K.qos_radius_m * rng.uniform(0.75, 0.97)
+            x, y = r * math.cos(a), r * math.sin(a)
+            ex = ex.copy()
+            ey = ey.copy()
+            ex[s], ey[s] = x + rng.uniform(-3, 3), y + rng.uniform(-3, 3)
+            st[0], st[1] = ex, ey
+        else:
+            x = ex[s] + rng.uniform(-5, 5)
+            y = ey[s] + rng.uniform(-5, 5)
+        st = tuple(st)
+        h = K.altitude_m
+        f0, sl = _joint_F(st, x, y, h, h, K)
+        if not f0 < np.inf:
+            continue
+        m_ = ex.size
+        d = ob.design_data(h, h, st[4], st[6], s, objective, m_, sl, np.ones(m_) / m_, K,
+                           np.empty((m_, ob.NB)), np.empty((m_, ob.NB)))
+        j = ob.joint_jet(x, y, d)
+        assert j.value == pytest.approx(f0, rel=1e-12)
+        eps = 1e-4 * max(1.0, math.hypot(x, y))
+        fx = [_joint_F(st, x + e, y, h, h, K)[0] for e in (-eps, eps)]
+        fy = [_joint_F(st, x, y + e, h, h, K)[0] for e in (-eps, eps)]
+        gx = (fx[1] - fx[0]) / (2 * eps)
+        gy = (fy[1] - fy[0]) / (2 * eps)
+        # skip stencils across a change of the active set (F is not differentiable there)
+        gxl = (f0 - fx[0]) / eps
+        gxr = (fx[1] - f0) / eps
+        if abs(gxl - gxr) > 1e-3 * max(abs(gxl), abs(gxr), 1e-12) * 10:
+            continue
+        gs = math.hypot(gx, gy)
+        tol = 1e-5 * gs + 1e-12
+        assert abs(j.grad_x - gx) <= tol and abs(j.grad_y - gy) <= tol, (
+            trial, (j.grad_x, j.grad_y), (gx, gy))
+        n += 1
+        lo = sl.lo[s]
+        n_qos += lo > 0 and sl.beta[s] <= lo * (1 + 1e-12)
+    assert n >= 40
+    assert n_qos >= 3
+
+
+@numba.njit(error_model="numpy")
+def _brute_fixed(ex, ey, xh, yh, infos, w, alpha, served, objective, k, step_m):
+    """min of F_β (objects_value with fixed shares: the plane's block algebra per object) on
+    a Cartesian grid of the speed disc plus 360 points of its circle, projected onto the
+    lens, then a compass search (to 1e-4 m) from the best point. Returns the value (NaN:
+    infeasible)."""
+    m = ex.size
+    sl = ob.ObjectsSlot(ex, ey, xh, yh, w, np.zeros((m, 4)), np.zeros((m, 4)), np.zeros(m),
+                        np.zeros(m), np.zeros(m))
+    h = k.altitude_m
+    r = k.max_speed_mps * k.slot_s
+    es_x = ex[served]
+    es_y = ey[served]
+    _, _, ok = feasible_altitudes(es_x, es_y, h, k)
+    if not ok:
+        return np.nan
+    rq = plane_qos_radius(h, k)
+    n = int(np.ceil(r / step_m))
+    bf = np.inf
+    bx = es_x
+    by = es_y
+    for q in range((2 * n + 1) * (2 * n + 1) + 360):
+        if q < (2 * n + 1) * (2 * n + 1):
+            dx = (q // (2 * n + 1) - n) * step_m
+            dy = (q % (2 * n + 1) - n) * step_m
+            if dx * dx + dy * dy > r * r:
+                continue
+        else:
+            a = 2.0 * np.pi * (q - (2 * n + 1) * (2 * n + 1)) / 360.0
+            dx = r * np.cos(a)
+            dy = r * np.sin(a)
+        px, py = project_feasible(es_x - dx, es_y - dy, es_x, es_y, r, rq)
+        f = ob.objects_value(es_x - px, es_y - py, h, h, infos, alpha, served, objective, m,
+                             sl, k, True)
+        if f < bf:
+            bf, bx, by = f, px, py
+    s = step_m
+    while s > 1e-4:
+        moved = False
+        for d in range(8):
+            c = np.sqrt(0.5)
+            ddx = (s, -s, 0.0, 0.0, c * s, -c * s, c * s, -c * s)[d]
+            ddy = (0.0, 0.0, s, -s, c * s, c * s, -c * s, -c * s)[d]
+            px, py = project_feasible(bx + ddx, by + ddy, es_x, es_y, r, rq)
+            v = ob.objects_value(es_x - px, es_y - py, h, h, infos, alpha, served, objective,
+                                 m, sl, k, True)
+            if v < bf:
+                bx, by, bf = px, py, v
+                moved = True
+        if not moved:
+            s *= 0.5
+    return bf
+
+
+@numba.njit(error_model="numpy")
+def _solve(ex, ey, xh, yh, infos, w, alpha, served, objective, k, fixed, h_prev):
+    m = ex.size
+    sl = ob.ObjectsSlot(ex, ey, xh, yh, w, np.zeros((m, 4)), np.zeros((m, 4)), np.zeros(m),
+                        np.zeros(m), np.zeros(m))
+    d = ob.solve_objects(h_prev, infos, alpha, served, objective, m, sl, np.nan, np.nan, k,
+                         fixed)
+    return d.dx_m, d.dy_m, d.altitude_m, d.value, d.qos_ok, d.evaluations
+
+
+def test_uniform_design_against_brute_force():
+    """``uniform`` (β = 1/M): the design's value within 0.1 % of the brute force of F_β in
+    >= 99 % of random states (sum: grid + Newton on the summed jet; max: grid + pattern
+    search on the fast values)."""
+    rng = np.random.default_rng(77)
+    good = 0
+    n = 0
+    for trial in range(160):
+        m = 2 + trial % 3
+        # within ~35 m: the QoS disc at share 1/M (radius 50 m at M = 3) mostly in reach
+        ex, ey, xh, yh, infos, w, alpha, served, objective = random_state(rng, m, K, 35.0)
+        kf = _beam(K, 1.0 / m)
+        dx, dy, h, v, ok, _ = _solve(ex, ey, xh, yh, infos, w, alpha, served, objective, kf,
+                                     True, K.altitude_m)
+        bv = _brute_fixed(ex, ey, xh, yh, infos, w, alpha, served, objective, kf, 0.25)
+        if not ok:
+            assert math.isnan(bv)
+            continue
+        assert dx * dx + dy * dy <= (K.max_speed_mps * K.slot_s) ** 2 * (1 + 1e-12)
+        n += 1
+        good += v <= bv * (1 + 1e-3)
+    assert n >= 100
+    assert good >= 0.99 * n, (good, n)
+
+
+@numba.njit(error_model="numpy")
+def _brute_climb(ex, ey, xh, yh, infos, w, alpha, served, objective, k, h_prev, n_alt,
+                 step_m):
+    """min over n_alt altitudes of the feasible range of the joint F (exact allocation,
+    objects_value) on a Cartesian grid of the speed disc (projected onto the lens at that
+    altitude) refined by a compass search to 1e-4 m. Returns the value (NaN: infeasible)."""
+    m = ex.size
+    sl = ob.ObjectsSlot(ex, ey, xh, yh, w, np.zeros((m, 4)), np.zeros((m, 4)), np.zeros(m),
+                        np.zeros(m), np.zeros(m))
+    r = k.max_speed_mps * k.slot_s
+    es_x = ex[served]
+    es_y = ey[served]
+    hl, hu, ok = feasible_altitudes(es_x, es_y, h_prev, k)
+    if not ok:
+        return np.nan
+    n = int(np.ceil(r / step_m))
+    best = np.inf
+    for ia in range(n_alt):
+        h = hl + (hu - hl) * ia / (n_alt - 1)
+        rq = plane_qos_radius(h, k)
+        bf = np.inf
+        bx = es_x
+        by = es_y
+        for i in range(-n, n + 1):
+            for j in range(-n, n + 1):
+                dx = i * step_m
+                dy = j * step_m
+                if dx * dx + dy * dy > r * r:
+                    continue
+                px, py = project_feasible(es_x - dx, es_y - dy, es_x, es_y, r, rq)
+                f = ob.objects_value(es_x - px, es_y - py, h, h_prev, infos, alpha, served,
+                                     objective, m, sl, k, False)
+                if f < bf:
+                    bf, bx, by = f, px, py
+        s = step_m
+        while s > 1e-4:
+            moved = False
+            for d in range(4):
+                ddx = (s, -s, 0.0, 0.0)[d]
+                ddy = (0.0, 0.0, s, -s)[d]
+                px, py = project_feasible(bx + ddx, by + ddy, es_x, es_y, r, rq)
+                v = ob.objects_value(es_x - px, es_y - py, h, h_prev, infos, alpha, served,
+                                     objective, m, sl, k, False)
+                if v < bf:
+                    bx, by, bf = px, py, v
+                    moved = True
+            if not moved:
+                s *= 0.5
+        if bf < best:
+            best = bf
+    return best
+
+
+def test_climbing_joint_design_against_altitude_scan():
+    """With climbing (±1 m per slot) the joint design (outer altitude grid + golden section)
+    is within 0.1 % of the best of 9 altitudes × a 0.5 m grid refined by a compass search
+    in >= 97 % of random states, and its altitude is reachable."""
+    rng = np.random.default_rng(91)
+    good = 0
+    n = 0
+    for trial in range(40):
+        m = 2 + trial % 3
+        ex, ey, xh, yh, infos, w, alpha, served, objective = random_state(rng, m, KC)
+        hp = float(rng.uniform(30, 80))
+        dx, dy, h, v, ok, _ = _solve(ex, ey, xh, yh, infos, w, alpha, served, objective, KC,
+                                     False, hp)
+        bv = _brute_climb(ex, ey, xh, yh, infos, w, alpha, served, objective, KC, hp, 9, 0.5)
+        if not ok:
+            assert math.isnan(bv)
+            continue
+        assert abs(h - hp) <= KC.max_climb_mps * KC.slot_s * (1 + 1e-12)
+        n += 1
+        good += v <= bv * (1 + 1e-3)
+    assert n >= 25
+    assert good >= 0.97 * n, (good, n)
+
+
+def test_uniform_with_one_object_is_the_plane_proposed():
+    """M = 1: ``uniform`` is the plane's ``proposed`` (simulate's trace equal to 1e-12)."""
+    from uavisac.simulation import objects_loop as ol
+    from uavisac.simulation import plane_loop as pl
+    from uavisac.simulation.scenario import Scenario
+    from uavisac.simulation.setup import prepare_run
+    from uavisac.simulation.simulator import run_trial
+
+    sp = Scenario(geometry="plane", slots=12, object_turn_rate_dps=3.0)
+    so = Scenario(geometry="objects", slots=12,
+                  objects=({"x_m": 0.0, "y_m": 0.0, "vx_mps": 10.0, "vy_mps": 0.0,
+                            "turn_rate_dps": 3.0},))
+    a = run_trial(prepare_run(None, sp, "proposed", None, 5), 3)
+    rows = run_trial(prepare_run(None, so, "uniform", None, 5), 3)[:, ol.R_HEAD:ol.R_HEAD
+                                                                    + pl.NP_FIELDS]
+    assert np.array_equal(np.isnan(a), np.isnan(rows))
+    ok = ~np.isnan(a)
+    np.testing.assert_allclose(rows[ok], a[ok], rtol=1e-12, atol=1e-12)
