@@ -373,3 +373,36 @@ def test_uniform_with_one_object_is_the_plane_proposed():
     assert np.array_equal(np.isnan(a), np.isnan(rows))
     ok = ~np.isnan(a)
     np.testing.assert_allclose(rows[ok], a[ok], rtol=1e-12, atol=1e-12)
+
+
+def test_joint_design_with_the_served_object_at_the_qos_circle():
+    """The served object's η_s near the QoS circle (|η_s| − x_c in [−3, 5] m): the grid's
+    rim points there have β_s = q = 1 (every other object starved), where the QoS
+    multiplier must come from the first object to get power; the joint design is within
+    0.1 % of the brute force (tests/objects_reference.py) in every feasible state."""
+    from objects_reference import brute_force, solve
+
+    rng = np.random.default_rng(123)
+    n = 0
+    for trial in range(40):
+        m = 2 + trial % 3
+        st = list(random_state(rng, m, K))
+        s = st[7]
+        ex, ey, xh, yh = (a.copy() for a in st[:4])
+        r = K.qos_radius_m + rng.uniform(-3.0, 5.0)
+        scale = r / math.hypot(ex[s], ey[s])
+        ox, oy = ex[s] * (scale - 1), ey[s] * (scale - 1)  # move the served object only
+        ex[s] += ox
+        ey[s] += oy
+        xh[s] += ox
+        yh[s] += oy
+        st[:4] = ex, ey, xh, yh
+        st = tuple(st)
+        _, _, v, ok, _ = solve(*st, K)
+        _, _, bv = brute_force(*st, K, 0.25)
+        if not ok:
+            assert math.isnan(bv)
+            continue
+        n += 1
+        assert v <= bv * (1 + 1e-3), (trial, v, bv)
+    assert n >= 20

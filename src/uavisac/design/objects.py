@@ -55,7 +55,8 @@ plane's (P1), with the plane's grid and Newton code (``p1_plane.star_grid``,
   of F's: F <= F_β* with equality at the point, so Newton's steps are conservative).
 - ``proposed`` (joint): the star grid (8 directions × 2 rings) and special points (D = 0,
   the warm start, each object right below the UAV, each object's v̆ = 0) by the fast values
-  at the start shares (the previous slot's shares, else 1/M), then the plane's safeguarded
+  at the start shares (``sl.beta`` on entry if they are shares, else 1/M; the ``proposed``
+  policy passes 1/M), then the plane's safeguarded
   projected Newton on :func:`joint_jet` from the best two points (each trial one
   allocation; step tolerance 1 mm): it alternates an exact allocation and a Newton step at
   fixed β* until the step is below the tolerance.
@@ -795,10 +796,13 @@ def joint_multipliers(sl, m, served, objective, value, mu):
     ∇F = Σ_k μ_k w_k ∇f_k(·; β*_k) + ν ∇q(r̆_s), q the served object's QoS share.
 
     ``sum``: μ_k = 1; ν = λ − w_s g_s(β_s) >= 0 when the QoS bound is active (λ = w_j g_j(β_j)
-    of the free object j with the largest share above its bound, g = −f'), else 0.
+    of the free object j with the largest share above its bound, g = −f'; with none free,
+    β_s = q = 1, the largest w_k g_k(β_k) of the others: the first to get power), else 0.
     ``max``: the objects at the level (β_k above its bound, w_k f_k = F) share
     μ_k ∝ 1/(w_k g_k(β_k)) with Σ μ_k = 1 (the KKT multipliers of the level constraints);
-    ν = 1/Σ_active 1/(w_k g_k) (dF/dq) when the QoS bound is active. Returns ν."""
+    ν = 1/Σ_active 1/(w_k g_k) (dF/dq) when the QoS bound is active; with none at the level
+    above its bound, μ = 1 on the top object and, if the QoS bound starves it, ν =
+    w_top g_top. Returns ν."""
     if objective != OBJ_MAX:
         for i in range(m):
             mu[i] = 1.0
@@ -810,11 +814,18 @@ def joint_multipliers(sl, m, served, objective, value, mu):
             if i != served and sl.beta[i] - sl.lo[i] > gap:
                 gap = sl.beta[i] - sl.lo[i]
                 best = i
-        if best < 0:
-            return 0.0
-        g_j, _ = _slope(sl.c, sl.lam, best, sl.beta[best])
+        if best >= 0:
+            g_j, _ = _slope(sl.c, sl.lam, best, sl.beta[best])
+            lam_ = sl.w[best] * g_j
+        else:  # no free object (β_s = q = 1): the first one to get power sets λ
+            lam_ = 0.0
+            for i in range(m):
+                if i != served:
+                    g_j, _ = _slope(sl.c, sl.lam, i, sl.beta[i])
+                    if sl.w[i] * g_j > lam_:
+                        lam_ = sl.w[i] * g_j
         g_s, _ = _slope(sl.c, sl.lam, served, sl.beta[served])
-        nu = sl.w[best] * g_j - sl.w[served] * g_s
+        nu = lam_ - sl.w[served] * g_s
         return nu if nu > 0.0 else 0.0
     tot = 0.0
     top = -1
@@ -839,6 +850,12 @@ def joint_multipliers(sl, m, served, objective, value, mu):
         for i in range(m):
             mu[i] = 0.0
         mu[flat if flat >= 0 else top] = 1.0
+        if flat < 0 and top != served and sl.lo[served] > 0.0 and (
+                sl.beta[served] <= sl.lo[served] * (1.0 + 1e-12)):
+            # the top object starved by the served object's QoS share (β_s = q): a lower q
+            # gives it power, dF/dq = w_top g_top
+            g, _ = _slope(sl.c, sl.lam, top, sl.beta[top])
+            return sl.w[top] * g
         return 0.0
     for i in range(m):
         mu[i] /= tot
@@ -1116,7 +1133,9 @@ def objects_slot_arrays(m: int, eta_x, eta_y, xhat, yhat, weights) -> ObjectsSlo
                        np.zeros((m, 4)), np.zeros(m), np.zeros(m), np.zeros(m))
 
 
-__all__ = ["MAX_OBJECTS", "OBJECTIVES", "OBJ_MAX", "OBJ_SUM", "ObjectsDesign", "ObjectsSlot",
-           "allocate", "allocate_max", "allocate_sum", "object_terms", "objective_value",
+__all__ = ["MAX_OBJECTS", "NB", "OBJECTIVES", "OBJ_GRID_LEN", "OBJ_MAX", "OBJ_SUM",
+           "ObjectsDesign", "ObjectsDesignData", "ObjectsSlot", "allocate", "allocate_max",
+           "allocate_sum", "design_data", "joint_jet", "joint_multipliers", "object_terms",
+           "objective_value", "objects_fast_jet", "objects_fast_value", "objects_fast_values",
            "objects_slot_arrays", "objects_value", "power_constants", "qos_share", "row_sym4",
-           "share_value", "solve_objects"]
+           "scale_blocks", "share_value", "solve_objects"]

@@ -20,12 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.design.objects import (
-    MAX_OBJECTS,
-    ObjectsSlot,
-    power_constants,
-    solve_objects,
-)
+from uavisac.design.objects import ObjectsSlot, power_constants, solve_objects
 from uavisac.design.plane_policies import (
     GRID_LEN,
     plane_fixed_angle,
@@ -54,13 +49,14 @@ def _served_plane_context(ctx, k):
 
 @jitable
 def _joint(ctx, fixed, state):
-    """solve_objects on the context; (x̆_s, y̆_s, H̆, evaluations), shares written. The
-    joint design's grid starts from the previous slot's shares (``state[:M]``, NaN on the
-    first slot: uniform), which it stores there."""
+    """solve_objects on the context; (x̆_s, y̆_s, H̆, evaluations), shares written. With a
+    ``state`` of >= M floats the joint design's grid starts from the shares there (NaN:
+    uniform) and stores the new ones; ``proposed`` passes an empty one (uniform start
+    shares, as ``benchmarks/objects_design_gaps.py`` measures)."""
     m = ctx.m
     s = ctx.served
     beta = np.zeros(m)
-    if not fixed:
+    if not fixed and state.size >= m:
         for i in range(m):
             beta[i] = state[i]
     sl = ObjectsSlot(ctx.eta_x, ctx.eta_y, ctx.xhat, ctx.yhat, ctx.weights, np.zeros((m, 4)),
@@ -73,12 +69,13 @@ def _joint(ctx, fixed, state):
     if not fixed:
         for i in range(m):
             ctx.shares[i] = sl.beta[i]
-            state[i] = sl.beta[i]
+            if state.size >= m:
+                state[i] = sl.beta[i]
     return ctx.eta_x[s] - d.dx_m, ctx.eta_y[s] - d.dy_m, d.altitude_m, d.evaluations
 
 
 @policy("proposed", geometry="objects", designs_altitude=True, reports_iterations=True,
-        state_length=MAX_OBJECTS, work_length=(GRID_LEN, GRID_LEN, GRID_LEN),
+        work_length=(GRID_LEN, GRID_LEN, GRID_LEN),
         doc="joint design of the UAV displacement and the power shares (exact allocation)")
 def objects_proposed(ctx, state, work):
     """The joint design (:func:`uavisac.design.objects.solve_objects`); M = 1: the plane's
@@ -92,7 +89,7 @@ def objects_proposed(ctx, state, work):
             if i != ctx.served:
                 ctx.shares[i] = 0.0
         return ctx.eta_x[ctx.served], ctx.eta_y[ctx.served], ctx.alt_lo_m, 0
-    return _joint(ctx, False, state)
+    return _joint(ctx, False, state[:0])
 
 
 @policy("uniform", geometry="objects", designs_altitude=True, reports_iterations=True,

@@ -1165,8 +1165,7 @@ def _closed_form_altitude(eta_x, eta_y, h_prev, k):
 
 
 __all__ = ["DEFAULT_MAX_ITER", "DEFAULT_N_ALT", "DEFAULT_N_DIR", "DEFAULT_N_RING",
-           "DEFAULT_TOL_M", "PlaneDesign", "PlaneP1Solution", "altitude_range",
-           "empty_set_fallback", "feasible_altitudes", "grid_scratch_length",
-           "plane_design_scratch", "plane_p1_value", "altitude_search", "grid_refine",
-           "refine_with", "star_grid",
-           "plane_qos_radius", "project_feasible", "solve_p1_plane"]
+           "DEFAULT_TOL_M", "PlaneDesign", "PlaneP1Solution", "altitude_range", "altitude_search",
+           "empty_set_fallback", "feasible_altitudes", "grid_refine", "grid_scratch_length",
+           "plane_design_scratch", "plane_p1_value", "plane_qos_radius", "project_feasible",
+           "refine_with", "solve_p1_plane", "star_grid"]
