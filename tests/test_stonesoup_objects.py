@@ -162,17 +162,20 @@ def _closed_loop(m, policy, served, objective):
 @pytest.mark.parametrize("case", CASES)
 def test_manager_reproduces_uavisacs_objects_closed_loop(case):
     """Designs (UAV position, altitude), shares and posteriors equal uavisac's objects
-    closed loop, every slot: the design to 1e-8 m, the shares to 1e-8, the posteriors to
-    1e-8 σ (measured over the three cases: 1.2e-13 m, 6.6e-13, mean 8.6e-12 σ, covariance
-    4.8e-10 σσ)."""
+    closed loop, every slot: the design to 1e-6 m, the shares to 1e-6, the posteriors to
+    1e-6 σ. Measured with the fast joint design (its Newton on an upper-bound Hessian
+    converges linearly and stops at a 1 mm step, so the rounding differences of the
+    compiled loop and of the manager's call move its end point): "sum" cases 1.7e-9 m,
+    2.2e-11, mean 1.4e-9 σ, covariance 2.7e-9 σσ; the "max" case 2.0e-7 m, 2.4e-9,
+    6.6e-8 σ, 1.8e-7 σσ."""
     m, policy, served, objective = case
     rows, col, out = _closed_loop(*case)
     some_share_below_one = False
     for n, d, shares, _, pos, _, post in out:
         row = rows[n]
         np.testing.assert_allclose(pos, [row[0, col["uav_x_m"]], row[0, col["uav_y_m"]],
-                                         row[0, col["altitude_m"]]], rtol=0, atol=1e-8)
-        np.testing.assert_allclose(shares, row[:, col["power_share"]], rtol=0, atol=1e-8)
+                                         row[0, col["altitude_m"]]], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(shares, row[:, col["power_share"]], rtol=0, atol=1e-6)
         assert d.qos_ok == bool(row[0, col["qos_ok"]])
         assert sum(shares) == pytest.approx(1.0, abs=1e-12)
         some_share_below_one |= min(shares) < 0.99
@@ -180,8 +183,8 @@ def test_manager_reproduces_uavisacs_objects_closed_loop(case):
             ref_m = _abs_state(row[i], col)
             ref_p = _cov(row[i], col)
             sd = np.sqrt(np.diag(ref_p))
-            assert np.max(np.abs(mean - ref_m) / sd) < 1e-8, (n, i)
-            assert np.max(np.abs(cov - ref_p) / np.outer(sd, sd)) < 1e-8, (n, i)
+            assert np.max(np.abs(mean - ref_m) / sd) < 1e-6, (n, i)
+            assert np.max(np.abs(cov - ref_p) / np.outer(sd, sd)) < 1e-6, (n, i)
     assert some_share_below_one  # the shares matter (the noise is not the full-power one)
     if policy == "uniform":
         np.testing.assert_allclose(out[0][2], 1.0 / m, rtol=1e-15)
