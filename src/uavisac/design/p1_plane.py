@@ -79,7 +79,7 @@ DEFAULT_N_RING = 2
 #: earlier finite-difference derivatives a narrow valley radial from ρ = 0, when the speed
 #: disc holds the origin, took 60 in the random cases of the tests).
 DEFAULT_MAX_ITER = 100
-#: Step tolerance of the Newton refinement, m: a Newton step this short is the last one,
+#: Step tolerance of the Newton refinement (in m). A Newton step this short is the last one,
 #: taken without a further evaluation (quadratic convergence: the error left is ~1e-8 m).
 DEFAULT_TOL_M = 1e-4
 #: Altitudes of the outer grid over H̆ when climbing (end points included; H_{n−1} is added):
@@ -633,7 +633,7 @@ def _exit_distance(cx, cy, dx, dy, qx, qy, r):
 
 
 # -------------------------------------------------------------------------------- solver
-#: Final Newton steps (below the step tolerance) shorter than this are not taken, m: the
+#: Final Newton steps (below the step tolerance) shorter than this (in m) are not taken. The
 #: rounding of ∇f on a constraint circle (a small tangential part of a large gradient) puts
 #: the constrained minimum only to ~1e-9 m; a converged design then solves to itself.
 POLISH_MIN_M = 1e-9
