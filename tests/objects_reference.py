@@ -60,8 +60,10 @@ def solve(ex, ey, xh, yh, infos, w, alpha, served, objective, k):
 
 
 @numba.njit(error_model="numpy")
-def brute_force(ex, ey, xh, yh, infos, w, alpha, served, objective, k, step_m):
-    """The brute force of the module docstring: (dx, dy, value); NaN when infeasible."""
+def brute_force(ex, ey, xh, yh, infos, w, alpha, served, objective, k, step_m, fixed=False):
+    """The brute force of the module docstring: (dx, dy, value); NaN when infeasible. With
+    ``fixed`` it minimises F_β instead (the shares fixed, every β_k = 1 under ``k``:
+    ``objects_value``'s ``fixed``; the ``uniform`` policy's objective)."""
     m = ex.size
     sl = ob.ObjectsSlot(ex, ey, xh, yh, w, np.zeros((m, 4)), np.zeros((m, 4)), np.zeros(m),
                         np.zeros(m), np.zeros(m))
@@ -91,7 +93,7 @@ def brute_force(ex, ey, xh, yh, infos, w, alpha, served, objective, k, step_m):
             dy = r * np.sin(a)
         px, py = project_feasible(es_x - dx, es_y - dy, es_x, es_y, r, rq)
         f = ob.objects_value(es_x - px, es_y - py, h, h, infos, alpha, served, objective, m,
-                             sl, k, False)
+                             sl, k, fixed)
         if f < bf[2]:
             # keep three well-separated best points
             far = True
@@ -125,7 +127,7 @@ def brute_force(ex, ey, xh, yh, infos, w, alpha, served, objective, k, step_m):
                 ddy = s if d == 2 else (-s if d == 3 else 0.0)
                 px, py = project_feasible(x + ddx, y + ddy, es_x, es_y, r, rq)
                 v = ob.objects_value(es_x - px, es_y - py, h, h, infos, alpha, served,
-                                     objective, m, sl, k, False)
+                                     objective, m, sl, k, fixed)
                 if v < f:
                     x, y, f = px, py, v
                     moved = True

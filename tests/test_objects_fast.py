@@ -16,7 +16,7 @@ import numba
 import numpy as np
 import pytest
 
-from objects_reference import random_state
+from objects_reference import brute_force, random_state
 from test_p1_plane import f_numpy
 from uavisac.design import objects as ob
 from uavisac.design.p1_plane import feasible_altitudes, plane_qos_radius, project_feasible
@@ -190,60 +190,6 @@ def test_joint_gradient_is_the_envelope_gradient(objective):
 
 
 @numba.njit(error_model="numpy")
-def _brute_fixed(ex, ey, xh, yh, infos, w, alpha, served, objective, k, step_m):
-    """min of F_β (objects_value with fixed shares: the plane's block algebra per object) on
-    a Cartesian grid of the speed disc plus 360 points of its circle, projected onto the
-    lens, then a compass search (to 1e-4 m) from the best point. Returns the value (NaN:
-    infeasible)."""
-    m = ex.size
-    sl = ob.ObjectsSlot(ex, ey, xh, yh, w, np.zeros((m, 4)), np.zeros((m, 4)), np.zeros(m),
-                        np.zeros(m), np.zeros(m))
-    h = k.altitude_m
-    r = k.max_speed_mps * k.slot_s
-    es_x = ex[served]
-    es_y = ey[served]
-    _, _, ok = feasible_altitudes(es_x, es_y, h, k)
-    if not ok:
-        return np.nan
-    rq = plane_qos_radius(h, k)
-    n = int(np.ceil(r / step_m))
-    bf = np.inf
-    bx = es_x
-    by = es_y
-    for q in range((2 * n + 1) * (2 * n + 1) + 360):
-        if q < (2 * n + 1) * (2 * n + 1):
-            dx = (q // (2 * n + 1) - n) * step_m
-            dy = (q % (2 * n + 1) - n) * step_m
-            if dx * dx + dy * dy > r * r:
-                continue
-        else:
-            a = 2.0 * np.pi * (q - (2 * n + 1) * (2 * n + 1)) / 360.0
-            dx = r * np.cos(a)
-            dy = r * np.sin(a)
-        px, py = project_feasible(es_x - dx, es_y - dy, es_x, es_y, r, rq)
-        f = ob.objects_value(es_x - px, es_y - py, h, h, infos, alpha, served, objective, m,
-                             sl, k, True)
-        if f < bf:
-            bf, bx, by = f, px, py
-    s = step_m
-    while s > 1e-4:
-        moved = False
-        for d in range(8):
-            c = np.sqrt(0.5)
-            ddx = (s, -s, 0.0, 0.0, c * s, -c * s, c * s, -c * s)[d]
-            ddy = (0.0, 0.0, s, -s, c * s, c * s, -c * s, -c * s)[d]
-            px, py = project_feasible(bx + ddx, by + ddy, es_x, es_y, r, rq)
-            v = ob.objects_value(es_x - px, es_y - py, h, h, infos, alpha, served, objective,
-                                 m, sl, k, True)
-            if v < bf:
-                bx, by, bf = px, py, v
-                moved = True
-        if not moved:
-            s *= 0.5
-    return bf
-
-
-@numba.njit(error_model="numpy")
 def _solve(ex, ey, xh, yh, infos, w, alpha, served, objective, k, fixed, h_prev):
     m = ex.size
     sl = ob.ObjectsSlot(ex, ey, xh, yh, w, np.zeros((m, 4)), np.zeros((m, 4)), np.zeros(m),
@@ -267,7 +213,8 @@ def test_uniform_design_against_brute_force():
         kf = _beam(K, 1.0 / m)
         dx, dy, h, v, ok, _ = _solve(ex, ey, xh, yh, infos, w, alpha, served, objective, kf,
                                      True, K.altitude_m)
-        bv = _brute_fixed(ex, ey, xh, yh, infos, w, alpha, served, objective, kf, 0.25)
+        _, _, bv = brute_force(ex, ey, xh, yh, infos, w, alpha, served, objective, kf, 0.25,
+                               True)
         if not ok:
             assert math.isnan(bv)
             continue
@@ -380,7 +327,7 @@ def test_joint_design_with_the_served_object_at_the_qos_circle():
     rim points there have β_s = q = 1 (every other object starved), where the QoS
     multiplier must come from the first object to get power; the joint design is within
     0.1 % of the brute force (tests/objects_reference.py) in every feasible state."""
-    from objects_reference import brute_force, solve
+    from objects_reference import solve
 
     rng = np.random.default_rng(123)
     n = 0
