@@ -167,7 +167,9 @@ def test_joint_gradient_is_the_envelope_gradient(objective):
         d = ob.design_data(h, h, st[4], st[6], s, objective, m_, sl, np.ones(m_) / m_, K,
                            np.empty((m_, ob.NB)), np.empty((m_, ob.NB)))
         j = ob.joint_jet(x, y, d)
-        assert j.value == pytest.approx(f0, rel=1e-12)
+        # joint_jet's allocation is fast_allocate's (4 x 4 algebra), F's the rational forms':
+        # both are within ~1e-11 of 40-digit arithmetic (test_share_jet_against_mpmath)
+        assert j.value == pytest.approx(f0, rel=1e-10)
         eps = 1e-4 * max(1.0, math.hypot(x, y))
         fx = [_joint_F(st, x + e, y, h, h, K)[0] for e in (-eps, eps)]
         fy = [_joint_F(st, x, y + e, h, h, K)[0] for e in (-eps, eps)]
@@ -353,3 +355,99 @@ def test_joint_design_with_the_served_object_at_the_qos_circle():
         n += 1
         assert v <= bv * (1 + 1e-3), (trial, v, bv)
     assert n >= 20
+
+
+# ------------------------------------------------------- the allocation without eigenvectors
+def test_share_jet_against_mpmath():
+    """share_jet's f(β) = tr W (M_p⁻¹ + β J)⁻¹, g = −f' and g' = −f'' against 40-digit
+    arithmetic (mpmath: the inverse and the traces tr W M J M, tr W M J M J M formed
+    directly), at random slot states, positions and shares."""
+    import mpmath as mp
+
+    from uavisac.bounds.plane import plane_fisher_information
+    from uavisac.sym4 import sym4_to_array
+
+    mp.mp.dps = 40
+    rng = np.random.default_rng(7)
+    err = []
+    for _ in range(60):
+        ex, ey, xh, yh, infos, w, alpha, served, objective = random_state(rng, 1, K)
+        x, y = ex[0] - rng.uniform(-5, 5), ey[0] - rng.uniform(-5, 5)
+        j = plane_fisher_information(x, y, (x - xh[0]) / K.slot_s, (y - yh[0]) / K.slot_s,
+                                     K.altitude_m, 0.0, K)
+        info = ob.row_sym4(infos, 0)
+        beta = float(rng.uniform(1e-3, 1.0))
+        f, g, dg = ob.share_jet(info, j, alpha, beta, np.empty((4, 4, 4)))
+        a = mp.matrix(sym4_to_array(info).tolist())
+        jm = mp.matrix(sym4_to_array(j).tolist())
+        mi = (a + mp.mpf(beta) * jm) ** -1
+        wm = mp.diag([alpha, alpha, 1 - alpha, 1 - alpha])
+        x1 = mi * jm * mi
+        fe = sum((wm * mi)[i, i] for i in range(4))
+        ge = sum((wm * x1)[i, i] for i in range(4))
+        dge = -2 * sum((wm * x1 * jm * mi)[i, i] for i in range(4))
+        err.append([abs(f / fe - 1), abs(g / ge - 1), abs(dg / dge - 1)])
+    err = np.array(err, dtype=float)
+    # the conditioning of M_p⁻¹ + β J (the rational forms of object_terms do no better)
+    assert err[:, 0].max() < 1e-10 and err[:, 2].max() < 1e-9 and err[:, 1].max() < 1e-7
+    assert np.median(err[:, 1]) < 1e-11
+
+
+@numba.njit(error_model="numpy")
+def _fast_and_exact(infos, fish, alpha, w, lo, m, objective, start):
+    """fast_allocate from ``start`` and the rational forms' allocate (the cvxpy-checked
+    one): (value, shares) of each."""
+    c = np.zeros((m, 4))
+    lam = np.zeros((m, 4))
+    for i in range(m):
+        ob.object_terms(ob.row_sym4(infos, i), ob.row_sym4(fish, i), alpha, c, lam, i)
+    b1 = np.zeros(m)
+    v1 = ob.allocate(objective, c, lam, w, lo, m, b1, np.zeros(m))
+    b2 = start.copy()
+    v2 = ob.fast_allocate(objective, infos, fish, alpha, w, lo, m, b2, np.zeros((3, m)),
+                          np.zeros((m, 4)), np.zeros((4, 4, 4)))
+    return v1, b1, v2, b2
+
+
+@pytest.mark.parametrize("objective", [0, 1])
+def test_fast_allocation_is_the_exact_allocation(objective):
+    """fast_allocate (Newton on the KKT conditions, 4 × 4 algebra) gives the allocation of
+    allocate_sum / allocate_max (tested against cvxpy in test_objects_design): cold (NaN
+    start: uniform above the bounds) and warm (from the exact shares perturbed by up to 2 %),
+    with and without an active QoS bound, M = 2..6; where it declines (NaN) the joint design
+    uses those solvers, so it must decline in few cases."""
+    from uavisac.bounds.plane import plane_fisher_information
+
+    rng = np.random.default_rng(90 + objective)
+    n = 0
+    declined = 0
+    for trial in range(300):
+        m = 2 + trial % 5
+        ex, ey, xh, yh, infos, w, alpha, served, _ = random_state(rng, m, K)
+        dx, dy = rng.uniform(-5, 5, 2)
+        fish = np.empty((m, 10))
+        for i in range(m):
+            x, y = ex[i] - dx, ey[i] - dy
+            j = plane_fisher_information(x, y, (x - xh[i]) / K.slot_s, (y - yh[i]) / K.slot_s,
+                                         K.altitude_m, 0.0, K)
+            fish[i] = [j.m00, j.m01, j.m02, j.m03, j.m11, j.m12, j.m13, j.m22, j.m23, j.m33]
+        lo = np.zeros(m)
+        if trial % 3 == 0:
+            lo[served] = rng.uniform(0.05, 0.6)
+        for start in ("cold", "warm"):
+            if start == "cold":
+                s0 = np.full(m, np.nan)
+            else:
+                _, b_exact, _, _ = _fast_and_exact(infos, fish, alpha, w, lo, m, objective,
+                                                   np.full(m, np.nan))
+                s0 = np.maximum(lo, b_exact * (1 + rng.uniform(-0.02, 0.02, m)))
+                s0 /= s0.sum()
+            v1, b1, v2, b2 = _fast_and_exact(infos, fish, alpha, w, lo, m, objective, s0)
+            if not v2 == v2:
+                declined += 1
+                continue
+            n += 1
+            assert v2 == pytest.approx(v1, rel=1e-10), (trial, start, v1, v2)
+            assert np.abs(b2 - b1).max() < 1e-7, (trial, start, b1, b2)
+            assert abs(b2.sum() - 1.0) < 1e-12 and np.all(b2 >= lo)
+    assert n >= 570 and declined <= 30

@@ -92,13 +92,14 @@ from uavisac.design.p1_plane import (
     grid_refine,
     plane_fast_jet,
     plane_fast_value,
+    plane_fast_values,
     plane_qos_radius,
     project_feasible,
     refine_with,
     star_grid,
 )
 from uavisac.params import ModelConstants
-from uavisac.sym4 import Sym4, sym4_inverse_factor
+from uavisac.sym4 import Sym4, sym4_inverse, sym4_inverse_factor
 
 #: Objects at most (issue 18).
 MAX_OBJECTS = 16
@@ -168,8 +169,22 @@ def object_terms(prior_info, j, alpha, c, lam, row):
         Coefficients c_i (mix of m², m²/s²) and eigenvalues λ_i (>= 0, dimensionless).
     row : int
     """
+    object_terms_from(prior_info, j, alpha, c, lam, row, np.eye(4), False,
+                      np.empty((4, 4, 4)))
+
+
+@jitable
+def object_terms_from(prior_info, j, alpha, c, lam, row, u, warm, work):
+    """:func:`object_terms` with the Jacobi rotations started in the orthogonal basis ``u``
+    (4 × 4; ``warm`` False: the identity, written) and the eigenvectors left in ``u``: at a
+    nearby point (the joint design's Newton iterates) G is nearly diagonal in the previous
+    point's eigenvectors and fewer sweeps finish it. ``work`` (4, 4, 4): scratch (no
+    allocation here)."""
     li = sym4_inverse_factor(prior_info)
-    el = np.zeros((4, 4))
+    el = work[0]
+    for a in range(4):
+        for b in range(4):
+            el[a, b] = 0.0
     el[0, 0] = li.l00
     el[1, 0] = li.l10
     el[1, 1] = li.l11
@@ -180,16 +195,16 @@ def object_terms(prior_info, j, alpha, c, lam, row):
     el[3, 1] = li.l31
     el[3, 2] = li.l32
     el[3, 3] = li.l33
-    q = np.empty((4, 4))
+    q = work[1]
     _fill(q, j)
-    t = np.zeros((4, 4))  # L⁻¹ J
+    t = work[2]  # L⁻¹ J
     for a in range(4):
         for b in range(4):
             acc = 0.0
             for r in range(a + 1):
                 acc += el[a, r] * q[r, b]
             t[a, b] = acc
-    g = np.empty((4, 4))  # L⁻¹ J L⁻ᵀ
+    g = work[3]  # L⁻¹ J L⁻ᵀ
     for a in range(4):
         for b in range(a, 4):
             acc = 0.0
@@ -197,7 +212,24 @@ def object_terms(prior_info, j, alpha, c, lam, row):
                 acc += t[a, r] * el[b, r]
             g[a, b] = acc
             g[b, a] = acc
-    u = np.eye(4)
+    if warm:  # g <- uᵀ g u
+        for a in range(4):
+            for b in range(4):
+                acc = 0.0
+                for r in range(4):
+                    acc += g[a, r] * u[r, b]
+                t[a, b] = acc
+        for a in range(4):
+            for b in range(a, 4):
+                acc = 0.0
+                for r in range(4):
+                    acc += u[r, a] * t[r, b]
+                g[a, b] = acc
+                g[b, a] = acc
+    else:
+        for a in range(4):
+            for b in range(4):
+                u[a, b] = 1.0 if a == b else 0.0
     _jacobi4(g, u)
     # c_i = u_iᵀ L⁻¹ W L⁻ᵀ u_i = Σ_r W_rr ((L⁻ᵀ u_i)_r)²
     for i in range(4):
@@ -317,19 +349,21 @@ def _transformed(c, lam, row, w, mode, beta):
 
 
 @jitable
-def _inverse(c, lam, row, w, mode, target, lo):
-    """The β in [lo, 1] with p(β) = target (:func:`_transformed`; lo if p(lo) >= target, 1
-    if p(1) <= target) by Newton's method safeguarded by bisection; with dβ/dtarget
-    (1/p'(β); 0 at a clipped end)."""
-    pa, da = _transformed(c, lam, row, w, mode, lo)
+def _inverse(c, lam, row, w, mode, target, lo, pa, pb, x0):
+    """The β in [lo, 1] with p(β) = target (:func:`_transformed`; ``pa`` = p(lo), ``pb`` =
+    p(1): lo if pa >= target, 1 if pb <= target) by Newton's method safeguarded by bisection,
+    started at ``x0`` when it lies in (lo, 1) (the previous solve's β), else at the secant
+    point; with dβ/dtarget (1/p'(β); 0 at a clipped end)."""
     if pa >= target:
         return lo, 0.0
-    pb, db = _transformed(c, lam, row, w, mode, 1.0)
     if pb <= target:
         return 1.0, 0.0
     a = lo
     b = 1.0
-    x = lo + (target - pa) / (pb - pa) * (1.0 - lo)
+    if x0 > lo and x0 < 1.0:
+        x = x0
+    else:
+        x = lo + (target - pa) / (pb - pa) * (1.0 - lo)
     dp = 0.0
     for _ in range(_MAX_NEWTON):
         px, dp = _transformed(c, lam, row, w, mode, x)
@@ -351,35 +385,47 @@ def _inverse(c, lam, row, w, mode, target, lo):
 
 
 @jitable
-def _at_level(c, lam, row, w, t, lo):
-    """The least β in [lo, 1] with w f(β) <= t and dβ/dt (<= 0; 0 when clipped)."""
-    if w * share_value(c, lam, row, lo) <= t:
+def _at_level(c, lam, row, w, t, lo, aux, x0):
+    """The least β in [lo, 1] with w f(β) <= t and dβ/dt (<= 0; 0 when clipped); ``aux``
+    (:func:`_level_ends`'s row: w f(lo), f_∞, p(lo), p(1) of mode 1), ``x0``: start."""
+    if aux[0] <= t:
         return lo, 0.0
-    f_inf = 0.0
-    for i in range(4):
-        if not lam[row, i] > 0.0:
-            f_inf += c[row, i]
-    gap = t - w * f_inf
+    gap = t - w * aux[1]
     if not gap > 0.0:
         return 1.0, 0.0
     q = 1.0 / gap
-    b, db = _inverse(c, lam, row, w, 1, q, lo)
+    b, db = _inverse(c, lam, row, w, 1, q, lo, aux[2], aux[3], x0)
     return b, -db * q * q
 
 
 @jitable
-def _outer(c, lam, w, lo, m, mode, beta, s_lo, s_hi):
+def _level_ends(c, lam, row, w, lo, aux):
+    """The constants of :func:`_at_level` for object ``row`` into ``aux`` (4,): w f(lo), f_∞
+    (Σ of c_i over λ_i = 0), p(lo) and p(1) of :func:`_transformed`'s mode 1."""
+    aux[0] = w * share_value(c, lam, row, lo)
+    f_inf = 0.0
+    for i in range(4):
+        if not lam[row, i] > 0.0:
+            f_inf += c[row, i]
+    aux[1] = f_inf
+    aux[2], _ = _transformed(c, lam, row, w, 1, lo)
+    aux[3], _ = _transformed(c, lam, row, w, 1, 1.0)
+
+
+@jitable
+def _outer(c, lam, w, lo, m, mode, beta, s_lo, s_hi, aux, x0):
     """The s in [s_lo, s_hi] with Σ_k β_k(s) = 1 (β_k(s) = :func:`_inverse` (…, s, lo_k),
-    increasing in s; Σ <= 1 at s_lo, >= 1 at s_hi) by safeguarded Newton; the shares are
-    left in ``beta``. Returns s."""
+    increasing in s; Σ <= 1 at s_lo, >= 1 at s_hi) by safeguarded Newton from ``x0`` if it
+    lies inside, else from s_lo; ``aux[k, 0:2]``: p_k(lo_k), p_k(1); ``beta`` on entry: the
+    inner solves' starts; the shares are left in ``beta``. Returns s."""
     a = s_lo
     b = s_hi
-    x = s_lo
+    x = x0 if (x0 > s_lo and x0 < s_hi) else s_lo
     for _ in range(_MAX_OUTER):
         tot = 0.0
         ds = 0.0
         for i in range(m):
-            bi, di = _inverse(c, lam, i, w[i], mode, x, lo[i])
+            bi, di = _inverse(c, lam, i, w[i], mode, x, lo[i], aux[i, 0], aux[i, 1], beta[i])
             beta[i] = bi
             tot += bi
             ds += di
@@ -396,7 +442,8 @@ def _outer(c, lam, w, lo, m, mode, beta, s_lo, s_hi):
         if b - a <= 1e-15 * abs(b):
             x = b
             for i in range(m):
-                beta[i], _ = _inverse(c, lam, i, w[i], mode, x, lo[i])
+                beta[i], _ = _inverse(c, lam, i, w[i], mode, x, lo[i], aux[i, 0], aux[i, 1],
+                                      beta[i])
             break
         x = nx
     return x
@@ -451,6 +498,18 @@ def allocate_sum(c, lam, w, lo, m, beta):
     float
         The objective Σ_k w_k f_k(β_k).
     """
+    for i in range(m):
+        beta[i] = np.nan
+    v, _ = allocate_sum_from(c, lam, w, lo, m, beta, np.empty((m, 4)), np.nan)
+    return v
+
+
+@jitable
+def allocate_sum_from(c, lam, w, lo, m, beta, aux, s0):
+    """:func:`allocate_sum` warm-started (the joint design's iterates): the outer solve from
+    s0 = λ^(−1/2) (the previous allocation's; NaN: none), each object's from ``beta``'s entry
+    (the previous shares; outside (lo_k, 1): none); ``aux`` (>= m, 2): scratch. The same
+    minimiser to rounding. Returns (objective, s) (s NaN when no outer solve ran)."""
     slo = 0.0
     s_lo = np.inf  # λ^(−1/2) at which every share is at its lower bound
     s_hi = 0.0  # ... at which every share is 1
@@ -458,6 +517,8 @@ def allocate_sum(c, lam, w, lo, m, beta):
         slo += lo[i]
         p0, _ = _transformed(c, lam, i, w[i], 0, lo[i])
         p1, _ = _transformed(c, lam, i, w[i], 0, 1.0)
+        aux[i, 0] = p0
+        aux[i, 1] = p1
         if p0 < s_lo:
             s_lo = p0
         if p1 > s_hi and p1 < np.inf:
@@ -469,10 +530,10 @@ def allocate_sum(c, lam, w, lo, m, beta):
         for i in range(m):
             beta[i] = lo[i] + rest
         _fix_sum(beta, lo, m)
-        return _sum_value(c, lam, w, beta, m)
-    _outer(c, lam, w, lo, m, 0, beta, s_lo, s_hi)
+        return _sum_value(c, lam, w, beta, m), np.nan
+    s = _outer(c, lam, w, lo, m, 0, beta, s_lo, s_hi, aux, s0)
     _fix_sum(beta, lo, m)
-    return _sum_value(c, lam, w, beta, m)
+    return _sum_value(c, lam, w, beta, m), s
 
 
 @jitable
@@ -498,25 +559,41 @@ def allocate_max(c, lam, w, lo, m, beta, tmp):
     """Exact minimiser of max_k w_k f_k(β_k) over {Σ β = 1, β_k >= lo_k} (module
     docstring); ``tmp`` (shape (>= m,)): scratch. Returns the objective max_k w_k f_k(β_k).
     """
+    for i in range(m):
+        beta[i] = np.nan
+    v, _, _ = allocate_max_from(c, lam, w, lo, m, beta, tmp, np.empty((m, 4)), np.nan, np.nan)
+    return v
+
+
+@jitable
+def allocate_max_from(c, lam, w, lo, m, beta, tmp, aux, t0, s0):
+    """:func:`allocate_max` warm-started: the level's solve from ``t0`` (NaN: none), each
+    object's from ``beta``'s entry, the sum allocation of the power left over from ``s0``
+    (:func:`allocate_sum_from`); ``aux`` (>= m, 4): scratch. Returns (objective, level t,
+    s of the left-over allocation or NaN)."""
     t_lo = 0.0  # the least level every object reaches (at β = 1)
     t_hi = 0.0  # the level with every share at its lower bound
     for i in range(m):
+        _level_ends(c, lam, i, w[i], lo[i], aux[i])
         v1 = w[i] * share_value(c, lam, i, 1.0)
-        v0 = w[i] * share_value(c, lam, i, lo[i])
+        v0 = aux[i, 0]
         if v1 > t_lo:
             t_lo = v1
         if v0 > t_hi:
             t_hi = v0
+        tmp[i] = beta[i]
     # ψ(t) = Σ β_k(t) − 1, decreasing and convex in t, ψ(t_hi) <= 0: Newton from t_lo
-    # (monotone from the left), safeguarded by the bracket
+    # (monotone from the left) or from t0, safeguarded by the bracket; a step below t_lo
+    # tries t_lo itself once (the solution when every object reaches t_lo with power left)
     a = t_lo
     b = t_hi
-    x = t_lo
+    x = t0 if (t0 > t_lo and t0 < t_hi) else t_lo
+    tried_lo = x == t_lo
     for _ in range(_MAX_OUTER):
         tot = 0.0
         ds = 0.0
         for i in range(m):
-            bi, di = _at_level(c, lam, i, w[i], x, lo[i])
+            bi, di = _at_level(c, lam, i, w[i], x, lo[i], aux[i], tmp[i])
             tmp[i] = bi
             tot += bi
             ds += di
@@ -529,11 +606,16 @@ def allocate_max(c, lam, w, lo, m, beta, tmp):
             a = x
         nx = x - phi / ds if ds < 0.0 else -1.0
         if not (nx > a and nx < b):
-            nx = 0.5 * (a + b)
+            if not tried_lo and a == t_lo:
+                nx = t_lo
+                tried_lo = True
+            else:
+                nx = 0.5 * (a + b)
         if b - a <= 1e-15 * b:
             nx = b
             for i in range(m):
-                tmp[i], _ = _at_level(c, lam, i, w[i], nx, lo[i])
+                tmp[i], _ = _at_level(c, lam, i, w[i], nx, lo[i], aux[i], tmp[i])
+            x = nx
             break
         x = nx
     # the power left over at the optimal level: the sum allocation above these bounds
@@ -542,14 +624,15 @@ def allocate_max(c, lam, w, lo, m, beta, tmp):
         if tmp[i] > 1.0:
             tmp[i] = 1.0
         s += tmp[i]
+    ss = np.nan
     if s < 1.0:
-        allocate_sum(c, lam, w, tmp, m, beta)
+        _, ss = allocate_sum_from(c, lam, w, tmp, m, beta, aux, s0)
     else:
         for i in range(m):
             beta[i] = tmp[i]
         # Σ over 1 by rounding only: scale the free shares down
         _fix_sum(beta, lo, m)
-    return _max_value(c, lam, w, beta, m)
+    return _max_value(c, lam, w, beta, m), x, ss
 
 
 @jitable
@@ -677,6 +760,13 @@ class ObjectsDesignData(NamedTuple):
     infos: np.ndarray
     sl: ObjectsSlot
     k: ModelConstants
+    basis: np.ndarray
+    aux: np.ndarray
+    warm: np.ndarray
+    work: np.ndarray
+    grid: np.ndarray
+    fish: np.ndarray
+    fg: np.ndarray
 
 
 @jitable(inline="always")
@@ -701,7 +791,20 @@ def scale_blocks(blocks, shares, out, m):
 @jitable
 def design_data(h, h_prev, infos, alpha, served, objective, m, sl, shares, k, blocks, sblocks):
     """The :class:`ObjectsDesignData` at altitude h (``blocks``, ``sblocks``: (>= M,
-    :data:`NB`) arrays, written; ``shares``: the fixed shares of the values and jets)."""
+    :data:`NB`) arrays, written; ``shares``: the fixed shares of the values and jets; no
+    warm starts yet)."""
+    return design_data_in(h, h_prev, infos, alpha, served, objective, m, sl, shares, k,
+                          blocks, sblocks, np.empty((m, 4, 4)), np.empty((m, 4)),
+                          np.array([np.nan, np.nan, 0.0]), np.empty((4, 4, 4)),
+                          np.empty((3, OBJ_GRID_LEN)), np.empty((m, 10)), np.empty((3, m)))
+
+
+@jitable
+def design_data_in(h, h_prev, infos, alpha, served, objective, m, sl, shares, k, blocks,
+                   sblocks, basis, aux, warm, work, grid, fish, fg):
+    """:func:`design_data` with the warm-start arrays ``basis``, ``aux``, ``warm`` of
+    :class:`ObjectsDesignData` and the scratch ``work``, ``grid``, ``fish``, ``fg`` given
+    (kept across altitudes and the final allocation)."""
     for i in range(m):
         b = plane_prior_blocks(h, row_sym4(infos, i), k)
         for q in range(NB):
@@ -716,7 +819,8 @@ def design_data(h, h_prev, infos, alpha, served, objective, m, sl, shares, k, bl
         oy[i] = sl.eta_y[i] - es_y
     idt = 1.0 / k.slot_s
     return ObjectsDesignData(blocks, sblocks, shares, ox, oy, h * (h - h_prev) * idt, idt,
-                             alpha, h, h_prev, m, served, objective, infos, sl, k)
+                             alpha, h, h_prev, m, served, objective, infos, sl, k, basis, aux,
+                             warm, work, grid, fish, fg)
 
 
 @jitable(inline="always")
@@ -744,23 +848,32 @@ def objects_fast_value(x, y, d):
 @jitable
 def objects_fast_values(xs, ys, out, lo, n, d):
     """out[i] = :func:`objects_fast_value` (xs[i], ys[i], d) for i in [lo, lo + n): per
-    object one loop over the points (vectorised by LLVM, as ``p1_plane.plane_fast_values``)."""
+    object the points shifted into its coordinates and ``p1_plane.plane_fast_values`` on
+    them (one loop LLVM vectorises), then the weighted sum or maximum; the same arithmetic
+    as :func:`objects_fast_value`, point by point. ``d.grid`` (3, >= lo + n): scratch."""
     mx = d.objective == OBJ_MAX
+    sx = d.grid[0]
+    sy = d.grid[1]
+    tmp = d.grid[2]
     for o in range(d.m):
         c = _consts(d, d.sblocks, o)
         w = d.sl.w[o]
         ox = d.ox[o]
         oy = d.oy[o]
+        for i in range(lo, lo + n):
+            sx[i] = xs[i] + ox
+            sy[i] = ys[i] + oy
+        plane_fast_values(sx, sy, tmp, lo, n, c)
         if o == 0:
             for i in range(lo, lo + n):
-                out[i] = w * plane_fast_value(xs[i] + ox, ys[i] + oy, c)
+                out[i] = w * tmp[i]
         elif mx:
             for i in range(lo, lo + n):
-                v = w * plane_fast_value(xs[i] + ox, ys[i] + oy, c)
+                v = w * tmp[i]
                 out[i] = v if v > out[i] else out[i]
         else:
             for i in range(lo, lo + n):
-                out[i] += w * plane_fast_value(xs[i] + ox, ys[i] + oy, c)
+                out[i] += w * tmp[i]
 
 
 @jitable
@@ -789,6 +902,250 @@ def objects_fast_jet(x, y, d):
 
 # ------------------------------------------------------------ the joint objective's jet
 @jitable
+def joint_value(x, y, d):
+    """F(r̆_s): :func:`objects_value` (joint) at D = η_s − r̆_s, warm-started from the
+    previous call on ``d``: the allocation by :func:`fast_allocate` (Newton on the KKT
+    conditions from the previous shares, each object's f_k and its β-derivatives by
+    :func:`share_jet`), or, where that does not converge, by the rational forms
+    (:func:`object_terms_from`, the Jacobi rotations from the last eigenvectors) and
+    :func:`allocate_sum_from` / :func:`allocate_max_from` from the last s and level. The same
+    value to rounding (tested). Shares left in ``d.sl.beta``; f_k(β_k) and g_k(β_k) =
+    −f_k'(β_k) in ``d.fg[0]``, ``d.fg[1]``."""
+    sl = d.sl
+    k = d.k
+    m = d.m
+    served = d.served
+    q = qos_share(x, y, d.h, k)
+    if q > 1.0:
+        if q > 1.0 + 1e-9:
+            return np.inf
+        q = 1.0
+    dx = sl.eta_x[served] - x
+    dy = sl.eta_y[served] - y
+    idt = d.idt
+    vz = (d.h - d.h_prev) * idt
+    for i in range(m):
+        xi = sl.eta_x[i] - dx
+        yi = sl.eta_y[i] - dy
+        j = plane_fisher_information(xi, yi, (xi - sl.xhat[i]) * idt, (yi - sl.yhat[i]) * idt,
+                                     d.h, vz, k)
+        _store10(d.fish, i, j)
+        sl.lo[i] = 0.0
+    sl.lo[served] = q
+    v = fast_allocate(d.objective, d.infos, d.fish, d.alpha, sl.w, sl.lo, m, sl.beta, d.fg,
+                      d.aux, d.work)
+    if v == v:
+        return v
+    warm = d.warm[2] > 0.0
+    for i in range(m):
+        object_terms_from(row_sym4(d.infos, i), row_sym4(d.fish, i), d.alpha, sl.c, sl.lam, i,
+                          d.basis[i], warm, d.work)
+    d.warm[2] = 1.0
+    for i in range(m):
+        sl.beta[i] = np.nan
+    if d.objective == OBJ_MAX:
+        v, t, s = allocate_max_from(sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp, d.aux,
+                                    d.warm[1], d.warm[0])
+        d.warm[1] = t
+    else:
+        v, s = allocate_sum_from(sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, d.aux, d.warm[0])
+    if s == s:
+        d.warm[0] = s
+    for i in range(m):
+        d.fg[0, i] = share_value(sl.c, sl.lam, i, sl.beta[i])
+        d.fg[1, i], _ = _slope(sl.c, sl.lam, i, sl.beta[i])
+    return v
+
+
+@jitable(inline="always")
+def _store10(a, i, m):
+    """Row i of an (M, 10) array := the upper triangle of the Sym4 ``m``."""
+    a[i, 0] = m.m00
+    a[i, 1] = m.m01
+    a[i, 2] = m.m02
+    a[i, 3] = m.m03
+    a[i, 4] = m.m11
+    a[i, 5] = m.m12
+    a[i, 6] = m.m13
+    a[i, 7] = m.m22
+    a[i, 8] = m.m23
+    a[i, 9] = m.m33
+
+
+@jitable
+def share_jet(info, j, alpha, beta, work):
+    """f(β) = tr W (M_p⁻¹ + β J)⁻¹ of one object (module docstring) with g = −f'(β) and
+    g' = −f''(β), by 4 × 4 algebra at β (no eigen-decomposition): with M = (M_p⁻¹ + β J)⁻¹,
+    B = M J and C = B M = M J M,
+
+        f = tr W M,   g = tr W M J M = tr W C,   g' = −2 tr W M J M J M = −2 Σ_ab W_a C_ab B_ab
+
+    (W = diag(α, α, 1 − α, 1 − α)). ``info``, ``j``: Sym4; ``work`` (4, 4, 4): scratch.
+    Returns (f, g, g')."""
+    a = Sym4(info.m00 + beta * j.m00, info.m01 + beta * j.m01, info.m02 + beta * j.m02,
+             info.m03 + beta * j.m03, info.m11 + beta * j.m11, info.m12 + beta * j.m12,
+             info.m13 + beta * j.m13, info.m22 + beta * j.m22, info.m23 + beta * j.m23,
+             info.m33 + beta * j.m33)
+    mm = work[0]
+    jj = work[1]
+    bb = work[2]
+    _fill(mm, sym4_inverse(a))
+    _fill(jj, j)
+    for r in range(4):
+        for c_ in range(4):
+            acc = 0.0
+            for t in range(4):
+                acc += mm[r, t] * jj[t, c_]
+            bb[r, c_] = acc
+    f = 0.0
+    g = 0.0
+    h = 0.0
+    for r in range(4):
+        wr = alpha if r < 2 else 1.0 - alpha
+        f += wr * mm[r, r]
+        hr = 0.0
+        for c_ in range(4):
+            acc = 0.0  # C_rc = Σ_t B_rt M_tc
+            for t in range(4):
+                acc += bb[r, t] * mm[t, c_]
+            if c_ == r:
+                g += wr * acc
+            hr += acc * bb[r, c_]
+        h += wr * hr
+    return f, g, -2.0 * h
+
+
+#: Newton iterations of :func:`fast_allocate` before it gives up (the exact solvers take
+#: over) and its step tolerance on the shares (the last step is taken, its error ~ step²).
+FAST_ITERS = 16
+FAST_TOL = 1e-12
+#: ... or, below this step, once the steps stop shrinking fourfold (the rounding floor of g:
+#: the conditioning of M_p⁻¹ + β J, ~1e-11 in the shares).
+FAST_FLOOR = 1e-8
+
+
+@jitable
+def fast_allocate(objective, infos, fish, alpha, w, lo, m, beta, fg, aux, work):
+    """The exact allocation (:func:`allocate_sum` or :func:`allocate_max`) by Newton's
+    method on its KKT conditions, from the shares in ``beta`` (when they are on the
+    simplex above the bounds ``lo``; else uniform above the bounds), each object's f_k, g_k
+    = −f_k' and g_k' by :func:`share_jet` (no eigen-decomposition).
+
+    The objects above their bound satisfy p_k(β_k) = s with p_k increasing and close to
+    linear in β_k (exactly linear for a single rational term): ``sum`` p_k = (w_k g_k)^(−1/2)
+    and s = λ^(−1/2) (λ the multiplier of Σ β = 1); ``max`` p_k = 1/(w_k f_k) and s = 1/t
+    (t the level); the others sit at their bound with p_k(lo_k) >= s. Each iteration
+    linearises p_k at β_k, solves Σ β = 1 for s with the objects whose step would end below
+    their bound held at it (repeated until none is), and steps (shortened to half the
+    distance to 1 of a share it would take above 1); when no share moves by more
+    than :data:`FAST_TOL` the step is taken (its error is of the order of its square) and
+    f_k, g_k follow it to second order; the same when the steps, below :data:`FAST_FLOOR`,
+    stop shrinking (rounding). Returns NaN (the caller then solves by the rational forms)
+    when a share at 1 would grow, an object gains nothing from power (g_k = 0), or
+    after :data:`FAST_ITERS` iterations: the bottleneck cases of :func:`allocate_max`, the
+    degenerate ones of :func:`allocate_sum`, slow cold starts.
+
+    ``infos``, ``fish`` (>= m, 10): the prior informations and the Fisher informations at
+    full power (Sym4 order); ``fg`` (3, >= m): f_k, g_k and g_k' at the result; ``aux``
+    (>= m, 4), ``work`` (4, 4, 4): scratch. Returns the objective."""
+    slo = 0.0
+    tot = 0.0
+    good = True
+    for i in range(m):
+        slo += lo[i]
+        b = beta[i]
+        if not (b >= lo[i] and b <= 1.0):
+            good = False
+        tot += b
+    if not slo < 1.0:
+        return np.nan
+    if not (good and abs(tot - 1.0) <= 1e-9):
+        rest = (1.0 - slo) / m
+        for i in range(m):
+            beta[i] = lo[i] + rest
+    mx = objective == OBJ_MAX
+    prev = np.inf
+    for _ in range(FAST_ITERS):
+        for i in range(m):
+            f, g, dg = share_jet(row_sym4(infos, i), row_sym4(fish, i), alpha, beta[i], work)
+            fg[0, i] = f
+            fg[1, i] = g
+            fg[2, i] = dg
+            if not (g > 0.0 and w[i] > 0.0):
+                return np.nan
+            if mx:  # p = 1/(w f), dp = g/(w f²)
+                pk = 1.0 / (w[i] * f)
+                aux[i, 0] = pk
+                aux[i, 1] = pk * g / f
+            else:  # p = (w g)^(−1/2), dp = −p g'/(2 g)
+                pk = 1.0 / np.sqrt(w[i] * g)
+                aux[i, 0] = pk
+                aux[i, 1] = -0.5 * pk * dg / g
+            if not aux[i, 1] > 0.0:
+                return np.nan
+            aux[i, 2] = 1.0  # free
+        lev = 0.0
+        for _pass in range(m + 1):
+            num = 1.0
+            den = 0.0
+            for i in range(m):
+                if aux[i, 2] > 0.0:
+                    num -= beta[i] - aux[i, 0] / aux[i, 1]
+                    den += 1.0 / aux[i, 1]
+                else:
+                    num -= lo[i]
+            if not den > 0.0:
+                return np.nan
+            lev = num / den
+            changed = False
+            for i in range(m):
+                if aux[i, 2] > 0.0 and beta[i] + (lev - aux[i, 0]) / aux[i, 1] < lo[i]:
+                    aux[i, 2] = 0.0
+                    changed = True
+            if not changed:
+                break
+        step = 0.0
+        tau = 1.0  # the step shortened to keep every share <= 1 (Σ β = 1 stays)
+        for i in range(m):
+            nb = beta[i] + (lev - aux[i, 0]) / aux[i, 1] if aux[i, 2] > 0.0 else lo[i]
+            if not nb == nb:
+                return np.nan
+            if nb > 1.0:
+                if not beta[i] < 1.0:
+                    return np.nan
+                t_i = 0.5 * (1.0 - beta[i]) / (nb - beta[i])
+                if t_i < tau:
+                    tau = t_i
+            aux[i, 3] = nb
+        for i in range(m):
+            nb = beta[i] + tau * (aux[i, 3] - beta[i])
+            aux[i, 3] = nb
+            dlt = abs(nb - beta[i])
+            if dlt > step:
+                step = dlt
+        if step <= FAST_TOL or (step <= FAST_FLOOR and step > 0.25 * prev):
+            val = 0.0
+            for i in range(m):
+                dl = aux[i, 3] - beta[i]
+                beta[i] = aux[i, 3]
+                f = fg[0, i] - dl * (fg[1, i] + 0.5 * dl * fg[2, i])
+                fg[0, i] = f
+                fg[1, i] += dl * fg[2, i]
+                v = w[i] * f
+                if mx:
+                    if v > val:
+                        val = v
+                else:
+                    val += v
+            _fix_sum(beta, lo, m)
+            return val
+        for i in range(m):
+            beta[i] = aux[i, 3]
+        prev = step
+    return np.nan
+
+
+@jitable
 def joint_multipliers(sl, m, served, objective, value, mu):
     """The weights μ_k (into ``mu``) and ν of the envelope gradient of F(D) = min_β (…) at
     the allocation in ``sl`` (its rational forms, bounds and shares; ``value``: F):
@@ -803,6 +1160,18 @@ def joint_multipliers(sl, m, served, objective, value, mu):
     ν = 1/Σ_active 1/(w_k g_k) (dF/dq) when the QoS bound is active; with none at the level
     above its bound, μ = 1 on the top object and, if the QoS bound starves it, ν =
     w_top g_top. Returns ν."""
+    fv = np.empty(m)
+    gv = np.empty(m)
+    for i in range(m):
+        fv[i] = share_value(sl.c, sl.lam, i, sl.beta[i])
+        gv[i], _ = _slope(sl.c, sl.lam, i, sl.beta[i])
+    return multipliers_from(sl, fv, gv, m, served, objective, value, mu)
+
+
+@jitable
+def multipliers_from(sl, fv, gv, m, served, objective, value, mu):
+    """:func:`joint_multipliers` from each object's f_k(β*_k) (``fv``) and slope
+    g_k(β*_k) = −f_k'(β*_k) (``gv``) at the shares, bounds and weights of ``sl``."""
     if objective != OBJ_MAX:
         for i in range(m):
             mu[i] = 1.0
@@ -815,16 +1184,16 @@ def joint_multipliers(sl, m, served, objective, value, mu):
                 gap = sl.beta[i] - sl.lo[i]
                 best = i
         if best >= 0:
-            g_j, _ = _slope(sl.c, sl.lam, best, sl.beta[best])
+            g_j = gv[best]
             lam_ = sl.w[best] * g_j
         else:  # no free object (β_s = q = 1): the first one to get power sets λ
             lam_ = 0.0
             for i in range(m):
                 if i != served:
-                    g_j, _ = _slope(sl.c, sl.lam, i, sl.beta[i])
+                    g_j = gv[i]
                     if sl.w[i] * g_j > lam_:
                         lam_ = sl.w[i] * g_j
-        g_s, _ = _slope(sl.c, sl.lam, served, sl.beta[served])
+        g_s = gv[served]
         nu = lam_ - sl.w[served] * g_s
         return nu if nu > 0.0 else 0.0
     tot = 0.0
@@ -833,13 +1202,13 @@ def joint_multipliers(sl, m, served, objective, value, mu):
     flat = -1
     for i in range(m):
         mu[i] = 0.0
-        v = sl.w[i] * share_value(sl.c, sl.lam, i, sl.beta[i])
+        v = sl.w[i] * fv[i]
         if v > topv:
             topv = v
             top = i
         if not (sl.beta[i] > sl.lo[i] and v >= value * (1.0 - 1e-9)):
             continue
-        g, _ = _slope(sl.c, sl.lam, i, sl.beta[i])
+        g = gv[i]
         wg = sl.w[i] * g
         if not wg > 0.0:
             flat = i  # at the level and not improved by power: the bottleneck
@@ -854,7 +1223,7 @@ def joint_multipliers(sl, m, served, objective, value, mu):
                 sl.beta[served] <= sl.lo[served] * (1.0 + 1e-12)):
             # the top object starved by the served object's QoS share (β_s = q): a lower q
             # gives it power, dF/dq = w_top g_top
-            g, _ = _slope(sl.c, sl.lam, top, sl.beta[top])
+            g = gv[top]
             return sl.w[top] * g
         return 0.0
     for i in range(m):
@@ -873,14 +1242,11 @@ def joint_jet(x, y, d):
     in ``d.sl.beta`` and ``d.shares``, the scaled blocks in ``d.sblocks``."""
     sl = d.sl
     m = d.m
-    es_x = sl.eta_x[d.served]
-    es_y = sl.eta_y[d.served]
-    f = objects_value(es_x - x, es_y - y, d.h, d.h_prev, d.infos, d.alpha, d.served,
-                      d.objective, m, sl, d.k, False)
+    f = joint_value(x, y, d)
     if not f < np.inf:
         return PlaneObjectiveJet(np.inf, 0.0, 0.0, 0.0, 0.0, 0.0)
     mu = sl.tmp
-    nu = joint_multipliers(sl, m, d.served, d.objective, f, mu)
+    nu = multipliers_from(sl, d.fg[0], d.fg[1], m, d.served, d.objective, f, mu)
     gx = 0.0
     gy = 0.0
     hxx = 0.0
@@ -948,7 +1314,9 @@ def _data_at(h, p):
     shares = p[7]
     for i in range(m):
         shares[i] = p[9][i]
-    return design_data(h, p[0], p[1], p[2], p[3], p[4], m, p[6], shares, p[8], p[10], p[11])
+    return design_data_in(h, p[0], p[1], p[2], p[3], p[4], m, p[6], shares, p[8], p[10],
+                          p[11], p[18], p[19], p[20], p[21], p[22],
+                          p[23], p[24])
 
 
 @jitable
@@ -1110,7 +1478,10 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
     ys = np.empty(OBJ_GRID_LEN)
     fs = np.empty(OBJ_GRID_LEN)
     p = (h_prev, infos, alpha, served, objective, m, sl, np.empty(m), k, shares0,
-         np.empty((m, NB)), np.empty((m, NB)), fixed, xs, ys, fs, prev_dx, prev_dy)
+         np.empty((m, NB)), np.empty((m, NB)), fixed, xs, ys, fs, prev_dx, prev_dy,
+         np.empty((m, 4, 4)), np.empty((m, 4)), np.array([np.nan, np.nan, 0.0]),
+         np.empty((4, 4, 4)), np.empty((3, OBJ_GRID_LEN)), np.empty((m, 10)),
+         np.empty((3, m)))
     if not hu > hl:
         x, y, f, e = _solve_at(hl, p)
         h = hl
@@ -1119,9 +1490,11 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
                                         k)
     dx = es_x - x
     dy = es_y - y
-    v = objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, fixed)
     if fixed:
+        v = objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, fixed)
         return ObjectsDesign(dx, dy, h, v, e, True)
+    # the shares at the design (the last allocation may have been a rejected trial's)
+    v = joint_value(x, y, _data_at(h, p))
     return ObjectsDesign(dx, dy, h, v, e + 1, True)
 
 
@@ -1133,9 +1506,11 @@ def objects_slot_arrays(m: int, eta_x, eta_y, xhat, yhat, weights) -> ObjectsSlo
                        np.zeros((m, 4)), np.zeros(m), np.zeros(m), np.zeros(m))
 
 
-__all__ = ["MAX_OBJECTS", "NB", "OBJECTIVES", "OBJ_GRID_LEN", "OBJ_MAX", "OBJ_SUM",
-           "ObjectsDesign", "ObjectsDesignData", "ObjectsSlot", "allocate", "allocate_max",
-           "allocate_sum", "design_data", "joint_jet", "joint_multipliers", "object_terms",
-           "objective_value", "objects_fast_jet", "objects_fast_value", "objects_fast_values",
-           "objects_slot_arrays", "objects_value", "power_constants", "qos_share", "row_sym4",
-           "scale_blocks", "share_value", "solve_objects"]
+__all__ = ["FAST_FLOOR", "FAST_ITERS", "FAST_TOL", "MAX_OBJECTS", "NB", "OBJECTIVES",
+           "OBJ_GRID_LEN", "OBJ_MAX", "OBJ_SUM", "ObjectsDesign", "ObjectsDesignData",
+           "ObjectsSlot", "allocate", "allocate_max", "allocate_max_from", "allocate_sum",
+           "allocate_sum_from", "design_data", "design_data_in", "fast_allocate", "joint_jet",
+           "joint_multipliers", "joint_value", "multipliers_from", "object_terms",
+           "object_terms_from", "objective_value", "objects_fast_jet", "objects_fast_value",
+           "objects_fast_values", "objects_slot_arrays", "objects_value", "power_constants",
+           "qos_share", "row_sym4", "scale_blocks", "share_jet", "share_value", "solve_objects"]
