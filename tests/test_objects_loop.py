@@ -170,7 +170,10 @@ def test_one_object_is_the_plane_engine(engine_runs):
     b = engine_runs["objects1"].sums
     assert np.array_equal(np.isnan(a), np.isnan(b[:, :N_ACC]))
     ok = ~np.isnan(a)
-    np.testing.assert_allclose(b[:, :N_ACC][ok], a[ok], rtol=1e-12, atol=0)
+    # the two compiled loops fuse multiply-adds (the engine's 'contract') in different
+    # places: equal to rounding (measured 1.6e-12 at worst); bit for bit without fusion
+    # (test_one_object_is_the_plane_engine_bit_for_bit)
+    np.testing.assert_allclose(b[:, :N_ACC][ok], a[ok], rtol=1e-11, atol=0)
     st_a = engine_runs["plane"].stats
     st_b = engine_runs["objects1"].stats
     for name in ("rmse_pos_m", "nees_mean", "mean_pcrb_weighted_actual"):
@@ -208,3 +211,33 @@ def test_figure_objects(tmp_path):
         assert all(abs(float(r[f"share_{k}_uniform"]) - 1 / 3) < 1e-15 for k in range(3))
         tot = sum(float(r[f"pcrb_weighted_actual_{k}_proposed"]) for k in range(3))
         assert abs(float(r["objective_actual_proposed"]) - tot) <= 1e-12 * tot
+
+
+_BIT_FOR_BIT = """
+import sys
+import numpy as np
+from uavisac.engine.montecarlo import FASTMATH, run_montecarlo
+from uavisac.simulation.geometry import N_ACC
+from uavisac.simulation.scenario import Scenario
+assert FASTMATH == set()
+a = run_montecarlo(None, Scenario(geometry="plane", slots=8), "proposed", trials=40, seed=4)
+b = run_montecarlo(None, Scenario(geometry="objects", slots=8), "proposed", trials=40, seed=4)
+np.save(sys.argv[1], np.stack([a.sums, b.sums[:, :N_ACC]]))
+"""
+
+
+def test_one_object_is_the_plane_engine_bit_for_bit(tmp_path):
+    """M = 1 is the plane geometry exactly: compiled without fused multiply-adds
+    (UAVISAC_NO_CONTRACT=1, a fresh numba cache) the objects engine's per-slot sums of one
+    object equal the plane engine's bit for bit."""
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "sums.npy"
+    env = dict(os.environ, UAVISAC_NO_CONTRACT="1", NUMBA_CACHE_DIR=str(tmp_path / "nb"))
+    subprocess.run([sys.executable, "-c", _BIT_FOR_BIT, str(out)], env=env, check=True,
+                   timeout=900)
+    a, b = np.load(out)
+    assert np.array_equal(a, b, equal_nan=True)
+    assert np.isfinite(a).sum() > 100

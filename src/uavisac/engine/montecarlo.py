@@ -31,6 +31,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -93,7 +94,11 @@ STATS_UNITS = STATS.units
 #: seed, same result, bit for bit" across processes; 'nnan'/'ninf' would break NaN (missing
 #: data) and +inf (singular bounds) handling. With 'contract' a fresh compile and a cache
 #: load agree bit for bit, and the engine stays within 1e-9 of the single-trial simulator.
-FASTMATH = {"contract"}
+#: Where LLVM fuses depends on the compiled loop, so two loops doing the same arithmetic
+#: (the objects geometry with one object and the plane's) agree to rounding only; the
+#: environment variable ``UAVISAC_NO_CONTRACT=1`` (read at import; use a fresh
+#: ``NUMBA_CACHE_DIR``) compiles without fusion, where they agree bit for bit (tested).
+FASTMATH = set() if os.environ.get("UAVISAC_NO_CONTRACT") == "1" else {"contract"}
 
 
 def _trial_loop(name, geom, kernel, new_work, n_state):
