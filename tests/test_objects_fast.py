@@ -451,3 +451,68 @@ def test_fast_allocation_is_the_exact_allocation(objective):
             assert np.abs(b2 - b1).max() < 1e-7, (trial, start, b1, b2)
             assert abs(b2.sum() - 1.0) < 1e-12 and np.all(b2 >= lo)
     assert n >= 570 and declined <= 30
+
+
+def test_joint_hessian_of_the_sum_is_F_s_hessian():
+    """For ``sum`` joint_jet's Hessian is F's (the fixed-share Hessian plus the shares'
+    response through the KKT conditions and the QoS bound): against central differences of
+    the envelope gradient (itself checked against differences of F above), with the served
+    object's QoS bound active (near the QoS circle) and inactive; stencils across a change
+    of the active set skipped."""
+    rng = np.random.default_rng(77)
+    n = n_qos = 0
+    for trial in range(60):
+        m = 2 + trial % 3
+        st = list(random_state(rng, m, K))
+        st[8] = 0
+        s = st[7]
+        ex, ey = st[0].copy(), st[1].copy()
+        if trial % 2 == 0:
+            a = rng.uniform(0, 2 * np.pi)
+            r = K.qos_radius_m * rng.uniform(0.75, 0.97)
+            x, y = r * math.cos(a), r * math.sin(a)
+            ex[s], ey[s] = x + rng.uniform(-3, 3), y + rng.uniform(-3, 3)
+            st[0], st[1] = ex, ey
+        else:
+            x = ex[s] + rng.uniform(-5, 5)
+            y = ey[s] + rng.uniform(-5, 5)
+        st = tuple(st)
+        h = K.altitude_m
+        m_ = ex.size
+
+        def jet(px, py, st=st, h=h, s=s, m_=m_):
+            f0, sl = _joint_F(st, px, py, h, h, K)
+            if not f0 < np.inf:
+                return None, None
+            d = ob.design_data(h, h, st[4], st[6], s, 0, m_, sl, np.ones(m_) / m_, K,
+                               np.empty((m_, ob.NB)), np.empty((m_, ob.NB)))
+            return ob.joint_jet(px, py, d), sl
+
+        j, sl = jet(x, y)
+        if j is None:
+            continue
+        lo_active = sl.lo[s] > 0 and sl.beta[s] <= sl.lo[s] * (1 + 1e-12)
+        eps = 1e-3
+        gs = []
+        for dx, dy in ((-eps, 0), (eps, 0), (0, -eps), (0, eps)):
+            jj, sl2 = jet(x + dx, y + dy)
+            if jj is None:
+                break
+            same = (sl2.lo[s] > 0 and sl2.beta[s] <= sl2.lo[s] * (1 + 1e-12)) == lo_active
+            same = same and np.array_equal(sl2.beta > 0, sl.beta > 0)
+            if not same:
+                break
+            gs.append((jj.grad_x, jj.grad_y))
+        if len(gs) < 4:
+            continue
+        hxx = (gs[1][0] - gs[0][0]) / (2 * eps)
+        hxy = 0.5 * ((gs[1][1] - gs[0][1]) + (gs[3][0] - gs[2][0])) / (2 * eps)
+        hyy = (gs[3][1] - gs[2][1]) / (2 * eps)
+        scale = max(abs(hxx), abs(hyy))
+        tol = 2e-3 * scale
+        assert abs(j.hess_xx - hxx) <= tol and abs(j.hess_xy - hxy) <= tol and (
+            abs(j.hess_yy - hyy) <= tol), (trial, lo_active, (j.hess_xx, j.hess_xy, j.hess_yy),
+                                           (hxx, hxy, hyy))
+        n += 1
+        n_qos += lo_active
+    assert n >= 40 and n_qos >= 10

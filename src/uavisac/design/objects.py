@@ -910,7 +910,7 @@ def joint_value(x, y, d):
     (:func:`object_terms_from`, the Jacobi rotations from the last eigenvectors) and
     :func:`allocate_sum_from` / :func:`allocate_max_from` from the last s and level. The same
     value to rounding (tested). Shares left in ``d.sl.beta``; f_k(β_k) and g_k(β_k) =
-    −f_k'(β_k) in ``d.fg[0]``, ``d.fg[1]``."""
+    −f_k'(β_k) and g_k'(β_k) in ``d.fg[0]``, ``d.fg[1]``, ``d.fg[2]``."""
     sl = d.sl
     k = d.k
     m = d.m
@@ -953,7 +953,7 @@ def joint_value(x, y, d):
         d.warm[0] = s
     for i in range(m):
         d.fg[0, i] = share_value(sl.c, sl.lam, i, sl.beta[i])
-        d.fg[1, i], _ = _slope(sl.c, sl.lam, i, sl.beta[i])
+        d.fg[1, i], d.fg[2, i] = _slope(sl.c, sl.lam, i, sl.beta[i])
     return v
 
 
@@ -1272,7 +1272,103 @@ def joint_jet(x, y, d):
         gy += a * y
         hxx += a
         hyy += a
+    if d.objective != OBJ_MAX:
+        hxx, hxy, hyy = _sum_coupling(x, y, d, nu, hxx, hxy, hyy)
     return PlaneObjectiveJet(f, gx, gy, hxx, hxy, hyy)
+
+
+#: Relative change of a share for the finite difference of :func:`_sum_coupling`.
+COUPLING_EPS = 1e-6
+
+
+@jitable
+def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
+    """F's Hessian for ``sum``: the fixed-share one plus the shares' response,
+
+        ∇²F = Σ_k w_k ∇²f_k + ν ∇²q + Σ_k a_k ∇β_kᵀ + ∇q ∇νᵀ,
+
+    a_k = w_k ∂_β ∇f_k (by a forward difference in β_k, relative step
+    :data:`COUPLING_EPS`), and from the KKT conditions w_k g_k(x, β_k) = λ of the free
+    objects (b_k = w_k g_k' < 0): ∇β_k = (∇λ + a_k)/b_k, Σ_free ∇β_k = −∇β_s, ∇β_s = ∇q
+    when the served object's QoS bound is active (0 else), ∇ν = ∇λ + a_s − b_s ∇q; objects
+    at β_k = 0 keep ∇β_k = 0. Where the bound is active the fixed-share Hessian overstates
+    F's curvature (moving the UAV moves q and so every other share) and Newton's steps on
+    it converge only linearly; on this one, quadratically. Symmetrised (it may be indefinite,
+    as F may be: the refinement then takes steepest descent, as on the fixed-share Hessian,
+    which can be indefinite too); the fixed-share Hessian where a b_k vanishes."""
+    sl = d.sl
+    m = d.m
+    s = d.served
+    aux = d.aux
+    bound = nu > 0.0
+    sib = 0.0  # Σ_free 1/b_k
+    sax = 0.0  # Σ_free a_k/b_k
+    say = 0.0
+    for i in range(m):
+        aux[i, 3] = 0.0
+        b = sl.beta[i]
+        if not b > 0.0:
+            continue
+        w = sl.w[i]
+        c0 = _consts(d, d.sblocks, i)
+        j0 = plane_fast_jet(x + d.ox[i], y + d.oy[i], c0)
+        eps = COUPLING_EPS * b
+        blk = _row_blocks(d.sblocks, i)
+        sc = (b + eps) / b
+        blk = PlanePriorBlocks(blk.h2, blk.k1 * sc, blk.k2 * sc, blk.k3 * sc, blk.k4 * sc,
+                               blk.s00, blk.s01, blk.s11, blk.t00, blk.t01, blk.t10, blk.t11,
+                               blk.z00, blk.z01, blk.z11)
+        j1 = plane_fast_jet(x + d.ox[i], y + d.oy[i], (blk, d.hvz, d.sl.xhat[i], d.sl.yhat[i],
+                                                       d.idt, d.alpha))
+        aux[i, 0] = w * (j1.grad_x - j0.grad_x) / eps
+        aux[i, 1] = w * (j1.grad_y - j0.grad_y) / eps
+        aux[i, 2] = w * d.fg[2, i]
+        if i == s and bound:
+            continue
+        if not aux[i, 2] < 0.0:
+            return hxx, hxy, hyy
+        aux[i, 3] = 1.0
+        sib += 1.0 / aux[i, 2]
+        sax += aux[i, 0] / aux[i, 2]
+        say += aux[i, 1] / aux[i, 2]
+    if sib == 0.0:
+        return hxx, hxy, hyy
+    qx = 0.0
+    qy = 0.0
+    if bound:
+        qc = 2.0 * d.k.qos_gain / d.k.snr_const_m2
+        qx = qc * x
+        qy = qc * y
+    lx = (-qx - sax) / sib
+    ly = (-qy - say) / sib
+    h00 = hxx
+    h01 = hxy
+    h10 = hxy
+    h11 = hyy
+    for i in range(m):
+        if aux[i, 3] > 0.0:
+            bx = (lx + aux[i, 0]) / aux[i, 2]
+            by = (ly + aux[i, 1]) / aux[i, 2]
+        elif i == s and bound:
+            bx = qx
+            by = qy
+        else:
+            continue
+        h00 += aux[i, 0] * bx
+        h01 += aux[i, 0] * by
+        h10 += aux[i, 1] * bx
+        h11 += aux[i, 1] * by
+    if bound:
+        vx = lx + aux[s, 0] - aux[s, 2] * qx
+        vy = ly + aux[s, 1] - aux[s, 2] * qy
+        h00 += qx * vx
+        h01 += qx * vy
+        h10 += qy * vx
+        h11 += qy * vy
+    hc = 0.5 * (h01 + h10)
+    if h00 == h00 and hc == hc and h11 == h11:
+        return h00, hc, h11
+    return hxx, hxy, hyy
 
 
 # ------------------------------------------------------------------------- joint design
