@@ -1277,8 +1277,10 @@ def joint_jet(x, y, d):
     return PlaneObjectiveJet(f, gx, gy, hxx, hxy, hyy)
 
 
-#: Relative change of a share for the finite difference of :func:`_sum_coupling`.
+#: Relative change of a share for the finite difference of :func:`_sum_coupling`, and the
+#: share below which an object counts as at its bound 0 there.
 COUPLING_EPS = 1e-6
+COUPLING_MIN_SHARE = 1e-9
 
 
 @jitable
@@ -1289,13 +1291,13 @@ def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
 
     a_k = w_k ∂_β ∇f_k (by a forward difference in β_k, relative step
     :data:`COUPLING_EPS`), and from the KKT conditions w_k g_k(x, β_k) = λ of the free
-    objects (b_k = w_k g_k' < 0): ∇β_k = (∇λ + a_k)/b_k, Σ_free ∇β_k = −∇β_s, ∇β_s = ∇q
-    when the served object's QoS bound is active (0 else), ∇ν = ∇λ + a_s − b_s ∇q; objects
-    at β_k = 0 keep ∇β_k = 0. Where the bound is active the fixed-share Hessian overstates
-    F's curvature (moving the UAV moves q and so every other share) and Newton's steps on
-    it converge only linearly; on this one, quadratically. Symmetrised (it may be indefinite,
-    as F may be: the refinement then takes steepest descent, as on the fixed-share Hessian,
-    which can be indefinite too); the fixed-share Hessian where a b_k vanishes."""
+    objects (b_k = w_k g_k' < 0): ∇β_k = (∇λ + a_k)/b_k, Σ_free ∇β_k = −∇β_s, ∇β_s = ∇q when the
+    served object's QoS bound is active (0 else), ∇ν = ∇λ + a_s − b_s ∇q; objects at β_k <=
+    :data:`COUPLING_MIN_SHARE` keep ∇β_k = 0. Where the bound is active the fixed-share Hessian
+    overstates F's curvature (moving the UAV moves q and so every other share) and Newton's
+    steps on it converge only linearly; on this one, quadratically. Symmetrised (it may be
+    indefinite, as F may be: the refinement then takes steepest descent, as on the fixed-share
+    Hessian, which can be indefinite too); the fixed-share Hessian where a b_k vanishes."""
     sl = d.sl
     m = d.m
     s = d.served
@@ -1307,8 +1309,8 @@ def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
     for i in range(m):
         aux[i, 3] = 0.0
         b = sl.beta[i]
-        if not b > 0.0:
-            continue
+        if not b > COUPLING_MIN_SHARE and not (i == s and bound):
+            continue  # at its bound 0 (or a rounding residue of Σ β = 1)
         w = sl.w[i]
         c0 = _consts(d, d.sblocks, i)
         j0 = plane_fast_jet(x + d.ox[i], y + d.oy[i], c0)
