@@ -26,7 +26,9 @@ trial's key and k), so adding an object never changes the others' numbers.
 
 Carried state ``S``: a header (M, served, objective, the UAV's x, y, v_x, v_y, H, the
 served object's previous design) and one block of :data:`OB` floats per object (truth, estimate,
-covariance, weight, truth-model constants, share); then the policy's state. Output row: M,
+covariance, weight, truth-model constants, share), the slot's scratch (the policy context's
+arrays, ``X_*``: rewritten every slot, so that a slot allocates nothing); then the policy's
+state. Output row: M,
 objective code, then per object the plane trace's columns plus ``object``,
 ``power_share`` and ``weight`` (:data:`OBJECTS_TRACE`, wide; ``simulate`` writes it long).
 
@@ -72,8 +74,15 @@ O_HEAD = 10
 B_W, B_TURN, B_DECAY, B_MVX, B_MVY, B_SHARE = 18, 19, 20, 21, 22, 23
 #: Floats of one object's block of the carried state.
 OB = 24
+#: The slot's scratch in the carried state, after the objects' blocks (rewritten every slot,
+#: so that a slot allocates nothing): per object (:data:`MAX_OBJECTS` each) η_x, η_y, the
+#: weights, the shares, x̂, ŷ, v̂_x, v̂_y, then the prior informations (10 each): the
+#: context's arrays (``design.context.ObjectsContext``).
+(X_ETA_X, X_ETA_Y, X_W, X_SHARES, X_XHAT, X_YHAT, X_VXHAT, X_VYHAT) = (
+    O_HEAD + MAX_OBJECTS * (OB + q) for q in range(8))
+X_INFO = O_HEAD + MAX_OBJECTS * (OB + 8)
 #: Carried state before the policy's.
-NO_STATE = O_HEAD + MAX_OBJECTS * OB
+NO_STATE = X_INFO + 10 * MAX_OBJECTS
 #: Output row: header (M, objective), then per object the plane's row + 3.
 R_HEAD = 2
 NP = pl.NP_FIELDS
@@ -178,12 +187,21 @@ def objects_plan_design(n, m, served, objective, E, e0, stride, weights, uvx_old
     Object k's posterior is :func:`load_estimate` ``(E, e0 + k stride)``; ``weights``,
     ``uvx_old``, ``uvy_old`` (m/s), ``h_old`` (m) and the previous design ``prev_x``,
     ``prev_y`` (m) as carried. Returns the projected ``Design``. Shared by
-    :func:`objects_slot` and the real-time tracker (``simulation.tracking``)."""
+    :func:`objects_slot` (through :func:`_plan_design`, with its scratch) and the real-time
+    tracker (``simulation.tracking``)."""
+    return _plan_design(n, m, served, objective, E, e0, stride, weights, uvx_old, uvy_old,
+                        h_old, prev_x, prev_y, policy, alpha, x_star, options, k, pstate, work,
+                        eta_x, eta_y, infos, shares, np.empty(m), np.empty(m), np.empty(m),
+                        np.empty(m))
+
+
+@jitable(inline="always")
+def _plan_design(n, m, served, objective, E, e0, stride, weights, uvx_old, uvy_old, h_old,
+                 prev_x, prev_y, policy, alpha, x_star, options, k, pstate, work, eta_x, eta_y,
+                 infos, shares, xhat, yhat, vxhat, vyhat):
+    """:func:`objects_plan_design` with the context's arrays of the estimates (x̂, ŷ, v̂_x,
+    v̂_y: shape (>= M,), written) given."""
     dt = k.slot_s
-    xhat = np.empty(m)
-    yhat = np.empty(m)
-    vxhat = np.empty(m)
-    vyhat = np.empty(m)
     for i in range(m):
         est = load_estimate(E, e0 + i * stride)
         keep = plane_ekf_predict(est, 0.0, 0.0, 0.0, 0.0, k)
@@ -254,18 +272,20 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
     uvx_old = S[O_UAV_VX]
     uvy_old = S[O_UAV_VY]
     h_old = S[O_UAV_H]
-    eta_x = np.empty(m)
-    eta_y = np.empty(m)
-    weights = np.empty(m)
-    shares = np.empty(m)
-    infos = np.empty((m, 10))
+    # the context's arrays: views of the scratch in S (no allocation)
+    eta_x = S[X_ETA_X:X_ETA_X + m]
+    eta_y = S[X_ETA_Y:X_ETA_Y + m]
+    weights = S[X_W:X_W + m]
+    shares = S[X_SHARES:X_SHARES + m]
+    infos = S[X_INFO:X_INFO + 10 * m].reshape((m, 10))
     for i in range(m):
         weights[i] = S[O_HEAD + i * OB + B_W]
     # 1. prediction with the UAV keeping its velocity (M_p does not depend on the control)
     # 2. design
-    d = objects_plan_design(n, m, served, objective, S, O_HEAD + B_X, OB, weights, uvx_old,
-                            uvy_old, h_old, S[O_PREV_X], S[O_PREV_Y], policy, alpha, x_star,
-                            options, k, S[NO_STATE:], work, eta_x, eta_y, infos, shares)
+    d = _plan_design(n, m, served, objective, S, O_HEAD + B_X, OB, weights, uvx_old, uvy_old,
+                     h_old, S[O_PREV_X], S[O_PREV_Y], policy, alpha, x_star, options, k,
+                     S[NO_STATE:], work, eta_x, eta_y, infos, shares, S[X_XHAT:X_XHAT + m],
+                     S[X_YHAT:X_YHAT + m], S[X_VXHAT:X_VXHAT + m], S[X_VYHAT:X_VYHAT + m])
     # 3. fly
     uvx, uvy, uvz, dvx, dvy = objects_fly(eta_x[served], eta_y[served], d, uvx_old, uvy_old,
                                           h_old, dt)
