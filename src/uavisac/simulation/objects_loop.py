@@ -58,6 +58,7 @@ from uavisac.estimation.ekf_plane import (
     plane_iekf_update_info,
 )
 from uavisac.model.communication import rate_from_distance
+from uavisac.model.motion import predict_state
 from uavisac.model.plane import plane_measurement, plane_noise_variances, wrap_angle_scalar
 from uavisac.params import ParameterError
 from uavisac.simulation import plane_loop as pl
@@ -77,12 +78,14 @@ OB = 24
 #: The slot's scratch in the carried state, after the objects' blocks (rewritten every slot,
 #: so that a slot allocates nothing): per object (:data:`MAX_OBJECTS` each) η_x, η_y, the
 #: weights, the shares, x̂, ŷ, v̂_x, v̂_y, then the prior informations (10 each): the
-#: context's arrays (``design.context.ObjectsContext``).
+#: context's arrays (``design.context.ObjectsContext``); then the predicted covariances M_p
+#: (10 each: the prediction with the slot's control has the same).
 (X_ETA_X, X_ETA_Y, X_W, X_SHARES, X_XHAT, X_YHAT, X_VXHAT, X_VYHAT) = (
     O_HEAD + MAX_OBJECTS * (OB + q) for q in range(8))
 X_INFO = O_HEAD + MAX_OBJECTS * (OB + 8)
+X_MP = X_INFO + 10 * MAX_OBJECTS
 #: Carried state before the policy's.
-NO_STATE = X_INFO + 10 * MAX_OBJECTS
+NO_STATE = X_MP + 10 * MAX_OBJECTS
 #: Output row: header (M, objective), then per object the plane's row + 3.
 R_HEAD = 2
 NP = pl.NP_FIELDS
@@ -130,8 +133,9 @@ def objects_init(S, out, tkey, init, k):
     S[O_UAV_H] = k.altitude_m
     out[0] = init[0]
     out[1] = init[2]
-    sp = np.empty(pl.NP_STATE)
-    ip = np.empty(11)
+    # the plane's state and initial array of one object: in the scratch (no allocation)
+    sp = S[X_INFO:X_INFO + pl.NP_STATE]
+    ip = S[X_INFO + pl.NP_STATE:X_INFO + pl.NP_STATE + 11]
     for i in range(m):
         j = I_HEAD + i * I_STRIDE
         for q in range(4):
@@ -156,6 +160,7 @@ def objects_init(S, out, tkey, init, k):
         S[b + B_SHARE] = np.nan
         out[r + R_OBJECT] = i
         out[r + R_WEIGHT] = init[j + 7]
+    S[X_INFO:X_INFO + pl.NP_STATE + 11] = np.nan
 
 
 @jitable(inline="always")
@@ -164,6 +169,12 @@ def _load_est(S, b):
                          Sym4(S[b + B_M], S[b + B_M + 1], S[b + B_M + 2], S[b + B_M + 3],
                               S[b + B_M + 4], S[b + B_M + 5], S[b + B_M + 6], S[b + B_M + 7],
                               S[b + B_M + 8], S[b + B_M + 9]))
+
+
+@jitable(inline="always")
+def _row_sym4(a):
+    """The Sym4 stored as the 10 floats of ``a`` (``plane_loop._store_sym4``'s order)."""
+    return Sym4(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9])
 
 
 @jitable(inline="always")
@@ -189,24 +200,27 @@ def objects_plan_design(n, m, served, objective, E, e0, stride, weights, uvx_old
     ``prev_y`` (m) as carried. Returns the projected ``Design``. Shared by
     :func:`objects_slot` (through :func:`_plan_design`, with its scratch) and the real-time
     tracker (``simulation.tracking``)."""
+    est = np.empty((4, m))
     return _plan_design(n, m, served, objective, E, e0, stride, weights, uvx_old, uvy_old,
                         h_old, prev_x, prev_y, policy, alpha, x_star, options, k, pstate, work,
-                        eta_x, eta_y, infos, shares, np.empty(m), np.empty(m), np.empty(m),
-                        np.empty(m))
+                        eta_x, eta_y, infos, shares, est[0], est[1], est[2], est[3],
+                        np.empty((m, 10)))
 
 
 @jitable(inline="always")
 def _plan_design(n, m, served, objective, E, e0, stride, weights, uvx_old, uvy_old, h_old,
                  prev_x, prev_y, policy, alpha, x_star, options, k, pstate, work, eta_x, eta_y,
-                 infos, shares, xhat, yhat, vxhat, vyhat):
+                 infos, shares, xhat, yhat, vxhat, vyhat, mps):
     """:func:`objects_plan_design` with the context's arrays of the estimates (x̂, ŷ, v̂_x,
-    v̂_y: shape (>= M,), written) given."""
+    v̂_y: shape (>= M,), written) given, and ``mps`` (shape (>= M, 10)) receiving each
+    object's M_p (the prediction's covariance, whatever the control)."""
     dt = k.slot_s
     for i in range(m):
         est = load_estimate(E, e0 + i * stride)
         keep = plane_ekf_predict(est, 0.0, 0.0, 0.0, 0.0, k)
         info = sym4_inverse(keep.cov)
         pl._store_sym4(infos[i], 0, info)
+        pl._store_sym4(mps[i], 0, keep.cov)
         eta_x[i] = keep.x_m + uvx_old * dt
         eta_y[i] = keep.y_m + uvy_old * dt
         xhat[i] = est.x_m
@@ -237,14 +251,32 @@ def objects_predict_object(est, dvx, dvy, k):
 
 
 @jitable(inline="always")
+def _predict_mean(est, dvx, dvy, cov, k):
+    """:func:`objects_predict_object` with its covariance M_p given (``cov``: it does not
+    depend on the control; :func:`_plan_design` stored it)."""
+    dt = k.slot_s
+    xp, vxp = predict_state(est.x_m, est.vx_mps, dvx * dt, dvx, k)
+    yp, vyp = predict_state(est.y_m, est.vy_mps, dvy * dt, dvy, k)
+    return PlaneEstimate(xp, yp, vxp, vyp, cov)
+
+
+@jitable(inline="always")
 def objects_update_object(pred, prior_info, beta, y_e, y_a, y_d, y_m, h, vz, k):
     """Step 6 for one object: the iterated EKF update at the prediction with the constants
     of its beam (share ``beta``; NaN components: missing); ``beta`` = 0: no measurement,
     the posterior is the prediction."""
     if beta > 0.0:
-        return plane_iekf_update_info(pred, prior_info, y_e, y_a, y_d, y_m, h, vz,
-                                      PLANE_UPDATE_ITERATIONS, power_constants(k, beta))
+        return _update_beam(pred, prior_info, y_e, y_a, y_d, y_m, h, vz,
+                            power_constants(k, beta))
     return pred
+
+
+@jitable(inline="always")
+def _update_beam(pred, prior_info, y_e, y_a, y_d, y_m, h, vz, kb):
+    """:func:`objects_update_object` of a measured object with its beam's constants ``kb``
+    (``power_constants(k, beta)``, beta > 0)."""
+    return plane_iekf_update_info(pred, prior_info, y_e, y_a, y_d, y_m, h, vz,
+                                  PLANE_UPDATE_ITERATIONS, kb)
 
 
 @jitable(inline="always")
@@ -278,6 +310,7 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
     weights = S[X_W:X_W + m]
     shares = S[X_SHARES:X_SHARES + m]
     infos = S[X_INFO:X_INFO + 10 * m].reshape((m, 10))
+    mps = S[X_MP:X_MP + 10 * m].reshape((m, 10))
     for i in range(m):
         weights[i] = S[O_HEAD + i * OB + B_W]
     # 1. prediction with the UAV keeping its velocity (M_p does not depend on the control)
@@ -285,7 +318,8 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
     d = _plan_design(n, m, served, objective, S, O_HEAD + B_X, OB, weights, uvx_old, uvy_old,
                      h_old, S[O_PREV_X], S[O_PREV_Y], policy, alpha, x_star, options, k,
                      S[NO_STATE:], work, eta_x, eta_y, infos, shares, S[X_XHAT:X_XHAT + m],
-                     S[X_YHAT:X_YHAT + m], S[X_VXHAT:X_VXHAT + m], S[X_VYHAT:X_VYHAT + m])
+                     S[X_YHAT:X_YHAT + m], S[X_VXHAT:X_VXHAT + m], S[X_VYHAT:X_VYHAT + m],
+                     mps)
     # 3. fly
     uvx, uvy, uvz, dvx, dvy = objects_fly(eta_x[served], eta_y[served], d, uvx_old, uvy_old,
                                           h_old, dt)
@@ -297,11 +331,10 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
     disp_y = eta_y[served] - d.y_m
     for i in range(m):
         b = O_HEAD + i * OB
-        est = _load_est(S, b)
-        pred = objects_predict_object(est, dvx, dvy, k)
+        # the prediction with the control: its covariance is M_p of step 1
+        pred = _predict_mean(_load_est(S, b), dvx, dvy, _row_sym4(mps[i]), k)
 
-        a = infos[i]
-        prior_info = Sym4(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9])
+        prior_info = _row_sym4(infos[i])
         ikey = _object_key(tkey, i)
         # 4. truth
         px = path[n, 4 * i]
@@ -330,8 +363,7 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
             y_m = hm + np.sqrt(sm) * standard_normal(ikey, n, 4)
             y_a = wrap_angle_scalar(ha + np.sqrt(sa) * standard_normal(ikey, n, 7))
             # 6. EKF update at the prediction
-            post = objects_update_object(pred, prior_info, beta, y_e, y_a, y_d, y_m, h, vz,
-                                         k)
+            post = _update_beam(pred, prior_info, y_e, y_a, y_d, y_m, h, vz, kb)
             # 7. bounds
             blocks = plane_prior_blocks(h, prior_info, kb)
             pp, pv = plane_pcrb_blocks(pred.x_m, pred.y_m, pred.vx_mps, pred.vy_mps, h * vz,
