@@ -188,6 +188,31 @@ def test_engine_reproduces_simulate_with_two_objects(engine_runs):
     np.testing.assert_allclose(got[ok], tr[ok], rtol=1e-9, atol=1e-9)
 
 
+def test_engine_slots_allocate_nothing():
+    """The engine's objects slot (``fixed-angle``: the loop around the design) and the trial's
+    slot 0 allocate no memory (NRT allocations; formerly 9 arrays a slot and 2 a trial): a
+    run's allocations do not grow with its trials and slots (one block of trials in both)."""
+    from numba.core.runtime import _nrt_python
+
+    from uavisac.engine.montecarlo import run_montecarlo
+
+    was = _nrt_python.memsys_stats_enabled()
+    _nrt_python.memsys_enable_stats()
+    counts = []
+    try:
+        for trials, slots in ((3, 2), (9, 6)):
+            sc = Scenario(geometry="objects", slots=slots, objects=ol.default_layout(3),
+                          served_object=1)
+            a0 = _nrt_python.memsys_get_stats_alloc()
+            run_montecarlo(None, sc, "fixed-angle", trials=trials, seed=4, threads=1)
+            counts.append(_nrt_python.memsys_get_stats_alloc() - a0)
+    finally:
+        if not was:
+            _nrt_python.memsys_disable_stats()
+    assert counts[0] > 0  # the block's carried state, output row and work are counted
+    assert counts[1] == counts[0]
+
+
 def test_figure_objects(tmp_path):
     """``uavisac figure objects``: the files, and the data: the shares of ``proposed`` on
     the simplex and ``uniform``'s 1/3, the objective column the sum of the objects'."""
