@@ -35,9 +35,10 @@ from uavisac.design.step import plane_context
 from uavisac.sym4 import Sym4
 
 
-@jitable
+@jitable(inline="always")
 def _served_plane_context(ctx, k):
-    """The served object's PlaneContext with the constants ``k``."""
+    """The served object's PlaneContext with the constants ``k`` (inlined: no call that
+    copies the whole ObjectsContext)."""
     s = ctx.served
     a = ctx.info
     info = Sym4(a[s, 0], a[s, 1], a[s, 2], a[s, 3], a[s, 4], a[s, 5], a[s, 6], a[s, 7],

@@ -312,10 +312,17 @@ def objects_design(kernel, ctx, state, work):
             sh[i] = sh[i] / tot
     k = ctx.k
     s = ctx.served
-    ks = power_constants(k, sh[s])
     ex = ctx.eta_x[s]
     ey = ctx.eta_y[s]
-    alt_lo, alt_hi, feasible = feasible_altitudes(ex, ey, ctx.altitude_m, ks)
+    full = sh[s] == 1.0  # the served beam's constants are k: the context's set is its set
+    if full:
+        ks = k
+        alt_lo = ctx.alt_lo_m
+        alt_hi = ctx.alt_hi_m
+        feasible = ctx.feasible
+    else:
+        ks = power_constants(k, sh[s])
+        alt_lo, alt_hi, feasible = feasible_altitudes(ex, ey, ctx.altitude_m, ks)
     if not feasible:
         px, py = empty_set_fallback(ex, ey, k)
         return Design(px, py, alt_lo, 0, False, projected)
@@ -332,7 +339,7 @@ def objects_design(kernel, ctx, state, work):
             h = alt_lo
         else:
             h = alt_hi
-    rq = plane_qos_radius(h, ks)
+    rq = ctx.qos_radius_m if full and h == ctx.hold_altitude_m else plane_qos_radius(h, ks)
     w = ctx.reach_m
     tol = PROJECT_TOL * w + 1e-9
     dx = x - ex
