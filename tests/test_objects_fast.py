@@ -133,6 +133,26 @@ def _joint_F(st, x, y, h, hp, k):
                             objective, m, sl, k, False), sl
 
 
+def _state_and_point(rng, m, objective, near_qos):
+    """A random slot state with the given objective and a point r̆_s: with ``near_qos`` the
+    served object moved near the QoS circle and the point on 0.75..0.97 of its radius (the
+    QoS bound active), else the point within 5 m of η_s."""
+    st = list(random_state(rng, m, K))
+    st[8] = objective
+    s = st[7]
+    ex, ey = st[0].copy(), st[1].copy()
+    if near_qos:
+        a = rng.uniform(0, 2 * np.pi)
+        r = K.qos_radius_m * rng.uniform(0.75, 0.97)
+        x, y = r * math.cos(a), r * math.sin(a)
+        ex[s], ey[s] = x + rng.uniform(-3, 3), y + rng.uniform(-3, 3)
+    else:
+        x = ex[s] + rng.uniform(-5, 5)
+        y = ey[s] + rng.uniform(-5, 5)
+    st[0], st[1] = ex, ey
+    return tuple(st), x, y
+
+
 @pytest.mark.parametrize("objective", [ob.OBJ_SUM, ob.OBJ_MAX])
 def test_joint_gradient_is_the_envelope_gradient(objective):
     """joint_jet's value is the exact allocation's F and its gradient (the multipliers of
@@ -143,22 +163,9 @@ def test_joint_gradient_is_the_envelope_gradient(objective):
     n = 0
     for trial in range(60):
         m = 2 + trial % 3
-        st = list(random_state(rng, m, K))
-        st[8] = objective
+        st, x, y = _state_and_point(rng, m, objective, trial % 3 == 0)
         s = st[7]
-        ex, ey = st[0], st[1]
-        if trial % 3 == 0:  # the served object near the QoS circle: its bound active
-            a = rng.uniform(0, 2 * np.pi)
-            r = K.qos_radius_m * rng.uniform(0.75, 0.97)
-            x, y = r * math.cos(a), r * math.sin(a)
-            ex = ex.copy()
-            ey = ey.copy()
-            ex[s], ey[s] = x + rng.uniform(-3, 3), y + rng.uniform(-3, 3)
-            st[0], st[1] = ex, ey
-        else:
-            x = ex[s] + rng.uniform(-5, 5)
-            y = ey[s] + rng.uniform(-5, 5)
-        st = tuple(st)
+        ex = st[0]
         h = K.altitude_m
         f0, sl = _joint_F(st, x, y, h, h, K)
         if not f0 < np.inf:
@@ -463,20 +470,9 @@ def test_joint_hessian_of_the_sum_is_F_s_hessian():
     n = n_qos = 0
     for trial in range(60):
         m = 2 + trial % 3
-        st = list(random_state(rng, m, K))
-        st[8] = 0
+        st, x, y = _state_and_point(rng, m, 0, trial % 2 == 0)
         s = st[7]
-        ex, ey = st[0].copy(), st[1].copy()
-        if trial % 2 == 0:
-            a = rng.uniform(0, 2 * np.pi)
-            r = K.qos_radius_m * rng.uniform(0.75, 0.97)
-            x, y = r * math.cos(a), r * math.sin(a)
-            ex[s], ey[s] = x + rng.uniform(-3, 3), y + rng.uniform(-3, 3)
-            st[0], st[1] = ex, ey
-        else:
-            x = ex[s] + rng.uniform(-5, 5)
-            y = ey[s] + rng.uniform(-5, 5)
-        st = tuple(st)
+        ex = st[0]
         h = K.altitude_m
         m_ = ex.size
 

@@ -213,12 +213,7 @@ def object_terms_from(prior_info, j, alpha, c, lam, row, u, warm, work):
             g[a, b] = acc
             g[b, a] = acc
     if warm:  # g <- uᵀ g u
-        for a in range(4):
-            for b in range(4):
-                acc = 0.0
-                for r in range(4):
-                    acc += g[a, r] * u[r, b]
-                t[a, b] = acc
+        _mul4(g, u, t)
         for a in range(4):
             for b in range(a, 4):
                 acc = 0.0
@@ -288,6 +283,17 @@ def _jacobi4(g, u):
                     urq = u[r, q]
                     u[r, p] = cs * urp - sn * urq
                     u[r, q] = sn * urp + cs * urq
+
+
+@jitable(inline="always")
+def _mul4(a, b, out):
+    """out = a b for 4 × 4 arrays (``out`` distinct from both)."""
+    for r in range(4):
+        for c_ in range(4):
+            acc = 0.0
+            for t in range(4):
+                acc += a[r, t] * b[t, c_]
+            out[r, c_] = acc
 
 
 @jitable(inline="always")
@@ -991,12 +997,7 @@ def share_jet(info, j, alpha, beta, work):
     bb = work[2]
     _fill(mm, sym4_inverse(a))
     _fill(jj, j)
-    for r in range(4):
-        for c_ in range(4):
-            acc = 0.0
-            for t in range(4):
-                acc += mm[r, t] * jj[t, c_]
-            bb[r, c_] = acc
+    _mul4(mm, jj, bb)
     f = 0.0
     g = 0.0
     h = 0.0
