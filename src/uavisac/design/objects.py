@@ -50,9 +50,13 @@ plane's (P1), with the plane's grid and Newton code (``p1_plane.star_grid``,
   gradient Σ_k μ_k w_k ∇f_k(·; β*_k) + ν ∇q (μ_k = 1 for ``sum``; for ``max`` the KKT
   multipliers of the level constraints, μ_k ∝ 1/(w_k g_k) over the objects at the level;
   ν the multiplier of the served object's QoS share q when that bound is active;
-  :func:`joint_multipliers`); :func:`joint_jet` returns F (one exact allocation), this
-  gradient and the Hessian of the multiplier-weighted objective at fixed β* (an upper bound
-  of F's: F <= F_β* with equality at the point, so Newton's steps are conservative).
+  :func:`joint_multipliers`); :func:`joint_jet` returns F (one exact allocation, by
+  :func:`fast_allocate` from the previous iterate's shares: Newton's method on the KKT
+  conditions with :func:`share_jet`'s 4 × 4 algebra, the rational forms and the solvers above
+  where it declines), this gradient and a Hessian: for ``sum`` F's own (the fixed-share one
+  plus the shares' response through the KKT conditions and the QoS bound,
+  :func:`_sum_coupling`), for ``max`` the multiplier-weighted objective's at fixed β* (an
+  upper bound of F's: F <= F_β* with equality at the point).
 - ``proposed`` (joint): the star grid (8 directions × 2 rings) and special points (D = 0,
   the warm start, each object right below the UAV, each object's v̆ = 0) by the fast values
   at the start shares (``sl.beta`` on entry if they are shares, else 1/M; the ``proposed``
