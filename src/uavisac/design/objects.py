@@ -1024,8 +1024,8 @@ def share_jet(info, j, alpha, beta, work):
 #: over) and its step tolerance on the shares (the last step is taken, its error ~ step²).
 FAST_ITERS = 16
 FAST_TOL = 1e-12
-#: ... or, below this step, once the steps stop shrinking fourfold (the rounding floor of g:
-#: the conditioning of M_p⁻¹ + β J, ~1e-11 in the shares).
+#: ... or, below this step, once the steps stop shrinking fourfold (the rounding floor of g,
+#: set by the conditioning of M_p⁻¹ + β J, ~1e-11 in the shares).
 FAST_FLOOR = 1e-8
 
 
