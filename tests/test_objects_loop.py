@@ -245,8 +245,9 @@ from uavisac.engine.montecarlo import FASTMATH, run_montecarlo
 from uavisac.simulation.geometry import N_ACC
 from uavisac.simulation.scenario import Scenario
 assert FASTMATH == set()
-a = run_montecarlo(None, Scenario(geometry="plane", slots=8), "proposed", trials=40, seed=4)
-b = run_montecarlo(None, Scenario(geometry="objects", slots=8), "proposed", trials=40, seed=4)
+a = run_montecarlo(None, Scenario(geometry="plane", slots=8), "fixed-angle", trials=40, seed=4)
+b = run_montecarlo(None, Scenario(geometry="objects", slots=8), "fixed-angle", trials=40,
+                   seed=4)
 np.save(sys.argv[1], np.stack([a.sums, b.sums[:, :N_ACC]]))
 """
 
@@ -254,7 +255,10 @@ np.save(sys.argv[1], np.stack([a.sums, b.sums[:, :N_ACC]]))
 def test_one_object_is_the_plane_engine_bit_for_bit(tmp_path):
     """M = 1 is the plane geometry exactly: compiled without fused multiply-adds
     (UAVISAC_NO_CONTRACT=1, a fresh numba cache) the objects engine's per-slot sums of one
-    object equal the plane engine's bit for bit."""
+    object equal the plane engine's bit for bit. With ``fixed-angle`` (54 s of compilation;
+    ``proposed``, whose M = 1 design is the plane's own function, takes 2 min 40 s here and
+    was measured bit for bit as well, 2026-12-21): the loops' truth, measurement, filter,
+    bounds and sums."""
     import os
     import subprocess
     import sys
