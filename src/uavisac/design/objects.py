@@ -1382,14 +1382,10 @@ def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
 @jitable
 def _pattern_fast(x, y, f, step, d, ex, ey, w, rq):
     """Projected pattern search (8 directions, step halving to :data:`OBJ_TOL_M`) on
-    :func:`objects_fast_value` (``uniform`` with ``max``: non-smooth at fixed shares), the
-    8 trial points of a step evaluated in one batch (:func:`objects_fast_values`).
+    :func:`objects_fast_value` (``uniform`` with ``max``: non-smooth at fixed shares).
     Returns (x, y, value, evaluations)."""
     evals = 0
     c8 = np.sqrt(0.5)
-    px = np.empty(8)
-    py = np.empty(8)
-    pf = np.empty(8)
     while step > OBJ_TOL_M and evals < OBJ_MAX_EVAL:
         moved = False
         bx = x
@@ -1398,14 +1394,13 @@ def _pattern_fast(x, y, f, step, d, ex, ey, w, rq):
         for q in range(8):
             ddx = (1.0, c8, 0.0, -c8, -1.0, -c8, 0.0, c8)[q]
             ddy = (0.0, c8, 1.0, c8, 0.0, -c8, -1.0, -c8)[q]
-            px[q], py[q] = project_feasible(x + step * ddx, y + step * ddy, ex, ey, w, rq)
-        objects_fast_values(px, py, pf, 0, 8, d)  # the 8 points in one vectorised batch
-        for q in range(8):
-            if (px[q] - x) ** 2 + (py[q] - y) ** 2 < 1e-24:
-                continue  # projected onto the current point: not a trial
+            px, py = project_feasible(x + step * ddx, y + step * ddy, ex, ey, w, rq)
+            if (px - x) ** 2 + (py - y) ** 2 < 1e-24:
+                continue
+            v = objects_fast_value(px, py, d)
             evals += 1
-            if pf[q] < bf:
-                bx, by, bf = px[q], py[q], pf[q]
+            if v < bf:
+                bx, by, bf = px, py, v
                 moved = True
         if moved:
             x, y, f = bx, by, bf
