@@ -1261,10 +1261,14 @@ def joint_jet(x, y, d):
         d.shares[i] = sl.beta[i]
         for q in range(1, 5):
             d.sblocks[i, q] = d.blocks[i, q] * sl.beta[i]
+        d.aux[i, 0] = 0.0  # object i's gradient at fixed β (for _sum_coupling)
+        d.aux[i, 1] = 0.0
         wm = mu[i] * sl.w[i]
         if not (wm > 0.0 and sl.beta[i] > 0.0):
             continue
         j = plane_fast_jet(x + d.ox[i], y + d.oy[i], _consts(d, d.sblocks, i))
+        d.aux[i, 0] = j.grad_x
+        d.aux[i, 1] = j.grad_y
         gx += wm * j.grad_x
         gy += wm * j.grad_y
         hxx += wm * j.hess_xx
@@ -1294,7 +1298,8 @@ def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
 
         ∇²F = Σ_k w_k ∇²f_k + ν ∇²q + Σ_k a_k ∇β_kᵀ + ∇q ∇νᵀ,
 
-    a_k = w_k ∂_β ∇f_k (by a forward difference in β_k, relative step
+    a_k = w_k ∂_β ∇f_k (a forward difference in β_k from :func:`joint_jet`'s ∇f_k, left in
+    ``d.aux[:, 0:2]``; relative step
     :data:`COUPLING_EPS`), and from the KKT conditions w_k g_k(x, β_k) = λ of the free
     objects (b_k = w_k g_k' < 0): ∇β_k = (∇λ + a_k)/b_k, Σ_free ∇β_k = −∇β_s, ∇β_s = ∇q when the
     served object's QoS bound is active (0 else), ∇ν = ∇λ + a_s − b_s ∇q; objects at β_k <=
@@ -1317,18 +1322,21 @@ def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
         if not b > COUPLING_MIN_SHARE and not (i == s and bound):
             continue  # at its bound 0 (or a rounding residue of Σ β = 1)
         w = sl.w[i]
-        c0 = _consts(d, d.sblocks, i)
-        j0 = plane_fast_jet(x + d.ox[i], y + d.oy[i], c0)
-        eps = COUPLING_EPS * b
-        blk = _row_blocks(d.sblocks, i)
-        sc = (b + eps) / b
-        blk = PlanePriorBlocks(blk.h2, blk.k1 * sc, blk.k2 * sc, blk.k3 * sc, blk.k4 * sc,
-                               blk.s00, blk.s01, blk.s11, blk.t00, blk.t01, blk.t10, blk.t11,
-                               blk.z00, blk.z01, blk.z11)
-        j1 = plane_fast_jet(x + d.ox[i], y + d.oy[i], (blk, d.hvz, d.sl.xhat[i], d.sl.yhat[i],
-                                                       d.idt, d.alpha))
-        aux[i, 0] = w * (j1.grad_x - j0.grad_x) / eps
-        aux[i, 1] = w * (j1.grad_y - j0.grad_y) / eps
+        if w > 0.0:
+            eps = COUPLING_EPS * b
+            blk = _row_blocks(d.sblocks, i)
+            sc = (b + eps) / b
+            blk = PlanePriorBlocks(blk.h2, blk.k1 * sc, blk.k2 * sc, blk.k3 * sc, blk.k4 * sc,
+                                   blk.s00, blk.s01, blk.s11, blk.t00, blk.t01, blk.t10,
+                                   blk.t11, blk.z00, blk.z01, blk.z11)
+            j1 = plane_fast_jet(x + d.ox[i], y + d.oy[i],
+                                (blk, d.hvz, d.sl.xhat[i], d.sl.yhat[i], d.idt, d.alpha))
+            # aux[i, 0:2] holds joint_jet's ∇f_i at β_i (no second jet there)
+            aux[i, 0] = w * (j1.grad_x - aux[i, 0]) / eps
+            aux[i, 1] = w * (j1.grad_y - aux[i, 1]) / eps
+        else:
+            aux[i, 0] = 0.0
+            aux[i, 1] = 0.0
         aux[i, 2] = w * d.fg[2, i]
         if i == s and bound:
             continue

@@ -207,6 +207,18 @@ def _gram(re, im):
 
 
 @numba.njit(**_JIT)
+def _quad(cov, b, n):
+    """Re bᴴ C b of the ML angle searches (the sample covariance C, the steering vector b)."""
+    val = 0.0
+    for i in range(n):
+        s = 0j
+        for j in range(n):
+            s += cov[i, j] * b[j]
+        val += (np.conj(b[i]) * s).real
+    return val
+
+
+@numba.njit(**_JIT)
 def _angle_line(cov, p, grid):
     """ML elevation from C (the grid of direction cosines, then Newton), as
     ``estimators.angle_ml_line``."""
@@ -219,12 +231,7 @@ def _angle_line(cov, p, grid):
         u = grid[g]
         for i in range(n):
             b[i] = np.exp(1j * np.pi * p[i] * u)
-        val = 0.0
-        for i in range(n):
-            s = 0j
-            for j in range(n):
-                s += cov[i, j] * b[j]
-            val += (np.conj(b[i]) * s).real
+        val = _quad(cov, b, n)
         if val > best:
             best = val
             u0 = u
@@ -365,12 +372,7 @@ def _angle_plane(cov, px, py, gux, guy, hx, hy):
     for g in range(gux.shape[0]):
         for i in range(n):
             b[i] = np.exp(1j * np.pi * (px[i] * gux[g] + py[i] * guy[g]))
-        val = 0.0
-        for i in range(n):
-            s = 0j
-            for j in range(n):
-                s += cov[i, j] * b[j]
-            val += (np.conj(b[i]) * s).real
+        val = _quad(cov, b, n)
         if val > best:
             best = val
             x0 = gux[g]
