@@ -460,17 +460,20 @@ def test_fast_allocation_is_the_exact_allocation(objective):
     assert n >= 570 and declined <= 30
 
 
-def test_joint_hessian_of_the_sum_is_F_s_hessian():
-    """For ``sum`` joint_jet's Hessian is F's (the fixed-share Hessian plus the shares'
-    response through the KKT conditions and the QoS bound): against central differences of
-    the envelope gradient (itself checked against differences of F above), with the served
-    object's QoS bound active (near the QoS circle) and inactive; stencils across a change
-    of the active set skipped."""
+@pytest.mark.parametrize("objective", [0, 1], ids=["sum", "max"])
+def test_joint_hessian_is_F_s_hessian(objective):
+    """The joint jet's Hessian is F's where F is smooth (the fixed-share Hessian plus the
+    shares' response through the KKT conditions and the QoS bound; ``sum``: joint_jet,
+    ``max``: joint_jet_max on a fresh ``d``, no remembered piece): against central
+    differences of the envelope gradient (itself checked against differences of F above),
+    with the served object's QoS bound active (near the QoS circle) and inactive; stencils
+    across a change of the active set skipped."""
     rng = np.random.default_rng(77)
     n = n_qos = 0
+    jetf = ob.joint_jet if objective == 0 else ob.joint_jet_max
     for trial in range(60):
         m = 2 + trial % 3
-        st, x, y = _state_and_point(rng, m, 0, trial % 2 == 0)
+        st, x, y = _state_and_point(rng, m, objective, trial % 2 == 0)
         s = st[7]
         ex = st[0]
         h = K.altitude_m
@@ -480,9 +483,9 @@ def test_joint_hessian_of_the_sum_is_F_s_hessian():
             f0, sl = _joint_F(st, px, py, h, h, K)
             if not f0 < np.inf:
                 return None, None
-            d = ob.design_data(h, h, st[4], st[6], s, 0, m_, sl, np.ones(m_) / m_, K,
-                               np.empty((m_, ob.NB)), np.empty((m_, ob.NB)))
-            return ob.joint_jet(px, py, d), sl
+            d = ob.design_data(h, h, st[4], st[6], s, objective, m_, sl, np.ones(m_) / m_,
+                               K, np.empty((m_, ob.NB)), np.empty((m_, ob.NB)))
+            return jetf(px, py, d), sl
 
         j, sl = jet(x, y)
         if j is None:
@@ -512,3 +515,49 @@ def test_joint_hessian_of_the_sum_is_F_s_hessian():
         n += 1
         n_qos += lo_active
     assert n >= 40 and n_qos >= 10
+
+
+def test_two_piece_minimax_against_cvxpy():
+    """two_piece_minimax (the kink step of joint_jet_max) against cvxpy on min max(m₀, m₁)
+    of two random positive-definite quadratic models: where it returns a point (the minimum
+    on the models' crossing) its value is cvxpy's to 1e-7 and it is cvxpy's minimiser to
+    1e-3 (the conditioning); where it declines, one model's own minimum lies in its own
+    region (checked directly)."""
+    cp = pytest.importorskip("cvxpy")
+    rng = np.random.default_rng(5)
+    kinks = declined = 0
+    for _ in range(120):
+        a = np.full(ob.WARM_LEN, np.nan)
+        mats = {}
+        for o in (3, 12):
+            lmat = rng.normal(size=(2, 2))
+            hm = lmat @ lmat.T + 0.1 * np.eye(2)
+            mats[o] = hm
+            a[o: o + 9] = (o, *rng.uniform(-5, 5, 2), rng.uniform(0, 3),
+                           *rng.normal(size=2) * 3, hm[0, 0], hm[0, 1], hm[1, 1])
+
+        def model(z, o, a=a, mats=mats):
+            dz = z - a[o + 1: o + 3]
+            return a[o + 3] + a[o + 4: o + 6] @ dz + 0.5 * dz @ mats[o] @ dz
+
+        zx, zy, *_ = ob.two_piece_minimax(a)
+        if math.isnan(zx):
+            declined += 1
+            own = []
+            for o, p in ((3, 12), (12, 3)):
+                z = a[o + 1: o + 3] - np.linalg.solve(mats[o], a[o + 4: o + 6])
+                own.append(model(z, o) >= model(z, p))
+            assert any(own)
+            continue
+        kinks += 1
+        zv = cp.Variable(2)
+        terms = [a[o + 3] + a[o + 4: o + 6] @ (zv - a[o + 1: o + 3])
+                 + 0.5 * cp.quad_form(zv - a[o + 1: o + 3], mats[o]) for o in (3, 12)]
+        prob = cp.Problem(cp.Minimize(cp.maximum(*terms)))
+        prob.solve()
+        z = np.array([zx, zy])
+        ours = max(model(z, 3), model(z, 12))
+        assert ours == pytest.approx(prob.value, rel=1e-7, abs=1e-9)
+        assert ours <= prob.value + 1e-9
+        assert np.hypot(*(z - zv.value)) < 1e-3
+    assert kinks >= 80 and declined >= 10

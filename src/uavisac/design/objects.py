@@ -805,7 +805,7 @@ def design_data(h, h_prev, infos, alpha, served, objective, m, sl, shares, k, bl
     warm starts yet)."""
     return design_data_in(h, h_prev, infos, alpha, served, objective, m, sl, shares, k,
                           blocks, sblocks, np.empty((m, 4, 4)), np.empty((m, 4)),
-                          np.array([np.nan, np.nan, 0.0]), np.empty((4, 4, 4)),
+                          _warm_array(), np.empty((4, 4, 4)),
                           np.empty((3, OBJ_GRID_LEN)), np.empty((m, 10)), np.empty((3, m)))
 
 
@@ -1291,6 +1291,235 @@ def joint_jet(x, y, d):
 COUPLING_EPS = 1e-6
 COUPLING_MIN_SHARE = 1e-9
 
+#: Length of ``ObjectsDesignData.warm``: the allocation's warm starts (s, t, a flag) and
+#: :func:`joint_jet_max`'s two remembered pieces (9 numbers each).
+WARM_LEN = 21
+#: Distance (in units of the speed disc's radius v_max ΔT) within which
+#: :func:`joint_jet_max` combines the jets of two pieces of F.
+KINK_RADIUS_REL = 0.5
+
+
+@jitable
+def _warm_array():
+    """A fresh ``warm`` array (:data:`WARM_LEN`): no warm start, no remembered piece."""
+    a = np.full(WARM_LEN, np.nan)
+    a[2] = 0.0
+    a[3] = -1.0
+    a[12] = -1.0
+    return a
+
+
+@jitable
+def _forget_pieces(warm):
+    """Clear :func:`joint_jet_max`'s remembered pieces (a new altitude)."""
+    warm[3] = -1.0
+    warm[12] = -1.0
+
+
+@jitable
+def _piece_signature(sl, m):
+    """The active set of the allocation in ``sl``: Σ 2^k over the objects at their lower
+    bound (β_k <= lo_k (1 + 1e-12)); F is smooth on each set's region."""
+    sig = 0.0
+    p2 = 1.0
+    for i in range(m):
+        if sl.beta[i] <= sl.lo[i] * (1.0 + 1e-12):
+            sig += p2
+        p2 *= 2.0
+    return sig
+
+
+@jitable
+def _quad_at(a, o, x, y):
+    """The quadratic model stored in ``a[o : o + 9]`` (signature, anchor x, y, f, g, H) at
+    (x, y)."""
+    dx = x - a[o + 1]
+    dy = y - a[o + 2]
+    return (a[o + 3] + a[o + 4] * dx + a[o + 5] * dy
+            + 0.5 * (a[o + 6] * dx * dx + 2.0 * a[o + 7] * dx * dy + a[o + 8] * dy * dy))
+
+
+@jitable
+def _minimax_point(a, lam):
+    """The minimiser of λ m₀ + (1 − λ) m₁ (the models in ``a[3:12]``, ``a[12:21]``) and its
+    Hessian: (x, y, hxx, hxy, hyy); NaN where that Hessian is not positive definite."""
+    hxx = lam * a[9] + (1.0 - lam) * a[18]
+    hxy = lam * a[10] + (1.0 - lam) * a[19]
+    hyy = lam * a[11] + (1.0 - lam) * a[20]
+    # gradient of the combination at the origin: Σ λ_i (g_i − H_i a_i)
+    bx = (lam * (a[7] - a[9] * a[4] - a[10] * a[5])
+          + (1.0 - lam) * (a[16] - a[18] * a[13] - a[19] * a[14]))
+    by = (lam * (a[8] - a[10] * a[4] - a[11] * a[5])
+          + (1.0 - lam) * (a[17] - a[19] * a[13] - a[20] * a[14]))
+    det = hxx * hyy - hxy * hxy
+    if not (hxx > 0.0 and det > 0.0):
+        return np.nan, np.nan, hxx, hxy, hyy
+    return (-(hyy * bx - hxy * by) / det, -(hxx * by - hxy * bx) / det, hxx, hxy, hyy)
+
+
+@jitable
+def two_piece_minimax(a):
+    """The minimiser z* of max(m₀, m₁) for the two quadratic models in ``a[3:12]`` and
+    ``a[12:21]`` (each: signature, anchor, value, gradient, Hessian) where it lies on their
+    crossing (λ* in (0, 1)): (z*_x, z*_y, H_λ*) with H_λ* = λ* H₀ + (1 − λ*) H₁; NaN where
+    either model's own minimum lies in its own region (m₀(z₀) >= m₁(z₀) or m₁(z₁) >= m₀(z₁):
+    no kink between) or a Hessian is not positive definite. The dual: D(λ) =
+    min_z λ m₀ + (1 − λ) m₁ is concave with D'(λ) = m₀ − m₁ at its minimiser z(λ); λ* by
+    bisection (50 halvings) on the sign of D'."""
+    nan5 = (np.nan, np.nan, np.nan, np.nan, np.nan)
+    # D'(λ) = m₀ − m₁ at z(λ) decreases in λ; λ = 1: m₀'s own minimum
+    zx, zy, _, _, _ = _minimax_point(a, 1.0)
+    if not zx == zx:
+        return nan5
+    if _quad_at(a, 3, zx, zy) >= _quad_at(a, 12, zx, zy):
+        return nan5  # m₀'s minimum lies in its own region: its Newton step
+    lo = 0.0
+    hi = 1.0
+    zx, zy, _, _, _ = _minimax_point(a, 0.0)
+    if not zx == zx:
+        return nan5
+    if not _quad_at(a, 3, zx, zy) > _quad_at(a, 12, zx, zy):
+        return nan5  # m₁'s minimum, in its own region: no kink between (F's own step)
+    for _ in range(50):
+        lam = 0.5 * (lo + hi)
+        zx, zy, _, _, _ = _minimax_point(a, lam)
+        if not zx == zx:
+            return nan5
+        if _quad_at(a, 3, zx, zy) > _quad_at(a, 12, zx, zy):
+            lo = lam
+        else:
+            hi = lam
+    return _minimax_point(a, 0.5 * (lo + hi))
+
+
+@jitable
+def joint_jet_max(x, y, d):
+    """:func:`joint_jet` for ``max``, aware of F's kinks.
+
+    F is smooth on the region of each active set of the allocation (which objects sit at
+    their lower bounds, :func:`_piece_signature`), and has a kink where two regions meet:
+    typically where the served object, held at its QoS share q(D), just reaches the others'
+    level (F = max of the two pieces there). Newton's steps on one piece's jet cross the
+    kink and zig-zag. So this jet remembers the last jet of each of two pieces (in
+    ``d.warm``); when the two were taken within :data:`KINK_RADIUS_REL` · v_max ΔT of each
+    other and both Hessians are positive definite, it solves min max(m₀, m₁) of their
+    quadratic models (the dual: λ* ∈ [0, 1] by bisection on m₀ − m₁ at the minimiser of
+    λ m₀ + (1 − λ) m₁) and returns F with the Hessian H_λ* and the gradient −H_λ* (z* − x),
+    so that the Newton step of ``p1_plane.refine_with`` goes to the models' minimax point
+    z* (accepted only if F decreases there, as every step). Elsewhere :func:`joint_jet` with
+    F's own Hessian (:func:`_max_coupling`)."""
+    j = joint_jet(x, y, d)
+    if not j.value < np.inf:
+        return j
+    sl = d.sl
+    nu = multipliers_from(sl, d.fg[0], d.fg[1], d.m, d.served, d.objective, j.value, sl.tmp)
+    hxx, hxy, hyy = _max_coupling(x, y, d, nu, j.hess_xx, j.hess_xy, j.hess_yy)
+    a = d.warm
+    sig = _piece_signature(sl, d.m)
+    if a[3] != sig:
+        for q in range(9):
+            a[12 + q] = a[3 + q]
+    a[3] = sig
+    a[4] = x
+    a[5] = y
+    a[6] = j.value
+    a[7] = j.grad_x
+    a[8] = j.grad_y
+    a[9] = hxx
+    a[10] = hxy
+    a[11] = hyy
+    jet = PlaneObjectiveJet(j.value, j.grad_x, j.grad_y, hxx, hxy, hyy)
+    if not a[12] >= 0.0:
+        return jet
+    r = KINK_RADIUS_REL * d.k.max_speed_mps * d.k.slot_s
+    if (a[13] - x) ** 2 + (a[14] - y) ** 2 > r * r or _quad_at(a, 12, x, y) > j.value:
+        return jet  # far, or the other piece's model above F here: not F = max of the two
+    zx, zy, kxx, kxy, kyy = two_piece_minimax(a)
+    if not zx == zx:
+        return jet
+    return PlaneObjectiveJet(j.value, -(kxx * (zx - x) + kxy * (zy - y)),
+                             -(kxy * (zx - x) + kyy * (zy - y)), kxx, kxy, kyy)
+
+
+@jitable(inline="always")
+def _share_slope(x, y, d, i, b):
+    """a_i = w_i ∂_β ∇f_i at β_i = b > 0 into ``d.aux[i, 0:2]``, which holds on entry
+    :func:`joint_jet`'s ∇f_i at β_i (unweighted): a forward difference in β_i, relative step
+    :data:`COUPLING_EPS` (one plane jet)."""
+    aux = d.aux
+    eps = COUPLING_EPS * b
+    blk = _row_blocks(d.sblocks, i)
+    sc = (b + eps) / b
+    blk = PlanePriorBlocks(blk.h2, blk.k1 * sc, blk.k2 * sc, blk.k3 * sc, blk.k4 * sc,
+                           blk.s00, blk.s01, blk.s11, blk.t00, blk.t01, blk.t10,
+                           blk.t11, blk.z00, blk.z01, blk.z11)
+    j1 = plane_fast_jet(x + d.ox[i], y + d.oy[i],
+                        (blk, d.hvz, d.sl.xhat[i], d.sl.yhat[i], d.idt, d.alpha))
+    w = d.sl.w[i]
+    aux[i, 0] = w * (j1.grad_x - aux[i, 0]) / eps
+    aux[i, 1] = w * (j1.grad_y - aux[i, 1]) / eps
+
+
+@jitable
+def _max_coupling(x, y, d, nu, hxx, hxy, hyy):
+    """F's Hessian for ``max`` where F is smooth (the objects at the level are those above
+    their bounds; the served object, if its QoS bound is active, below the level): the
+    multiplier-weighted fixed-share one plus the shares' response,
+
+        ∇²F = Σ_k μ_k (w_k ∇²f_k + a_k ∇β_kᵀ + ∇β_k a_kᵀ + e_k ∇β_k ∇β_kᵀ) + ν ∇²q,
+
+    over the objects at the level (μ_k the KKT weights of :func:`multipliers_from`), with
+    a_k = w_k ∂_β ∇f_k (:func:`_share_slope`), e_k = w_k f_k'' = −w_k g_k' > 0 and, from
+    w_k f_k(x, β_k) = t, ∇β_k = (w_k ∇f_k − ∇F)/(w_k g_k) (these sum to −∇q when the QoS
+    bound is active, to 0 else). Derivation: differentiate w_k f_k = t twice, weight by
+    1/(w_k g_k) and sum (Σ ∇²β_k = −∇²q or 0); docs/objects.md. ``hxx, hxy, hyy``: the
+    fixed-share part (with ν ∇²q); ``d.aux[:, 0:2]``: :func:`joint_jet`'s ∇f_k (unweighted);
+    ``d.sl.tmp``: μ. Returned unchanged where no object is at the level with a positive
+    slope."""
+    sl = d.sl
+    mu = sl.tmp
+    aux = d.aux
+    gx = 0.0  # ∇F = Σ μ_k w_k ∇f_k + ν ∇q
+    gy = 0.0
+    n = 0
+    for i in range(d.m):
+        if mu[i] > 0.0:
+            if not (sl.beta[i] > sl.lo[i] and sl.beta[i] > COUPLING_MIN_SHARE
+                    and sl.w[i] > 0.0):
+                return hxx, hxy, hyy  # the top object at its bound (no level)
+            gx += mu[i] * sl.w[i] * aux[i, 0]
+            gy += mu[i] * sl.w[i] * aux[i, 1]
+            n += 1
+    if n == 0:
+        return hxx, hxy, hyy
+    if nu > 0.0:
+        qc = 2.0 * d.k.qos_gain / d.k.snr_const_m2
+        gx += qc * nu * x
+        gy += qc * nu * y
+    h00 = hxx
+    h01 = hxy
+    h11 = hyy
+    for i in range(d.m):
+        b = sl.beta[i]
+        w = sl.w[i]
+        if not mu[i] > 0.0:
+            continue
+        wg = w * d.fg[1, i]
+        e = -w * d.fg[2, i]
+        if not (wg > 0.0 and e == e):
+            return hxx, hxy, hyy
+        bx = (w * aux[i, 0] - gx) / wg
+        by = (w * aux[i, 1] - gy) / wg
+        _share_slope(x, y, d, i, b)
+        ax = aux[i, 0]
+        ay = aux[i, 1]
+        h00 += mu[i] * (2.0 * ax * bx + e * bx * bx)
+        h01 += mu[i] * (ax * by + ay * bx + e * bx * by)
+        h11 += mu[i] * (2.0 * ay * by + e * by * by)
+    if h00 == h00 and h01 == h01 and h11 == h11:
+        return h00, h01, h11
+    return hxx, hxy, hyy
+
 
 @jitable
 def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
@@ -1323,17 +1552,7 @@ def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
             continue  # at its bound 0 (or a rounding residue of Σ β = 1)
         w = sl.w[i]
         if w > 0.0:
-            eps = COUPLING_EPS * b
-            blk = _row_blocks(d.sblocks, i)
-            sc = (b + eps) / b
-            blk = PlanePriorBlocks(blk.h2, blk.k1 * sc, blk.k2 * sc, blk.k3 * sc, blk.k4 * sc,
-                                   blk.s00, blk.s01, blk.s11, blk.t00, blk.t01, blk.t10,
-                                   blk.t11, blk.z00, blk.z01, blk.z11)
-            j1 = plane_fast_jet(x + d.ox[i], y + d.oy[i],
-                                (blk, d.hvz, d.sl.xhat[i], d.sl.yhat[i], d.idt, d.alpha))
-            # aux[i, 0:2] holds joint_jet's ∇f_i at β_i (no second jet there)
-            aux[i, 0] = w * (j1.grad_x - aux[i, 0]) / eps
-            aux[i, 1] = w * (j1.grad_y - aux[i, 1]) / eps
+            _share_slope(x, y, d, i, b)
         else:
             aux[i, 0] = 0.0
             aux[i, 1] = 0.0
@@ -1425,6 +1644,7 @@ def _data_at(h, p):
     shares = p[7]
     for i in range(m):
         shares[i] = p[9][i]
+    _forget_pieces(p[20])
     return design_data_in(h, p[0], p[1], p[2], p[3], p[4], m, p[6], shares, p[8], p[10],
                           p[11], p[18], p[19], p[20], p[21], p[22],
                           p[23], p[24])
@@ -1465,7 +1685,7 @@ def _solve_at(h, p):
                                                 ey - sl.eta_y[o] + sl.yhat[o], ex, ey, w, rq)
         n += 2
     if not fixed:
-        return grid_refine(objects_fast_values, joint_jet, d, n, OBJ_N_DIR, OBJ_N_RING, cx,
+        return grid_refine(objects_fast_values, p[25], d, n, OBJ_N_DIR, OBJ_N_RING, cx,
                            cy, spacing, ex, ey, w, rq, OBJ_TOL_M, OBJ_MAX_JETS, xs, ys, fs)
     if d.objective != OBJ_MAX:
         return grid_refine(objects_fast_values, objects_fast_jet, d, n, OBJ_N_DIR,
@@ -1511,7 +1731,8 @@ def _refine_at(h, x0, y0, radius, p):
     ey = d.sl.eta_y[d.served]
     x, y = project_feasible(x0, y0, ex, ey, w, rq)
     if not fixed:
-        return refine_with(joint_jet, x, y, joint_jet(x, y, d), radius, d, ex, ey, w, rq,
+        jet = p[25]
+        return refine_with(jet, x, y, jet(x, y, d), radius, d, ex, ey, w, rq,
                            OBJ_TOL_M, OBJ_MAX_JETS, np.inf, 0.0, 0.0, -1.0)
     if d.objective != OBJ_MAX:
         return refine_with(objects_fast_jet, x, y, objects_fast_jet(x, y, d), radius, d, ex,
@@ -1556,6 +1777,19 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
         allocation, and the final one) or the jets / fast evaluations of the refinement
         (``fixed``).
     """
+    if objective == OBJ_MAX and not fixed:
+        return _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
+                                   prev_dy, k, fixed, joint_jet_max)
+    return _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
+                               prev_dy, k, fixed, joint_jet)
+
+
+@jitable
+def _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k,
+                        fixed, jet):
+    """:func:`solve_objects` with the joint objective's jet ``jet`` (:func:`joint_jet`, or
+    :func:`joint_jet_max` for ``max``: a separate compilation, so that each objective's
+    design is compiled with only its own jet)."""
     es_x = sl.eta_x[served]
     es_y = sl.eta_y[served]
     hl, hu, ok = feasible_altitudes(es_x, es_y, h_prev, k)
@@ -1590,9 +1824,9 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
     fs = np.empty(OBJ_GRID_LEN)
     p = (h_prev, infos, alpha, served, objective, m, sl, np.empty(m), k, shares0,
          np.empty((m, NB)), np.empty((m, NB)), fixed, xs, ys, fs, prev_dx, prev_dy,
-         np.empty((m, 4, 4)), np.empty((m, 4)), np.array([np.nan, np.nan, 0.0]),
+         np.empty((m, 4, 4)), np.empty((m, 4)), _warm_array(),
          np.empty((4, 4, 4)), np.empty((3, OBJ_GRID_LEN)), np.empty((m, 10)),
-         np.empty((3, m)))
+         np.empty((3, m)), jet)
     if not hu > hl:
         x, y, f, e = _solve_at(hl, p)
         h = hl
