@@ -1441,23 +1441,19 @@ def joint_jet_max(x, y, d):
                              -(kxy * (zx - x) + kyy * (zy - y)), kxx, kxy, kyy)
 
 
-@jitable(inline="always")
-def _share_slope(x, y, d, i, b):
-    """a_i = w_i ∂_β ∇f_i at β_i = b > 0 into ``d.aux[i, 0:2]``, which holds on entry
-    :func:`joint_jet`'s ∇f_i at β_i (unweighted): a forward difference in β_i, relative step
-    :data:`COUPLING_EPS` (one plane jet)."""
-    aux = d.aux
+@jitable
+def _share_slope(x, y, c, b, w, gx, gy):
+    """a = w ∂_β ∇f of one object at its share b > 0 (``c``: its constants there, as
+    :func:`_consts`; ``gx, gy``: its ∇f at b, unweighted): a forward difference in β,
+    relative step :data:`COUPLING_EPS` (one plane jet). Returns (a_x, a_y)."""
     eps = COUPLING_EPS * b
-    blk = _row_blocks(d.sblocks, i)
+    blk = c[0]
     sc = (b + eps) / b
     blk = PlanePriorBlocks(blk.h2, blk.k1 * sc, blk.k2 * sc, blk.k3 * sc, blk.k4 * sc,
                            blk.s00, blk.s01, blk.s11, blk.t00, blk.t01, blk.t10,
                            blk.t11, blk.z00, blk.z01, blk.z11)
-    j1 = plane_fast_jet(x + d.ox[i], y + d.oy[i],
-                        (blk, d.hvz, d.sl.xhat[i], d.sl.yhat[i], d.idt, d.alpha))
-    w = d.sl.w[i]
-    aux[i, 0] = w * (j1.grad_x - aux[i, 0]) / eps
-    aux[i, 1] = w * (j1.grad_y - aux[i, 1]) / eps
+    j1 = plane_fast_jet(x, y, (blk, c[1], c[2], c[3], c[4], c[5]))
+    return w * (j1.grad_x - gx) / eps, w * (j1.grad_y - gy) / eps
 
 
 @jitable
@@ -1510,9 +1506,8 @@ def _max_coupling(x, y, d, nu, hxx, hxy, hyy):
             return hxx, hxy, hyy
         bx = (w * aux[i, 0] - gx) / wg
         by = (w * aux[i, 1] - gy) / wg
-        _share_slope(x, y, d, i, b)
-        ax = aux[i, 0]
-        ay = aux[i, 1]
+        ax, ay = _share_slope(x + d.ox[i], y + d.oy[i], _consts(d, d.sblocks, i), b, w,
+                              aux[i, 0], aux[i, 1])
         h00 += mu[i] * (2.0 * ax * bx + e * bx * bx)
         h01 += mu[i] * (ax * by + ay * bx + e * bx * by)
         h11 += mu[i] * (2.0 * ay * by + e * by * by)
@@ -1552,7 +1547,10 @@ def _sum_coupling(x, y, d, nu, hxx, hxy, hyy):
             continue  # at its bound 0 (or a rounding residue of Σ β = 1)
         w = sl.w[i]
         if w > 0.0:
-            _share_slope(x, y, d, i, b)
+            # aux[i, 0:2] holds joint_jet's ∇f_i at β_i (no second jet there)
+            aux[i, 0], aux[i, 1] = _share_slope(x + d.ox[i], y + d.oy[i],
+                                                _consts(d, d.sblocks, i), b, w, aux[i, 0],
+                                                aux[i, 1])
         else:
             aux[i, 0] = 0.0
             aux[i, 1] = 0.0
