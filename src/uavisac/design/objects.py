@@ -55,13 +55,17 @@ plane's (P1), with the plane's grid and Newton code (``p1_plane.star_grid``,
   conditions with :func:`share_jet`'s 4 × 4 algebra, the rational forms and the solvers above
   where it declines), this gradient and a Hessian: for ``sum`` F's own (the fixed-share one
   plus the shares' response through the KKT conditions and the QoS bound,
-  :func:`_sum_coupling`), for ``max`` the multiplier-weighted objective's at fixed β* (an
-  upper bound of F's: F <= F_β* with equality at the point).
+  :func:`_sum_coupling`), for ``max`` the multiplier-weighted objective's at fixed β*.
+  :func:`joint_jet_max`, the jet of the ``max`` design, adds the shares' response
+  (:func:`_max_coupling`) and steps across F's kinks (where two active sets of the
+  allocation meet): from the last jets of two pieces, the minimax point of their quadratic
+  models (:func:`two_piece_minimax`).
 - ``proposed`` (joint): the star grid (8 directions × 2 rings) and special points (D = 0,
   the warm start, each object right below the UAV, each object's v̆ = 0) by the fast values
   at the start shares (``sl.beta`` on entry if they are shares, else 1/M; the ``proposed``
   policy passes 1/M), then the plane's safeguarded
-  projected Newton on :func:`joint_jet` from the best two points (each trial one
+  projected Newton on :func:`joint_jet` (``max``: :func:`joint_jet_max`) from the best two
+  points (each trial one
   allocation; step tolerance 1 mm): it alternates an exact allocation and a Newton step at
   fixed β* until the step is below the tolerance.
 - ``uniform`` (``fixed``): ``sum`` — the grid and Newton on F_β (smooth); ``max`` —
@@ -1291,8 +1295,8 @@ def joint_jet(x, y, d):
 COUPLING_EPS = 1e-6
 COUPLING_MIN_SHARE = 1e-9
 
-#: Length of ``ObjectsDesignData.warm``: the allocation's warm starts (s, t, a flag) and
-#: :func:`joint_jet_max`'s two remembered pieces (9 numbers each).
+#: Length of ``ObjectsDesignData.warm``, which holds the allocation's warm starts (s, t, a
+#: flag) and the two remembered pieces of :func:`joint_jet_max` (9 numbers each).
 WARM_LEN = 21
 #: Distance (in units of the speed disc's radius v_max ΔT) within which
 #: :func:`joint_jet_max` combines the jets of two pieces of F.
@@ -1849,11 +1853,12 @@ def objects_slot_arrays(m: int, eta_x, eta_y, xhat, yhat, weights) -> ObjectsSlo
                        np.zeros((m, 4)), np.zeros(m), np.zeros(m), np.zeros(m))
 
 
-__all__ = ["FAST_FLOOR", "FAST_ITERS", "FAST_TOL", "MAX_OBJECTS", "NB", "OBJECTIVES",
-           "OBJ_GRID_LEN", "OBJ_MAX", "OBJ_SUM", "ObjectsDesign", "ObjectsDesignData",
-           "ObjectsSlot", "allocate", "allocate_max", "allocate_max_from", "allocate_sum",
-           "allocate_sum_from", "design_data", "design_data_in", "fast_allocate", "joint_jet",
-           "joint_multipliers", "joint_value", "multipliers_from", "object_terms",
-           "object_terms_from", "objective_value", "objects_fast_jet", "objects_fast_value",
-           "objects_fast_values", "objects_slot_arrays", "objects_value", "power_constants",
-           "qos_share", "row_sym4", "scale_blocks", "share_jet", "share_value", "solve_objects"]
+__all__ = ["FAST_FLOOR", "FAST_ITERS", "FAST_TOL", "KINK_RADIUS_REL", "MAX_OBJECTS", "NB",
+           "OBJECTIVES", "OBJ_GRID_LEN", "OBJ_MAX", "OBJ_SUM", "ObjectsDesign",
+           "ObjectsDesignData", "ObjectsSlot", "WARM_LEN", "allocate", "allocate_max",
+           "allocate_max_from", "allocate_sum", "allocate_sum_from", "design_data",
+           "design_data_in", "fast_allocate", "joint_jet", "joint_jet_max", "joint_multipliers",
+           "joint_value", "multipliers_from", "object_terms", "object_terms_from",
+           "objective_value", "objects_fast_jet", "objects_fast_value", "objects_fast_values",
+           "objects_slot_arrays", "objects_value", "power_constants", "qos_share", "row_sym4",
+           "scale_blocks", "share_jet", "share_value", "solve_objects", "two_piece_minimax"]
