@@ -1245,10 +1245,12 @@ def multipliers_from(sl, fv, gv, m, served, objective, value, mu):
 @jitable
 def joint_jet(x, y, d):
     """F(r̆_s) = min_β (the exact allocation at D = η_s − r̆_s) with the envelope gradient
-    (:func:`joint_multipliers`) and the Hessian of the multiplier-weighted objective at the
-    fixed optimal shares (an upper bound of F's: F <= F_β* with equality at the point, so
-    Newton's steps on it are conservative). One allocation per call; the shares are left
-    in ``d.sl.beta`` and ``d.shares``, the scaled blocks in ``d.sblocks``."""
+    (:func:`joint_multipliers`) and a Hessian: for ``sum`` F's own where F is smooth (the
+    multiplier-weighted one at the fixed optimal shares plus the shares' response,
+    :func:`_sum_coupling`); for ``max`` the multiplier-weighted one at fixed shares
+    (:func:`joint_jet_max` adds the shares' response). One allocation per call; the shares
+    are left in ``d.sl.beta`` and ``d.shares``, the scaled blocks in ``d.sblocks``, each
+    weighted object's ∇f_k at fixed shares in ``d.aux[:, 0:2]`` and μ in ``d.sl.tmp``."""
     sl = d.sl
     m = d.m
     f = joint_value(x, y, d)
@@ -1415,11 +1417,9 @@ def joint_jet_max(x, y, d):
     j = joint_jet(x, y, d)
     if not j.value < np.inf:
         return j
-    sl = d.sl
-    nu = multipliers_from(sl, d.fg[0], d.fg[1], d.m, d.served, d.objective, j.value, sl.tmp)
-    hxx, hxy, hyy = _max_coupling(x, y, d, nu, j.hess_xx, j.hess_xy, j.hess_yy)
+    hxx, hxy, hyy = _max_coupling(x, y, d, j)
     a = d.warm
-    sig = _piece_signature(sl, d.m)
+    sig = _piece_signature(d.sl, d.m)
     if a[3] != sig:
         for q in range(9):
             a[12 + q] = a[3 + q]
@@ -1461,7 +1461,7 @@ def _share_slope(x, y, c, b, w, gx, gy):
 
 
 @jitable
-def _max_coupling(x, y, d, nu, hxx, hxy, hyy):
+def _max_coupling(x, y, d, j):
     """F's Hessian for ``max`` where F is smooth (the objects at the level are those above
     their bounds; the served object, if its QoS bound is active, below the level): the
     multiplier-weighted fixed-share one plus the shares' response,
@@ -1472,30 +1472,27 @@ def _max_coupling(x, y, d, nu, hxx, hxy, hyy):
     a_k = w_k ∂_β ∇f_k (:func:`_share_slope`), e_k = w_k f_k'' = −w_k g_k' > 0 and, from
     w_k f_k(x, β_k) = t, ∇β_k = (w_k ∇f_k − ∇F)/(w_k g_k) (these sum to −∇q when the QoS
     bound is active, to 0 else). Derivation: differentiate w_k f_k = t twice, weight by
-    1/(w_k g_k) and sum (Σ ∇²β_k = −∇²q or 0); docs/objects.md. ``hxx, hxy, hyy``: the
-    fixed-share part (with ν ∇²q); ``d.aux[:, 0:2]``: :func:`joint_jet`'s ∇f_k (unweighted);
-    ``d.sl.tmp``: μ. Returned unchanged where no object is at the level with a positive
-    slope."""
+    1/(w_k g_k) and sum (Σ ∇²β_k = −∇²q or 0); docs/objects.md. ``j``: :func:`joint_jet`'s
+    jet (∇F and the fixed-share part with ν ∇²q), which left each ∇f_k (unweighted) in
+    ``d.aux[:, 0:2]`` and μ in ``d.sl.tmp``. Returns (hxx, hxy, hyy); ``j``'s where an
+    object with μ_k > 0 is at its bound (no level: the top object starved)."""
     sl = d.sl
     mu = sl.tmp
     aux = d.aux
-    gx = 0.0  # ∇F = Σ μ_k w_k ∇f_k + ν ∇q
-    gy = 0.0
+    hxx = j.hess_xx
+    hxy = j.hess_xy
+    hyy = j.hess_yy
+    gx = j.grad_x
+    gy = j.grad_y
     n = 0
     for i in range(d.m):
         if mu[i] > 0.0:
             if not (sl.beta[i] > sl.lo[i] and sl.beta[i] > COUPLING_MIN_SHARE
                     and sl.w[i] > 0.0):
-                return hxx, hxy, hyy  # the top object at its bound (no level)
-            gx += mu[i] * sl.w[i] * aux[i, 0]
-            gy += mu[i] * sl.w[i] * aux[i, 1]
+                return hxx, hxy, hyy
             n += 1
     if n == 0:
         return hxx, hxy, hyy
-    if nu > 0.0:
-        qc = 2.0 * d.k.qos_gain / d.k.snr_const_m2
-        gx += qc * nu * x
-        gy += qc * nu * y
     h00 = hxx
     h01 = hxy
     h11 = hyy

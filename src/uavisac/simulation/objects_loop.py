@@ -49,7 +49,7 @@ from uavisac.bounds.plane import (
     plane_pcrb_from_information,
     plane_prior_blocks,
 )
-from uavisac.design.objects import MAX_OBJECTS, OBJECTIVES, power_constants
+from uavisac.design.objects import MAX_OBJECTS, OBJECTIVES, power_constants, row_sym4
 from uavisac.design.step import objects_context, objects_design
 from uavisac.estimation.ekf_plane import (
     PLANE_UPDATE_ITERATIONS,
@@ -169,12 +169,6 @@ def _load_est(S, b):
                          Sym4(S[b + B_M], S[b + B_M + 1], S[b + B_M + 2], S[b + B_M + 3],
                               S[b + B_M + 4], S[b + B_M + 5], S[b + B_M + 6], S[b + B_M + 7],
                               S[b + B_M + 8], S[b + B_M + 9]))
-
-
-@jitable(inline="always")
-def _row_sym4(a):
-    """The Sym4 stored as the 10 floats of ``a`` (``plane_loop._store_sym4``'s order)."""
-    return Sym4(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9])
 
 
 @jitable(inline="always")
@@ -332,9 +326,9 @@ def objects_slot(S, out, tkey, n, policy, alpha, x_star, options, lq11, lq21, lq
     for i in range(m):
         b = O_HEAD + i * OB
         # the prediction with the control: its covariance is M_p of step 1
-        pred = _predict_mean(_load_est(S, b), dvx, dvy, _row_sym4(mps[i]), k)
+        pred = _predict_mean(_load_est(S, b), dvx, dvy, row_sym4(mps, i), k)
 
-        prior_info = _row_sym4(infos[i])
+        prior_info = row_sym4(infos, i)
         ikey = _object_key(tkey, i)
         # 4. truth
         px = path[n, 4 * i]
