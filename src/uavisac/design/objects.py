@@ -699,31 +699,56 @@ def objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, 
     object's QoS cannot be met (β_s > 1). With ``fixed`` the shares are not optimised: every
     β_k = 1 under the constants ``k`` (pass ``power_constants(k, 1/M)`` for uniform
     power)."""
-    idt = 1.0 / k.slot_s
-    vz = (h - h_prev) * idt
-    xs = sl.eta_x[served] - dx
-    ys = sl.eta_y[served] - dy
-    q = qos_share(xs, ys, h, k)
+    if fixed:
+        return _objects_value_fixed(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl,
+                                    k)
+    return _objects_value_joint(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k)
+
+
+@jitable
+def _served_qos_share(dx, dy, h, served, sl, k):
+    """The served object's QoS share at D = (dx, dy) (:func:`qos_share`): 1 where it
+    exceeds 1 by rounding only (the design projects onto the QoS disc), +inf beyond."""
+    q = qos_share(sl.eta_x[served] - dx, sl.eta_y[served] - dy, h, k)
     if q > 1.0:
-        # outside the QoS disc by rounding only (the design projects onto it)
         if q > 1.0 + 1e-9:
             return np.inf
         q = 1.0
-    if fixed:  # the plane's block algebra per object, no eigen-decomposition
-        total = 0.0
-        for i in range(m):
-            x = sl.eta_x[i] - dx
-            y = sl.eta_y[i] - dy
-            pos, vel = plane_pcrb_blocks(x, y, (x - sl.xhat[i]) * idt, (y - sl.yhat[i]) * idt,
-                                         h * vz, plane_prior_blocks(h, row_sym4(infos, i), k))
-            v = sl.w[i] * (alpha * pos + (1.0 - alpha) * vel)
-            sl.beta[i] = 1.0
-            if objective == OBJ_MAX:
-                if not v <= total:
-                    total = v
-            else:
-                total += v
-        return total
+    return q
+
+
+@jitable
+def _objects_value_fixed(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
+    """:func:`objects_value` with ``fixed``: the plane's block algebra per object, no
+    eigen-decomposition."""
+    if not _served_qos_share(dx, dy, h, served, sl, k) < np.inf:
+        return np.inf
+    idt = 1.0 / k.slot_s
+    vz = (h - h_prev) * idt
+    total = 0.0
+    for i in range(m):
+        x = sl.eta_x[i] - dx
+        y = sl.eta_y[i] - dy
+        pos, vel = plane_pcrb_blocks(x, y, (x - sl.xhat[i]) * idt, (y - sl.yhat[i]) * idt,
+                                     h * vz, plane_prior_blocks(h, row_sym4(infos, i), k))
+        v = sl.w[i] * (alpha * pos + (1.0 - alpha) * vel)
+        sl.beta[i] = 1.0
+        if objective == OBJ_MAX:
+            if not v <= total:
+                total = v
+        else:
+            total += v
+    return total
+
+
+@jitable
+def _objects_value_joint(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
+    """:func:`objects_value` with the shares optimised (the exact allocation)."""
+    q = _served_qos_share(dx, dy, h, served, sl, k)
+    if not q < np.inf:
+        return np.inf
+    idt = 1.0 / k.slot_s
+    vz = (h - h_prev) * idt
     for i in range(m):
         x = sl.eta_x[i] - dx
         y = sl.eta_y[i] - dy
@@ -1683,13 +1708,9 @@ def _solve_at(h, p):
         xs[n + 1], ys[n + 1] = project_feasible(ex - sl.eta_x[o] + sl.xhat[o],
                                                 ey - sl.eta_y[o] + sl.yhat[o], ex, ey, w, rq)
         n += 2
-    if not fixed:
+    if not fixed or d.objective != OBJ_MAX:  # the jet p[25]: objects_fast_jet with fixed
         return grid_refine(objects_fast_values, p[25], d, n, OBJ_N_DIR, OBJ_N_RING, cx,
                            cy, spacing, ex, ey, w, rq, OBJ_TOL_M, OBJ_MAX_JETS, xs, ys, fs)
-    if d.objective != OBJ_MAX:
-        return grid_refine(objects_fast_values, objects_fast_jet, d, n, OBJ_N_DIR,
-                           OBJ_N_RING, cx, cy, spacing, ex, ey, w, rq, OBJ_TOL_M,
-                           OBJ_MAX_JETS, xs, ys, fs)
     # uniform with max: F_β is non-smooth (the objects' levels cross); the pattern search on
     # the fast values from the best two grid points
     objects_fast_values(xs, ys, fs, 0, n, d)
@@ -1729,13 +1750,10 @@ def _refine_at(h, x0, y0, radius, p):
     ex = d.sl.eta_x[d.served]
     ey = d.sl.eta_y[d.served]
     x, y = project_feasible(x0, y0, ex, ey, w, rq)
-    if not fixed:
+    if not fixed or d.objective != OBJ_MAX:  # the jet p[25]: objects_fast_jet with fixed
         jet = p[25]
         return refine_with(jet, x, y, jet(x, y, d), radius, d, ex, ey, w, rq,
                            OBJ_TOL_M, OBJ_MAX_JETS, np.inf, 0.0, 0.0, -1.0)
-    if d.objective != OBJ_MAX:
-        return refine_with(objects_fast_jet, x, y, objects_fast_jet(x, y, d), radius, d, ex,
-                           ey, w, rq, OBJ_TOL_M, OBJ_MAX_JETS, np.inf, 0.0, 0.0, -1.0)
     return _pattern_fast(x, y, objects_fast_value(x, y, d), radius, d, ex, ey, w, rq)
 
 
@@ -1776,19 +1794,78 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
         allocation, and the final one) or the jets / fast evaluations of the refinement
         (``fixed``).
     """
-    if objective == OBJ_MAX and not fixed:
+    if fixed:
+        return solve_objects_fixed(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
+                                   prev_dy, k)
+    return solve_objects_joint(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
+                               prev_dy, k)
+
+
+@jitable
+def solve_objects_joint(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k):
+    """:func:`solve_objects` with the shares optimised (``fixed`` False; the ``proposed``
+    policy: compiles only the joint design)."""
+    if objective == OBJ_MAX:
         return _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
-                                   prev_dy, k, fixed, joint_jet_max)
+                                   prev_dy, k, False, joint_jet_max, _empty_joint,
+                                   _final_joint)
     return _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
-                               prev_dy, k, fixed, joint_jet)
+                               prev_dy, k, False, joint_jet, _empty_joint, _final_joint)
+
+
+@jitable
+def solve_objects_fixed(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k):
+    """:func:`solve_objects` with ``fixed`` (the ``uniform`` policy: compiles only the
+    position's design at fixed shares, none of the allocation's code)."""
+    return _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
+                               prev_dy, k, True, objects_fast_jet, _empty_fixed, _final_fixed)
+
+
+@jitable
+def _empty_joint(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
+    """The joint design's value on the empty feasible set (D the fallback): the served
+    object gets all the power it can use, the allocation above β_s = 1 where even that
+    misses its QoS."""
+    f = _objects_value_joint(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k)
+    if not f < np.inf:
+        for i in range(m):
+            sl.lo[i] = 0.0
+        sl.lo[served] = 1.0
+        f = allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
+    return f
+
+
+@jitable
+def _empty_fixed(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
+    """The fixed-share design's value on the empty feasible set (+inf where the QoS is
+    missed)."""
+    return _objects_value_fixed(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k)
+
+
+@jitable
+def _final_joint(x, y, h, p):
+    """The joint design's value and shares at its point: one more allocation (the last one
+    may have been a rejected trial's); (value, allocations)."""
+    return joint_value(x, y, _data_at(h, p)), 1
+
+
+@jitable
+def _final_fixed(x, y, h, p):
+    """The fixed-share design's value at its point (the exact F_β; no allocation)."""
+    sl = p[6]
+    served = p[3]
+    return _objects_value_fixed(sl.eta_x[served] - x, sl.eta_y[served] - y, h, p[0], p[1],
+                                p[2], served, p[4], p[5], sl, p[8]), 0
 
 
 @jitable
 def _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k,
-                        fixed, jet):
-    """:func:`solve_objects` with the joint objective's jet ``jet`` (:func:`joint_jet`, or
-    :func:`joint_jet_max` for ``max``: a separate compilation, so that each objective's
-    design is compiled with only its own jet)."""
+                        fixed, jet, empty, final):
+    """:func:`solve_objects` with the objective's jet ``jet`` (:func:`joint_jet`, or
+    :func:`joint_jet_max` for ``max``; ``objects_fast_jet`` with ``fixed``), its value on the
+    empty feasible set ``empty`` and at the design ``final``: function arguments, so that
+    each design is a separate compilation holding only its own code (``fixed`` selects the
+    cheap branches only)."""
     es_x = sl.eta_x[served]
     es_y = sl.eta_y[served]
     hl, hu, ok = feasible_altitudes(es_x, es_y, h_prev, k)
@@ -1796,16 +1873,7 @@ def _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
         px, py = empty_set_fallback(es_x, es_y, k)
         dx = es_x - px
         dy = es_y - py
-        # the served object gets all the power it can use: the allocation above β_s = 1
-        f = objects_value(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k, fixed)
-        if not f < np.inf:
-            for i in range(m):
-                sl.lo[i] = 0.0
-            sl.lo[served] = 1.0
-            if fixed:
-                f = np.inf
-            else:
-                f = allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
+        f = empty(dx, dy, hl, h_prev, infos, alpha, served, objective, m, sl, k)
         return ObjectsDesign(dx, dy, hl, f, 1, False)
     shares0 = np.empty(m)
     tot = 0.0
@@ -1832,14 +1900,8 @@ def _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
     else:
         x, y, h, f, e = altitude_search(_solve_at, _refine_at, p, hl, hu, h_prev, OBJ_N_RING,
                                         k)
-    dx = es_x - x
-    dy = es_y - y
-    if fixed:
-        v = objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, fixed)
-        return ObjectsDesign(dx, dy, h, v, e, True)
-    # the shares at the design (the last allocation may have been a rejected trial's)
-    v = joint_value(x, y, _data_at(h, p))
-    return ObjectsDesign(dx, dy, h, v, e + 1, True)
+    v, e1 = final(x, y, h, p)
+    return ObjectsDesign(es_x - x, es_y - y, h, v, e + e1, True)
 
 
 def objects_slot_arrays(m: int, eta_x, eta_y, xhat, yhat, weights) -> ObjectsSlot:
@@ -1858,4 +1920,5 @@ __all__ = ["FAST_FLOOR", "FAST_ITERS", "FAST_TOL", "KINK_RADIUS_REL", "MAX_OBJEC
            "joint_value", "multipliers_from", "object_terms", "object_terms_from",
            "objective_value", "objects_fast_jet", "objects_fast_value", "objects_fast_values",
            "objects_slot_arrays", "objects_value", "power_constants", "qos_share", "row_sym4",
-           "scale_blocks", "share_jet", "share_value", "solve_objects", "two_piece_minimax"]
+           "scale_blocks", "share_jet", "share_value", "solve_objects",
+           "solve_objects_fixed", "solve_objects_joint", "two_piece_minimax"]

@@ -7,7 +7,7 @@ the shares written into ``ctx.shares`` (:func:`uavisac.design.step.objects_desig
 them):
 
 - ``proposed``: the joint design of the UAV displacement and the shares
-  (:func:`uavisac.design.objects.solve_objects`); with one object the plane's ``proposed``
+  (:func:`uavisac.design.objects.solve_objects_joint`); with one object the plane's ``proposed``
   (M = 1 is the plane geometry);
 - ``uniform``: β = 1/M, the displacement designed for Σ w_k f_k (or the max) at those shares;
 - ``fixed-angle``, ``right-above``, ``receding-horizon``: the plane policy for the served
@@ -20,7 +20,12 @@ from __future__ import annotations
 import numpy as np
 
 from uavisac._jit import jitable
-from uavisac.design.objects import ObjectsSlot, power_constants, solve_objects
+from uavisac.design.objects import (
+    ObjectsSlot,
+    power_constants,
+    solve_objects_fixed,
+    solve_objects_joint,
+)
 from uavisac.design.plane_policies import (
     GRID_LEN,
     plane_fixed_angle,
@@ -49,11 +54,12 @@ def _served_plane_context(ctx, k):
 
 
 @jitable
-def _joint(ctx, fixed, state):
-    """solve_objects on the context; (x̆_s, y̆_s, H̆, evaluations), shares written. With a
-    ``state`` of >= M floats the joint design's grid starts from the shares there (NaN:
-    uniform) and stores the new ones; ``proposed`` passes an empty one (uniform start
-    shares, as ``benchmarks/objects_design_gaps.py`` measures)."""
+def _joint(ctx, fixed, state, solve):
+    """``solve`` (``solve_objects_fixed`` with ``fixed``, else ``solve_objects_joint``: each
+    policy compiles only its own design) on the context; (x̆_s, y̆_s, H̆, evaluations),
+    shares written. With a ``state`` of >= M floats the joint design's grid starts from the
+    shares there (NaN: uniform) and stores the new ones; ``proposed`` passes an empty one
+    (uniform start shares, as ``benchmarks/objects_design_gaps.py`` measures)."""
     m = ctx.m
     s = ctx.served
     beta = np.zeros(m)
@@ -65,8 +71,7 @@ def _joint(ctx, fixed, state):
     k = power_constants(ctx.k, 1.0 / m) if fixed else ctx.k
     pdx = ctx.eta_x[s] - ctx.prev_x
     pdy = ctx.eta_y[s] - ctx.prev_y
-    d = solve_objects(ctx.altitude_m, ctx.info, ctx.alpha, s, ctx.objective, m, sl, pdx, pdy,
-                      k, fixed)
+    d = solve(ctx.altitude_m, ctx.info, ctx.alpha, s, ctx.objective, m, sl, pdx, pdy, k)
     if not fixed:
         for i in range(m):
             ctx.shares[i] = sl.beta[i]
@@ -79,7 +84,7 @@ def _joint(ctx, fixed, state):
         work_length=(GRID_LEN, GRID_LEN, GRID_LEN),
         doc="joint design of the UAV displacement and the power shares (exact allocation)")
 def objects_proposed(ctx, state, work):
-    """The joint design (:func:`uavisac.design.objects.solve_objects`); M = 1: the plane's
+    """The joint design (:func:`uavisac.design.objects.solve_objects_joint`); M = 1: the plane's
     ``proposed``."""
     if ctx.m == 1:
         ctx.shares[0] = 1.0
@@ -90,7 +95,7 @@ def objects_proposed(ctx, state, work):
             if i != ctx.served:
                 ctx.shares[i] = 0.0
         return ctx.eta_x[ctx.served], ctx.eta_y[ctx.served], ctx.alt_lo_m, 0
-    return _joint(ctx, False, state[:0])
+    return _joint(ctx, False, state[:0], solve_objects_joint)
 
 
 @policy("uniform", geometry="objects", designs_altitude=True, reports_iterations=True,
@@ -101,7 +106,7 @@ def objects_uniform(ctx, state, work):
     the plane's ``proposed``."""
     if ctx.m == 1:
         return plane_proposed(_served_plane_context(ctx, ctx.k), state, work)
-    return _joint(ctx, True, state)
+    return _joint(ctx, True, state, solve_objects_fixed)
 
 
 @policy("fixed-angle", geometry="objects", designs_altitude=True, reports_iterations=True,
