@@ -1804,7 +1804,9 @@ def solve_objects(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_
 @jitable
 def solve_objects_joint(h_prev, infos, alpha, served, objective, m, sl, prev_dx, prev_dy, k):
     """:func:`solve_objects` with the shares optimised (``fixed`` False; the ``proposed``
-    policy: compiles only the joint design)."""
+    policy: compiles only the joint design, once per objective: one design with a jet that
+    branches on the objective compiles in 144 s instead of 185 s but runs ~10 % slower,
+    engine ABBA, docs/benchmarks.md)."""
     if objective == OBJ_MAX:
         return _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
                                    prev_dy, k, False, joint_jet_max, _empty_joint,

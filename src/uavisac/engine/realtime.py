@@ -61,9 +61,13 @@ def _compiled(fn, name, spec):
 
 @functools.cache
 def tracker_functions(geometry: str, spec):
-    """The compiled ``(plan, update, step)`` of the ``geometry`` tracker for the policy
-    ``spec``: plan the next slot; update with this slot's measurement; update then plan the
-    next in one call (the hot path). The geometry's ``TrackerKernels`` are inlined."""
+    """The ``(plan, update, step)`` of the ``geometry`` tracker for the policy ``spec``:
+    plan the next slot ``plan(st, wp, alpha, x_star, options, k, work)``; update with this
+    slot's measurement ``update(st, y, k)``; update then plan the next in one call (the hot
+    path) ``step(st, wp, y, True, alpha, x_star, options, k, work)``. ``update`` and
+    ``step`` are compiled (the geometry's ``TrackerKernels`` inlined); ``plan`` is ``step``
+    with its update switched off, so that the design, the largest part of the machine code,
+    is compiled once per tracker, not twice."""
     from uavisac.design.step import policy_kernel
 
     tk = get_geometry(geometry).tracker
@@ -71,20 +75,22 @@ def tracker_functions(geometry: str, spec):
     update_k = tk.update
     kernel = policy_kernel(spec)
 
-    def rt_plan(st, wp, alpha, x_star, options, k, work):
-        plan_k(st, wp, kernel, alpha, x_star, options, k, work)
-
     def rt_update(st, y, k):
         update_k(st, y, k)
 
-    def rt_step(st, wp, y, alpha, x_star, options, k, work):
-        update_k(st, y, k)
+    def rt_step(st, wp, y, update, alpha, x_star, options, k, work):
+        if update:
+            update_k(st, y, k)
         plan_k(st, wp, kernel, alpha, x_star, options, k, work)
 
     tag = f"{geometry}_{spec.ident}"
-    return (_compiled(rt_plan, f"rt_plan_{tag}", spec),
-            _compiled(rt_update, f"rt_update_{tag}", spec),
-            _compiled(rt_step, f"rt_step_{tag}", spec))
+    step = _compiled(rt_step, f"rt_step_{tag}", spec)
+    no_measurement = np.empty(len(tk.measurement))
+
+    def plan(st, wp, alpha, x_star, options, k, work):
+        step(st, wp, no_measurement, False, alpha, x_star, options, k, work)
+
+    return plan, _compiled(rt_update, f"rt_update_{tag}", spec), step
 
 
 class Tracker:
@@ -223,7 +229,7 @@ class Tracker:
     def _step(self, measurement) -> np.ndarray:
         if not self._st[self._i_planned]:
             raise RuntimeError("no slot planned: call plan() first")
-        self._step_fn(self._st, self._wp, self._measurement(measurement), self.alpha,
+        self._step_fn(self._st, self._wp, self._measurement(measurement), True, self.alpha,
                       self._x_star, self._options, self._k, self._work)
         return self._wp
 
