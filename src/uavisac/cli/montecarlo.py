@@ -153,8 +153,8 @@ def montecarlo_command(
         if (not quiet and checks.engine_is_compiled(inputs.scenario.geometry, inputs.policy)
                 is False):
             _note("compiling the Monte Carlo engine for this geometry and policy (once after "
-                  "installation or an update; measured ~20 s line, ~70 s plane: "
-                  "docs/benchmarks.md)")
+                  "installation or an update; measured ~20 s line, ~70 s plane, "
+                  "0.5-2.5 min objects: docs/benchmarks.md)")
         kwargs = dict(params=inputs.params, scenario=inputs.scenario, policy=inputs.policy,
                       alpha=inputs.alpha, trials=trials, seed=inputs.seed,
                       trace_trials=tuple(traced), threads=threads, checkpoint=ckpt)
