@@ -706,10 +706,10 @@ def objects_value(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k, 
 
 
 @jitable
-def _served_qos_share(dx, dy, h, served, sl, k):
-    """The served object's QoS share at D = (dx, dy) (:func:`qos_share`): 1 where it
-    exceeds 1 by rounding only (the design projects onto the QoS disc), +inf beyond."""
-    q = qos_share(sl.eta_x[served] - dx, sl.eta_y[served] - dy, h, k)
+def _qos_share_in_disc(x, y, h, k):
+    """:func:`qos_share` at the served object's relative position (x, y): 1 where it exceeds
+    1 by rounding only (the design projects onto the QoS disc), +inf beyond."""
+    q = qos_share(x, y, h, k)
     if q > 1.0:
         if q > 1.0 + 1e-9:
             return np.inf
@@ -720,8 +720,9 @@ def _served_qos_share(dx, dy, h, served, sl, k):
 @jitable
 def _objects_value_fixed(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
     """:func:`objects_value` with ``fixed``: the plane's block algebra per object, no
-    eigen-decomposition."""
-    if not _served_qos_share(dx, dy, h, served, sl, k) < np.inf:
+    eigen-decomposition (also the fixed-share design's value on the empty feasible set:
+    +inf where the QoS is missed)."""
+    if not _qos_share_in_disc(sl.eta_x[served] - dx, sl.eta_y[served] - dy, h, k) < np.inf:
         return np.inf
     idt = 1.0 / k.slot_s
     vz = (h - h_prev) * idt
@@ -744,7 +745,7 @@ def _objects_value_fixed(dx, dy, h, h_prev, infos, alpha, served, objective, m, 
 @jitable
 def _objects_value_joint(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
     """:func:`objects_value` with the shares optimised (the exact allocation)."""
-    q = _served_qos_share(dx, dy, h, served, sl, k)
+    q = _qos_share_in_disc(sl.eta_x[served] - dx, sl.eta_y[served] - dy, h, k)
     if not q < np.inf:
         return np.inf
     idt = 1.0 / k.slot_s
@@ -954,11 +955,9 @@ def joint_value(x, y, d):
     k = d.k
     m = d.m
     served = d.served
-    q = qos_share(x, y, d.h, k)
-    if q > 1.0:
-        if q > 1.0 + 1e-9:
-            return np.inf
-        q = 1.0
+    q = _qos_share_in_disc(x, y, d.h, k)
+    if not q < np.inf:
+        return np.inf
     dx = sl.eta_x[served] - x
     dy = sl.eta_y[served] - y
     idt = d.idt
@@ -1820,7 +1819,8 @@ def solve_objects_fixed(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
     """:func:`solve_objects` with ``fixed`` (the ``uniform`` policy: compiles only the
     position's design at fixed shares, none of the allocation's code)."""
     return _solve_objects_with(h_prev, infos, alpha, served, objective, m, sl, prev_dx,
-                               prev_dy, k, True, objects_fast_jet, _empty_fixed, _final_fixed)
+                               prev_dy, k, True, objects_fast_jet, _objects_value_fixed,
+                               _final_fixed)
 
 
 @jitable
@@ -1835,13 +1835,6 @@ def _empty_joint(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
         sl.lo[served] = 1.0
         f = allocate(objective, sl.c, sl.lam, sl.w, sl.lo, m, sl.beta, sl.tmp)
     return f
-
-
-@jitable
-def _empty_fixed(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k):
-    """The fixed-share design's value on the empty feasible set (+inf where the QoS is
-    missed)."""
-    return _objects_value_fixed(dx, dy, h, h_prev, infos, alpha, served, objective, m, sl, k)
 
 
 @jitable
